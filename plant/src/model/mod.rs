@@ -1,0 +1,3 @@
+//! Pure physics: no I/O, no clocks, no processes.
+
+pub mod trajectory;

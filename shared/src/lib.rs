@@ -1,0 +1,22 @@
+//! # surfvib-shared
+//!
+//! The contract every surfvib process and report agrees on:
+//!
+//! - [`config`]: the TOML schema of a run (well, string, fluid, friction, bit,
+//!   operation, numerics), parsed with unknown keys rejected and validated once,
+//!   with errors that name the field, the value and what is allowed;
+//! - [`grade`]: the vibration grade table (the paper's Table 1, after Baker
+//!   Hughes INTEQ) used by the plant, the controller and every report;
+//! - [`units`]: the few conversions between SI (used everywhere inside) and the
+//!   units people read at the edges (kN, m/h, deg, g).
+//!
+//! ```
+//! use surfvib_shared::{config::Config, grade::Grade};
+//! let cfg = Config::paper_default();
+//! assert_eq!(cfg.operation.nominal_wob_kn, 60.0);
+//! assert_eq!(Grade::from_rms_g(1.2).number(), 2);
+//! ```
+
+pub mod config;
+pub mod grade;
+pub mod units;

@@ -1,0 +1,2 @@
+//! surfvib command-line interface.
+fn main() {}
