@@ -1,2 +1,59 @@
-//! surfvib command-line interface.
-fn main() {}
+//! # surfvib
+//!
+//! The command-line front end: offline simulation of the surface-vibration
+//! drill-string model (`friction`, `simulate`, `sweep`, `validate`, `check`).
+//! The physics lives in `surfvib-plant`, the shared contract in
+//! `surfvib-shared`; this crate parses flags, loads files, runs, and writes
+//! reports. User mistakes exit with code 2 and one clear message; failures
+//! of the run itself exit with code 1.
+
+mod commands;
+mod error;
+mod input;
+mod output;
+mod parallel;
+mod summary;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "surfvib",
+    version,
+    about = "Surface axial vibration of a sliding drill-string: simulate, sweep, validate"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Buoyant weight, axial weight, total static and dynamic friction, hook load.
+    Friction(commands::friction::Args),
+    /// Run the model as fast as it goes; write a time series and an RMS profile.
+    Simulate(commands::simulate::Args),
+    /// Run amplitude x frequency cases in parallel: grade by depth, mean WOB/ROP.
+    Sweep(commands::sweep::Args),
+    /// Run the validation cases and print expected, obtained and verdict.
+    Validate(commands::validate::Args),
+    /// Validate a config file.
+    Check(commands::check::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Friction(a) => commands::friction::run(a),
+        Command::Simulate(a) => commands::simulate::run(a),
+        Command::Sweep(a) => commands::sweep::run(a),
+        Command::Validate(a) => commands::validate::run(a),
+        Command::Check(a) => commands::check::run(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => e.report(),
+    }
+}

@@ -1,8 +1,19 @@
 //! # surfvib-plant
 //!
 //! The drill-string plant. [`model`] is the physics of the surface-vibration
-//! paper as a library with no I/O and no clocks: trajectory, string, friction,
-//! solver, bit, excitation and sensors. The real-time plant process that steps
-//! it in fixed ticks is built on top of it (issue 3).
+//! paper as a library with no I/O and no clocks: trajectory, string grid,
+//! friction, solver, bit, excitation and sensors. [`offline`] runs a model as
+//! fast as it goes and gathers statistics and profiles. The real-time plant
+//! process that steps the model in fixed ticks is built on top (issue 3).
+//!
+//! ```no_run
+//! use surfvib_plant::model::{Model, ModelSpec};
+//! use surfvib_shared::config::Config;
+//! let spec = ModelSpec::from_config(&Config::paper_default(), None).unwrap();
+//! let mut model = Model::new(&spec).unwrap();
+//! model.run_steps(1000);
+//! println!("WOB {:.1} kN", model.outputs().wob / 1e3);
+//! ```
 
 pub mod model;
+pub mod offline;

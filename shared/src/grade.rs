@@ -57,7 +57,7 @@ impl Grade {
     /// The grade of an axial RMS acceleration in g. Non-finite or negative
     /// input is graded 7: an estimate that cannot be trusted is not safe.
     pub fn from_rms_g(rms_g: f64) -> Grade {
-        if !(rms_g >= 0.0) || !rms_g.is_finite() {
+        if !(rms_g.is_finite() && rms_g >= 0.0) {
             return Grade(7);
         }
         let idx = LOWER_G.iter().rposition(|&lo| rms_g >= lo).unwrap_or(0);

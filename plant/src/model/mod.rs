@@ -1,3 +1,22 @@
 //! Pure physics: no I/O, no clocks, no processes.
+//!
+//! - [`trajectory`]: the well path (profile or survey, minimum curvature);
+//! - [`spec`]: the model's parameters in SI, from a config;
+//! - [`grid`]: nodes, masses, stiffnesses and cell integrals along the path;
+//! - [`statics`]: slack-off equilibrium (eq. 14) and friction totals;
+//! - [`friction`]: Dahl, LuGre and Coulomb-Karnopp, per node;
+//! - [`excitation`]: the phase-continuous surface exciter;
+//! - [`sensors`]: running RMS and peak acceleration per node;
+//! - [`solver`]: the explicit scheme of eq. (22) and its boundaries.
 
+pub mod excitation;
+pub mod friction;
+pub mod grid;
+pub mod sensors;
+pub mod solver;
+pub mod spec;
+pub mod statics;
 pub mod trajectory;
+
+pub use solver::{Model, ModelError, Outputs, DEFAULT_COURANT};
+pub use spec::ModelSpec;

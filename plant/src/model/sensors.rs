@@ -1,0 +1,161 @@
+//! Acceleration sensors along the string: running RMS over a window and the
+//! peak magnitude, per node.
+//!
+//! The solver adds each step's acceleration into per-node block sums (sum a,
+//! sum a^2) and tracks |a| maxima inside its node loop. Every `block_steps`
+//! steps the block is closed into a ring holding one window, and the running
+//! RMS is recomputed from the ring (never by subtracting old blocks, so no
+//! rounding drift accumulates over a long run). The window slides in block
+//! steps (window / 20).
+//!
+//! The RMS is that of the acceleration about its window mean (the AC RMS):
+//! downhole vibration tools high-pass the signal before taking the RMS, and the
+//! slow mean (a velocity change over the window) is not vibration.
+
+/// Blocks per RMS window: the window slides in steps of 1/20 of its length.
+const BLOCKS_PER_WINDOW: usize = 20;
+
+#[derive(Debug, Clone)]
+pub struct Accelerometers {
+    n: usize,
+    block_steps: usize,
+    blocks: usize,
+    step_in_block: usize,
+    ring_pos: usize,
+    ring_filled: usize,
+    /// Current block: sum of a, per node.
+    pub(crate) block_sum: Vec<f64>,
+    /// Current block: sum of a^2, per node.
+    pub(crate) block_sum_sq: Vec<f64>,
+    /// Peak |a| since the last `arm`, per node, m/s^2.
+    pub(crate) peak_abs: Vec<f64>,
+    ring_sum: Vec<f64>,
+    ring_sum_sq: Vec<f64>,
+    window_rms: Vec<f64>,
+    scratch_mean: Vec<f64>,
+    armed: bool,
+    peak_window_rms: Vec<f64>,
+    total_sum: Vec<f64>,
+    total_sum_sq: Vec<f64>,
+    total_samples: u64,
+}
+
+impl Accelerometers {
+    /// Sensors for `n` nodes, a window of `window` s at time step `dt` s.
+    pub fn new(n: usize, window: f64, dt: f64) -> Accelerometers {
+        let block_steps = ((window / BLOCKS_PER_WINDOW as f64 / dt).round() as usize).max(1);
+        let blocks = ((window / (block_steps as f64 * dt)).round() as usize).max(1);
+        Accelerometers {
+            n,
+            block_steps,
+            blocks,
+            step_in_block: 0,
+            ring_pos: 0,
+            ring_filled: 0,
+            block_sum: vec![0.0; n],
+            block_sum_sq: vec![0.0; n],
+            peak_abs: vec![0.0; n],
+            ring_sum: vec![0.0; n * blocks],
+            ring_sum_sq: vec![0.0; n * blocks],
+            window_rms: vec![0.0; n],
+            scratch_mean: vec![0.0; n],
+            armed: true,
+            peak_window_rms: vec![0.0; n],
+            total_sum: vec![0.0; n],
+            total_sum_sq: vec![0.0; n],
+            total_samples: 0,
+        }
+    }
+
+    /// Starts the statistics (peaks, overall RMS) afresh, e.g. after a settle time.
+    pub fn arm(&mut self) {
+        self.armed = true;
+        self.peak_abs.fill(0.0);
+        self.peak_window_rms.fill(0.0);
+        self.total_sum.fill(0.0);
+        self.total_sum_sq.fill(0.0);
+        self.total_samples = 0;
+    }
+
+    /// Counts one solver step; closes the block when it is full. Returns true
+    /// when the running RMS was updated.
+    #[inline]
+    pub fn end_step(&mut self) -> bool {
+        self.step_in_block += 1;
+        if self.step_in_block < self.block_steps {
+            return false;
+        }
+        self.close_block();
+        true
+    }
+
+    fn close_block(&mut self) {
+        let n = self.n;
+        let base = self.ring_pos * n;
+        self.ring_sum[base..base + n].copy_from_slice(&self.block_sum);
+        self.ring_sum_sq[base..base + n].copy_from_slice(&self.block_sum_sq);
+        if self.armed {
+            for p in 0..n {
+                self.total_sum[p] += self.block_sum[p];
+                self.total_sum_sq[p] += self.block_sum_sq[p];
+            }
+            self.total_samples += self.block_steps as u64;
+        }
+        self.block_sum.fill(0.0);
+        self.block_sum_sq.fill(0.0);
+        self.step_in_block = 0;
+        self.ring_pos = (self.ring_pos + 1) % self.blocks;
+        self.ring_filled = (self.ring_filled + 1).min(self.blocks);
+
+        // Recompute the window from the ring: no running subtraction, no drift.
+        let samples = (self.ring_filled * self.block_steps) as f64;
+        self.window_rms.fill(0.0);
+        self.scratch_mean.fill(0.0);
+        for b in 0..self.ring_filled {
+            let row = b * n;
+            for p in 0..n {
+                self.scratch_mean[p] += self.ring_sum[row + p];
+                self.window_rms[p] += self.ring_sum_sq[row + p];
+            }
+        }
+        for p in 0..n {
+            let m = self.scratch_mean[p] / samples;
+            let rms = (self.window_rms[p] / samples - m * m).max(0.0).sqrt();
+            self.window_rms[p] = rms;
+            if self.armed && self.ring_filled == self.blocks {
+                self.peak_window_rms[p] = self.peak_window_rms[p].max(rms);
+            }
+        }
+    }
+
+    /// Running RMS per node, m/s^2 (about the window mean).
+    pub fn window_rms(&self) -> &[f64] {
+        &self.window_rms
+    }
+
+    /// Largest running RMS per node since `arm`, m/s^2.
+    pub fn peak_window_rms(&self) -> &[f64] {
+        &self.peak_window_rms
+    }
+
+    /// Peak |a| per node since `arm`, m/s^2.
+    pub fn peak_abs(&self) -> &[f64] {
+        &self.peak_abs
+    }
+
+    /// Overall RMS per node since `arm` (about the overall mean), m/s^2.
+    pub fn overall_rms(&self) -> Vec<f64> {
+        let n = self.total_samples.max(1) as f64;
+        (0..self.n)
+            .map(|p| {
+                let mean = self.total_sum[p] / n;
+                (self.total_sum_sq[p] / n - mean * mean).max(0.0).sqrt()
+            })
+            .collect()
+    }
+
+    /// The window actually used, s (a whole number of blocks).
+    pub fn window(&self, dt: f64) -> f64 {
+        (self.blocks * self.block_steps) as f64 * dt
+    }
+}

@@ -1,0 +1,519 @@
+//! The explicit finite-difference scheme of eq. (22), with its boundaries.
+//!
+//! Eq. (22) is the central-difference (leapfrog) scheme for
+//! `m u'' = T_{p+1/2} - T_{p-1/2} + g_p - F_f - c u'`. Written with velocities
+//! at half steps it reads, per node,
+//!
+//! ```text
+//! v_{k+1/2} = ca v_{k-1/2} + cb F_k,   ca = (m/tau - C/2) / (m/tau + C/2),  cb = 1 / (m/tau + C/2)
+//! u_{k+1}   = u_k + tau v_{k+1/2}
+//! ```
+//!
+//! which is algebraically eq. (22) (drag centred in time, friction from the
+//! sign of `u_k - u_{k-1}`, i.e. `v_{k-1/2}`), but needs two arrays instead of
+//! three levels of u and gives the velocity and acceleration the sensors need.
+//!
+//! Boundaries:
+//! - surface, force mode: the hook load of eq. (12) acts upward on node 0,
+//!   `F_top = (G_t - WOB_nom - F_fs) + F_a sin(phase)`;
+//! - surface, displacement mode: node 0 follows `u_0(0) + U_a sin(phase)`;
+//! - bit (eq. 13): the rock face `r` advances at `ROP(WOB)`; the bit node may
+//!   not pass it. Each step the bit is first advanced with no WOB; if it would
+//!   pass the rock, the contact force that puts it exactly on the rock is the
+//!   WOB (always compressive); otherwise the bit is off bottom and WOB = 0
+//!   (lift-off instead of tension).
+//!
+//! State is struct-of-arrays, every buffer is allocated in [`Model::new`] and
+//! the step allocates nothing.
+
+use surfvib_shared::config::{FrictionModel, NormalForce};
+
+use super::excitation::Exciter;
+use super::friction::FrictionLaw;
+use super::grid::{full_normal, Grid};
+use super::sensors::Accelerometers;
+use super::spec::{BitSpec, ModelSpec, TopDrive};
+use super::statics::{node_tension, slack_off, StaticState};
+
+/// Default time step as a fraction of the stability limit, rounded down to a
+/// whole divisor of [`TICK`] so a real-time tick is a whole number of steps.
+/// docs/validation.md shows it keeps mean WOB within 1% of the paper's tau.
+pub const DEFAULT_COURANT: f64 = 0.5;
+
+/// The real-time tick the default time step divides, s.
+pub const TICK: f64 = 1e-3;
+
+/// Why a model could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    /// The time step is beyond the stability limit of eq. (23).
+    #[error(
+        "dt = {dt:.3e} s exceeds the stability limit of eq. (23), dt <= h/sqrt(E/rho) = {limit:.3e} s \
+         at dx = {h} m; use a dt of at most {limit:.3e} s (or a larger dx)"
+    )]
+    Unstable { dt: f64, limit: f64, h: f64 },
+    /// The time step is not a positive finite number.
+    #[error("dt = {0} s is not allowed: the time step must be a positive number of seconds")]
+    BadTimeStep(f64),
+}
+
+/// What the sensors at surface and bit read now (SI).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Outputs {
+    /// Simulated time, s.
+    pub time: f64,
+    /// Weight on bit, N (compressive positive; 0 when off bottom).
+    pub wob: f64,
+    /// Rate of penetration, m/s.
+    pub rop: f64,
+    /// Hook load, N (upward force on the top of the string).
+    pub hook_load: f64,
+    /// Bit depth along the hole, m.
+    pub bit_depth: f64,
+    /// Acceleration of the top node, m/s^2.
+    pub surface_acceleration: f64,
+    /// Velocity of the top node, m/s.
+    pub surface_velocity: f64,
+    /// Excitation now: force (N) or displacement (m) amplitude times sin(phase).
+    pub excitation: f64,
+    /// Excitation phase, rad.
+    pub phase: f64,
+    /// True while the bit is off bottom.
+    pub off_bottom: bool,
+}
+
+/// The drill-string model: grid, parameters and state.
+#[derive(Debug, Clone)]
+pub struct Model {
+    grid: Grid,
+    law: FrictionLaw,
+    normal_mode: NormalForce,
+    bit: BitSpec,
+    top_drive: TopDrive,
+    tau: f64,
+    inv_tau: f64,
+    stability_limit: f64,
+    /// Velocity update coefficients per node.
+    ca: Vec<f64>,
+    cb: Vec<f64>,
+    /// Gravity-mode normal force per node (N); unused in full mode.
+    normal: Vec<f64>,
+    // State.
+    u: Vec<f64>,
+    v: Vec<f64>,
+    /// Friction force per node (Dahl, Coulomb) or bristle force (LuGre), N.
+    friction: Vec<f64>,
+    /// Last friction force applied per node, N (equals `friction` except LuGre damping).
+    applied_friction: Vec<f64>,
+    tension: Vec<f64>,
+    time: f64,
+    steps: u64,
+    rock: f64,
+    wob: f64,
+    rop: f64,
+    hook_load: f64,
+    top_accel: f64,
+    exciter: Exciter,
+    /// Constant part of the hook load in force mode, N.
+    hook_static: f64,
+    /// Total static friction used in eq. (12), N.
+    static_friction_total: f64,
+    axial_weight_total: f64,
+    nominal_wob: f64,
+    top_rest: f64,
+    sensors: Accelerometers,
+    initial: StaticState,
+}
+
+impl Model {
+    /// Builds the grid, checks the time step, and puts the string in its
+    /// static equilibrium under static friction (eq. 14).
+    pub fn new(spec: &ModelSpec) -> Result<Model, ModelError> {
+        let grid = Grid::new(spec);
+        let limit = grid.stability_limit();
+        let tau = match spec.dt {
+            Some(dt) if !(dt.is_finite() && dt > 0.0) => return Err(ModelError::BadTimeStep(dt)),
+            Some(dt) if dt > limit * (1.0 + 1e-12) => {
+                return Err(ModelError::Unstable {
+                    dt,
+                    limit,
+                    h: grid.h,
+                })
+            }
+            Some(dt) => dt,
+            None => default_time_step(limit),
+        };
+        let n = grid.len();
+        let (ca, cb): (Vec<f64>, Vec<f64>) = (0..n)
+            .map(|p| {
+                let m_over_tau = grid.mass[p] / tau;
+                let half_c = 0.5 * spec.drag * grid.cell_length[p];
+                (
+                    (m_over_tau - half_c) / (m_over_tau + half_c),
+                    1.0 / (m_over_tau + half_c),
+                )
+            })
+            .unzip();
+        let fr = &spec.friction;
+        let initial = slack_off(&grid, fr.normal_force, fr.mu_static, spec.nominal_wob);
+        let law = FrictionLaw::new(fr, tau);
+        let friction = initial.friction.clone();
+        let axial_weight_total = grid.axial_weight_total();
+        let mut model = Model {
+            normal: grid.gravity_normal.clone(),
+            ca,
+            cb,
+            law,
+            normal_mode: fr.normal_force,
+            bit: spec.bit,
+            top_drive: spec.top_drive,
+            tau,
+            inv_tau: 1.0 / tau,
+            stability_limit: limit,
+            u: initial.displacement.clone(),
+            v: vec![0.0; n],
+            applied_friction: friction.clone(),
+            friction,
+            tension: initial.tension.clone(),
+            time: 0.0,
+            steps: 0,
+            rock: 0.0,
+            wob: spec.nominal_wob,
+            rop: spec.bit.rop(spec.nominal_wob),
+            hook_load: initial.hook_load,
+            top_accel: 0.0,
+            exciter: Exciter::new(spec.amplitude, spec.frequency),
+            hook_static: initial.hook_load,
+            static_friction_total: initial.friction_total,
+            axial_weight_total,
+            nominal_wob: spec.nominal_wob,
+            top_rest: initial.displacement[0],
+            sensors: Accelerometers::new(n, spec.rms_window, tau),
+            initial,
+            grid,
+        };
+        if model.law.model == FrictionModel::Coulomb {
+            // Karnopp holds what is needed; the stored value is only an output.
+            model.applied_friction.clone_from(&model.friction);
+        }
+        model.hook_load = model.hook_static;
+        Ok(model)
+    }
+
+    /// Advances one time step.
+    pub fn step(&mut self) {
+        self.update_tension();
+        self.step_top();
+        match (self.law.model, self.normal_mode) {
+            (FrictionModel::Dahl, NormalForce::Gravity) => self.interior::<DAHL, false>(),
+            (FrictionModel::Dahl, NormalForce::Full) => self.interior::<DAHL, true>(),
+            (FrictionModel::Lugre, NormalForce::Gravity) => self.interior::<LUGRE, false>(),
+            (FrictionModel::Lugre, NormalForce::Full) => self.interior::<LUGRE, true>(),
+            (FrictionModel::Coulomb, NormalForce::Gravity) => self.interior::<COULOMB, false>(),
+            (FrictionModel::Coulomb, NormalForce::Full) => self.interior::<COULOMB, true>(),
+        }
+        self.step_bit();
+        self.exciter.advance(self.tau);
+        self.time = (self.steps + 1) as f64 * self.tau;
+        self.steps += 1;
+        self.sensors.end_step();
+    }
+
+    /// Advances `n` steps.
+    pub fn run_steps(&mut self, n: u64) {
+        for _ in 0..n {
+            self.step();
+        }
+    }
+
+    fn update_tension(&mut self) {
+        let k = &self.grid.seg_stiffness;
+        let u = &self.u;
+        let t = &mut self.tension;
+        let m = t.len();
+        let (k, lo, hi) = (&k[..m], &u[..m], &u[1..=m]);
+        for j in 0..m {
+            t[j] = k[j] * (hi[j] - lo[j]);
+        }
+    }
+
+    /// Normal force of node p now.
+    #[inline(always)]
+    fn normal_at(&self, p: usize) -> f64 {
+        match self.normal_mode {
+            NormalForce::Gravity => self.normal[p],
+            NormalForce::Full => self.grid.full_normal(p, node_tension(&self.tension, p)),
+        }
+    }
+
+    /// Friction of an end node (scalar path), given the other forces on it.
+    fn end_node_friction(&mut self, p: usize, other: f64) -> f64 {
+        let v = self.v[p];
+        let normal = self.normal_at(p);
+        let f = match self.law.model {
+            FrictionModel::Dahl => {
+                let f = self.law.dahl(self.friction[p], v, normal);
+                self.friction[p] = f;
+                f
+            }
+            FrictionModel::Lugre => {
+                let mut z = self.friction[p];
+                let f = self.law.lugre(&mut z, v, normal, self.grid.mass[p]);
+                self.friction[p] = z;
+                f
+            }
+            FrictionModel::Coulomb => {
+                let f = self.law.karnopp(v, other, normal, self.ca[p], self.cb[p]);
+                self.friction[p] = f;
+                f
+            }
+        };
+        self.applied_friction[p] = f;
+        f
+    }
+
+    fn step_top(&mut self) {
+        let p = 0;
+        let other_no_hook = self.tension[0] + self.grid.axial_weight[0];
+        let v_old = self.v[p];
+        match self.top_drive {
+            TopDrive::Force => {
+                let hook = self.hook_static + self.exciter.value();
+                let other = other_no_hook - hook;
+                let f = self.end_node_friction(p, other);
+                let v_new = self.ca[p] * v_old + self.cb[p] * (other - f);
+                self.finish_node(p, v_old, v_new);
+                self.hook_load = hook;
+            }
+            TopDrive::Displacement => {
+                // Prescribed motion: the hook supplies whatever force that takes.
+                let mut next = self.exciter;
+                next.advance(self.tau);
+                let target = self.top_rest + next.value();
+                let v_new = (target - self.u[p]) * self.inv_tau;
+                let f = self.end_node_friction(p, other_no_hook - self.hook_load);
+                // v_new = ca v + cb (other - f - hook)  =>  hook.
+                self.hook_load = other_no_hook - f - (v_new - self.ca[p] * v_old) / self.cb[p];
+                self.finish_node(p, v_old, v_new);
+            }
+        }
+        self.top_accel = (self.v[p] - v_old) * self.inv_tau;
+    }
+
+    fn step_bit(&mut self) {
+        let p = self.grid.len() - 1;
+        let other = -self.tension[p - 1] + self.grid.axial_weight[p];
+        let v_old = self.v[p];
+        let f = self.end_node_friction(p, other);
+        let v_free = self.ca[p] * v_old + self.cb[p] * (other - f);
+        let u_free = self.u[p] + self.tau * v_free;
+        let rock_next = self.rock + self.tau * self.rop;
+        let v_new = if u_free > rock_next {
+            let v_contact = (rock_next - self.u[p]) * self.inv_tau;
+            self.wob = (v_free - v_contact) / self.cb[p];
+            v_contact
+        } else {
+            self.wob = 0.0;
+            v_free
+        };
+        self.finish_node(p, v_old, v_new);
+        self.rock = rock_next;
+        self.rop = self.bit.rop(self.wob);
+    }
+
+    #[inline(always)]
+    fn finish_node(&mut self, p: usize, v_old: f64, v_new: f64) {
+        let a = (v_new - v_old) * self.inv_tau;
+        self.sensors.block_sum[p] += a;
+        self.sensors.block_sum_sq[p] += a * a;
+        self.sensors.peak_abs[p] = self.sensors.peak_abs[p].max(a.abs());
+        self.v[p] = v_new;
+        self.u[p] += self.tau * v_new;
+    }
+
+    /// The node loop, monomorphized per friction law and normal-force mode.
+    /// Written over equal-length slices so that bounds checks disappear and the
+    /// loop vectorizes.
+    #[inline(never)]
+    fn interior<const LAW: u8, const FULL: bool>(&mut self) {
+        let n = self.grid.len();
+        if n < 3 {
+            return;
+        }
+        let m = n - 2;
+        let law = self.law;
+        let tau = self.tau;
+        let inv_tau = self.inv_tau;
+        let t_above = &self.tension[..m];
+        let t_below = &self.tension[1..=m];
+        let g = &self.grid.axial_weight[1..=m];
+        let ca = &self.ca[1..=m];
+        let cb = &self.cb[1..=m];
+        let normal = &self.normal[1..=m];
+        let (na, nb, nc) = (
+            &self.grid.normal_a[1..=m],
+            &self.grid.normal_b[1..=m],
+            &self.grid.normal_c[1..=m],
+        );
+        let mass = &self.grid.mass[1..=m];
+        let u = &mut self.u[1..=m];
+        let v = &mut self.v[1..=m];
+        let fr = &mut self.friction[1..=m];
+        let applied = &mut self.applied_friction[1..=m];
+        let s1 = &mut self.sensors.block_sum[1..=m];
+        let s2 = &mut self.sensors.block_sum_sq[1..=m];
+        let peak = &mut self.sensors.peak_abs[1..=m];
+        for i in 0..m {
+            let vel = v[i];
+            let other = t_below[i] - t_above[i] + g[i];
+            let n_i = if FULL {
+                full_normal(na[i], nb[i], nc[i], 0.5 * (t_above[i] + t_below[i]))
+            } else {
+                normal[i]
+            };
+            let f = match LAW {
+                DAHL => {
+                    let f = law.dahl(fr[i], vel, n_i);
+                    fr[i] = f;
+                    f
+                }
+                LUGRE => law.lugre(&mut fr[i], vel, n_i, mass[i]),
+                _ => {
+                    let f = law.karnopp(vel, other, n_i, ca[i], cb[i]);
+                    fr[i] = f;
+                    f
+                }
+            };
+            applied[i] = f;
+            let v_new = ca[i] * vel + cb[i] * (other - f);
+            let a = (v_new - vel) * inv_tau;
+            s1[i] += a;
+            s2[i] += a * a;
+            peak[i] = peak[i].max(a.abs());
+            v[i] = v_new;
+            u[i] += tau * v_new;
+        }
+    }
+
+    // ---- control inputs ----
+
+    /// New excitation amplitude (N or m) and frequency (Hz), phase-continuous.
+    pub fn set_excitation(&mut self, amplitude: f64, frequency: f64) {
+        self.exciter.retune(amplitude, frequency);
+    }
+
+    /// A new nominal WOB (N): the driller resets the hook load by eq. (12)
+    /// with the same static friction total.
+    pub fn set_nominal_wob(&mut self, wob: f64) {
+        self.hook_static += self.nominal_wob - wob;
+        self.nominal_wob = wob;
+    }
+
+    /// Moves the rock face `clearance` m below the bit: the bit is then off bottom.
+    pub fn lift_off_bottom(&mut self, clearance: f64) {
+        self.rock += clearance;
+        self.rop = 0.0;
+        self.wob = 0.0;
+    }
+
+    /// Restarts peak and overall acceleration statistics (after a settle time).
+    pub fn arm_sensors(&mut self) {
+        self.sensors.arm();
+    }
+
+    /// Mutable access to the state (displacements, velocities) for set-ups
+    /// such as mode-shape initial conditions in validation.
+    pub fn state_mut(&mut self) -> (&mut [f64], &mut [f64]) {
+        (&mut self.u, &mut self.v)
+    }
+
+    // ---- read-out ----
+
+    /// What the surface and bit sensors read now.
+    pub fn outputs(&self) -> Outputs {
+        let bit = self.grid.len() - 1;
+        Outputs {
+            time: self.time,
+            wob: self.wob,
+            rop: self.rop,
+            hook_load: self.hook_load,
+            bit_depth: self.grid.md[bit] + self.u[bit],
+            surface_acceleration: self.top_accel,
+            surface_velocity: self.v[0],
+            excitation: self.exciter.value(),
+            phase: self.exciter.phase,
+            off_bottom: self.wob == 0.0,
+        }
+    }
+
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+    pub fn dt(&self) -> f64 {
+        self.tau
+    }
+    pub fn stability_limit(&self) -> f64 {
+        self.stability_limit
+    }
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+    pub fn nodes(&self) -> usize {
+        self.grid.len()
+    }
+    /// Node displacements, m (downhole positive, from the initial reference).
+    pub fn displacement(&self) -> &[f64] {
+        &self.u
+    }
+    /// Node velocities at the last half step, m/s.
+    pub fn velocity(&self) -> &[f64] {
+        &self.v
+    }
+    /// Segment tensions at the start of the last step, N.
+    pub fn tension(&self) -> &[f64] {
+        &self.tension
+    }
+    /// Friction force each node felt in the last step, N (uphole positive).
+    pub fn applied_friction(&self) -> &[f64] {
+        &self.applied_friction
+    }
+    pub fn sensors(&self) -> &Accelerometers {
+        &self.sensors
+    }
+    pub fn exciter(&self) -> Exciter {
+        self.exciter
+    }
+    /// Hook load constant part of eq. (12), N.
+    pub fn hook_static(&self) -> f64 {
+        self.hook_static
+    }
+    /// F_fs of eq. (12), N.
+    pub fn static_friction_total(&self) -> f64 {
+        self.static_friction_total
+    }
+    /// G_t of eq. (12), N.
+    pub fn axial_weight_total(&self) -> f64 {
+        self.axial_weight_total
+    }
+    /// The initial static equilibrium.
+    pub fn initial_state(&self) -> &StaticState {
+        &self.initial
+    }
+}
+
+const DAHL: u8 = 0;
+const LUGRE: u8 = 1;
+const COULOMB: u8 = 2;
+
+/// The default step: `DEFAULT_COURANT` of the limit, rounded down to a
+/// whole divisor of the real-time tick.
+pub fn default_time_step(limit: f64) -> f64 {
+    let target = DEFAULT_COURANT * limit;
+    if target >= TICK {
+        return target;
+    }
+    TICK / (TICK / target).ceil()
+}

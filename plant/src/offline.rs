@@ -1,0 +1,222 @@
+//! Offline runs: step a [`Model`] as fast as it goes and gather what a user
+//! asks of a simulation (decimated time series, statistics after a settle
+//! time, the acceleration profile along the string). No I/O: the caller
+//! writes files and measures wall time.
+
+use surfvib_shared::grade::Grade;
+use surfvib_shared::units::{m_per_s2_to_g, STANDARD_GRAVITY};
+
+use crate::model::{Model, Outputs};
+
+/// Near-bit sensors are taken as the nodes within this distance of the bit, m.
+pub const NEAR_BIT_SPAN: f64 = 30.0;
+
+/// What to run and what to keep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunOptions {
+    /// Simulated time to run, s.
+    pub duration: f64,
+    /// Statistics start after this time, s.
+    pub settle: f64,
+    /// Time-series sampling interval, s (0: no time series).
+    pub sample_interval: f64,
+}
+
+/// Decimated time series at the surface and the bit.
+#[derive(Debug, Clone, Default)]
+pub struct TimeSeries {
+    pub samples: Vec<Outputs>,
+}
+
+/// Acceleration along the string after the settle time.
+#[derive(Debug, Clone)]
+pub struct Profile {
+    /// Node MD, m.
+    pub md: Vec<f64>,
+    /// Largest running (windowed) RMS, m/s^2.
+    pub rms_window_peak: Vec<f64>,
+    /// RMS over the whole statistics period, m/s^2.
+    pub rms_overall: Vec<f64>,
+    /// Peak |a|, m/s^2.
+    pub max_abs: Vec<f64>,
+}
+
+impl Profile {
+    /// Grade of each node from its largest running RMS (the conservative reading).
+    pub fn grades(&self) -> Vec<Grade> {
+        self.rms_window_peak
+            .iter()
+            .map(|&a| Grade::from_rms_g(m_per_s2_to_g(a)))
+            .collect()
+    }
+
+    /// Contiguous depth intervals of equal grade: (from MD, to MD, grade), the
+    /// paper's Table 2 layout.
+    pub fn grade_intervals(&self) -> Vec<(f64, f64, Grade)> {
+        let grades = self.grades();
+        let mut out: Vec<(f64, f64, Grade)> = Vec::new();
+        for (i, &g) in grades.iter().enumerate() {
+            let md = self.md[i];
+            match out.last_mut() {
+                Some(last) if last.2 == g => last.1 = md,
+                Some(last) => {
+                    // The boundary lies halfway between the two nodes.
+                    let mid = 0.5 * (last.1 + md);
+                    last.1 = mid;
+                    out.push((mid, md, g));
+                }
+                None => out.push((md, md, g)),
+            }
+        }
+        out
+    }
+
+    /// Largest running RMS anywhere along the string, g.
+    pub fn rms_max_g(&self) -> f64 {
+        m_per_s2_to_g(self.rms_window_peak.iter().copied().fold(0.0, f64::max))
+    }
+
+    /// Largest running RMS within [`NEAR_BIT_SPAN`] of the bit, g.
+    pub fn rms_near_bit_g(&self) -> f64 {
+        let bit_md = *self.md.last().unwrap_or(&0.0);
+        let peak = self
+            .md
+            .iter()
+            .zip(&self.rms_window_peak)
+            .filter(|(&md, _)| md >= bit_md - NEAR_BIT_SPAN)
+            .map(|(_, &a)| a)
+            .fold(0.0, f64::max);
+        peak / STANDARD_GRAVITY
+    }
+}
+
+/// Statistics after the settle time.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Stats {
+    pub wob_mean: f64,
+    pub wob_std: f64,
+    pub wob_min: f64,
+    pub wob_max: f64,
+    pub rop_mean: f64,
+    pub hook_load_mean: f64,
+    /// Fraction of the time the bit was off bottom.
+    pub off_bottom_fraction: f64,
+    /// Bit advance during the statistics period, m.
+    pub drilled: f64,
+    /// Steps counted.
+    pub samples: u64,
+}
+
+/// The result of an offline run.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    pub series: TimeSeries,
+    pub stats: Stats,
+    pub profile: Profile,
+    pub steps: u64,
+}
+
+/// Running sums for [`Stats`] (Welford for the variance: a 1e7-step run at
+/// ~1e5 N would lose digits with a plain sum of squares).
+#[derive(Debug, Default)]
+struct Accumulator {
+    n: u64,
+    mean: f64,
+    m2: f64,
+    min: f64,
+    max: f64,
+    rop_sum: f64,
+    hook_sum: f64,
+    off_bottom: u64,
+    start_depth: f64,
+    end_depth: f64,
+}
+
+impl Accumulator {
+    fn add(&mut self, o: &Outputs) {
+        if self.n == 0 {
+            self.min = o.wob;
+            self.max = o.wob;
+            self.start_depth = o.bit_depth;
+        }
+        self.n += 1;
+        let d = o.wob - self.mean;
+        self.mean += d / self.n as f64;
+        self.m2 += d * (o.wob - self.mean);
+        self.min = self.min.min(o.wob);
+        self.max = self.max.max(o.wob);
+        self.rop_sum += o.rop;
+        self.hook_sum += o.hook_load;
+        self.off_bottom += u64::from(o.off_bottom);
+        self.end_depth = o.bit_depth;
+    }
+
+    fn stats(&self) -> Stats {
+        let n = self.n.max(1) as f64;
+        Stats {
+            wob_mean: self.mean,
+            wob_std: (self.m2 / n).sqrt(),
+            wob_min: self.min,
+            wob_max: self.max,
+            rop_mean: self.rop_sum / n,
+            hook_load_mean: self.hook_sum / n,
+            off_bottom_fraction: self.off_bottom as f64 / n,
+            drilled: self.end_depth - self.start_depth,
+            samples: self.n,
+        }
+    }
+}
+
+/// Runs `model` for `opts.duration` s of simulated time. `progress` is called
+/// with the simulated time about a hundred times per run.
+pub fn run(model: &mut Model, opts: &RunOptions, progress: &mut dyn FnMut(f64)) -> RunResult {
+    let dt = model.dt();
+    let total_steps = (opts.duration / dt).round() as u64;
+    let settle_steps = ((opts.settle / dt).round() as u64).min(total_steps);
+    let sample_every = if opts.sample_interval > 0.0 {
+        ((opts.sample_interval / dt).round() as u64).max(1)
+    } else {
+        u64::MAX
+    };
+    let progress_every = (total_steps / 100).max(1);
+    let mut series = TimeSeries::default();
+    if sample_every != u64::MAX {
+        series
+            .samples
+            .reserve((total_steps / sample_every + 1) as usize);
+        series.samples.push(model.outputs());
+    }
+    let mut acc = Accumulator::default();
+    let start_step = model.steps();
+    if settle_steps == 0 {
+        model.arm_sensors();
+    }
+    for k in 1..=total_steps {
+        model.step();
+        if k == settle_steps {
+            model.arm_sensors();
+        }
+        if k > settle_steps {
+            acc.add(&model.outputs());
+        }
+        if k % sample_every == 0 {
+            series.samples.push(model.outputs());
+        }
+        if k % progress_every == 0 {
+            progress(model.time());
+        }
+    }
+    let s = model.sensors();
+    let profile = Profile {
+        md: model.grid().md.clone(),
+        rms_window_peak: s.peak_window_rms().to_vec(),
+        rms_overall: s.overall_rms(),
+        max_abs: s.peak_abs().to_vec(),
+    };
+    RunResult {
+        series,
+        stats: acc.stats(),
+        profile,
+        steps: model.steps() - start_step,
+    }
+}

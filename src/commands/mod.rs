@@ -1,0 +1,7 @@
+//! One module per subcommand.
+
+pub mod check;
+pub mod friction;
+pub mod simulate;
+pub mod sweep;
+pub mod validate;

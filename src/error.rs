@@ -1,0 +1,37 @@
+//! The CLI's two kinds of failure and their exit codes.
+
+use std::process::ExitCode;
+
+/// A failed command: `Usage` is the user's input (exit 2), `Failed` is the
+/// run itself (exit 1).
+#[derive(Debug)]
+pub enum CliError {
+    Usage(String),
+    Failed(String),
+}
+
+impl CliError {
+    pub fn usage(msg: impl std::fmt::Display) -> CliError {
+        CliError::Usage(msg.to_string())
+    }
+
+    pub fn failed(msg: impl std::fmt::Display) -> CliError {
+        CliError::Failed(msg.to_string())
+    }
+
+    /// Prints the message once, to stderr, and gives the exit code.
+    pub fn report(self) -> ExitCode {
+        match self {
+            CliError::Usage(m) => {
+                eprintln!("surfvib: error: {m}");
+                ExitCode::from(2)
+            }
+            CliError::Failed(m) => {
+                eprintln!("surfvib: failed: {m}");
+                ExitCode::from(1)
+            }
+        }
+    }
+}
+
+pub type CliResult = Result<std::process::ExitCode, CliError>;
