@@ -75,7 +75,8 @@ mod tests {
         let dt = 1e-4;
         let mut crossings = 0;
         let mut last = e.value();
-        for _ in 0..10_000 {
+        // 1.005 s: ten upward zero crossings, the last at 1.0 s.
+        for _ in 0..10_050 {
             e.advance(dt);
             let v = e.value();
             if last < 0.0 && v >= 0.0 {

@@ -219,7 +219,7 @@ mod tests {
             }
             f
         };
-        let slow = settle(1e-4);
+        let slow = settle(1e-3);
         let fast = settle(1.0);
         assert!((slow - 300.0).abs() < 1.0, "slow {slow}");
         assert!((fast - 250.0).abs() < 1e-6, "fast {fast}");
