@@ -7,6 +7,7 @@
 
 use std::time::Instant;
 
+use surfvib_plant::model::solver::Simd;
 use surfvib_plant::model::{Model, ModelSpec};
 use surfvib_shared::config::{Config, FrictionModel};
 
@@ -27,6 +28,20 @@ fn spec(case: &Case) -> ModelSpec {
     ModelSpec::from_config(&cfg, None).expect("paper config is valid")
 }
 
+/// `--simd baseline|avx2|avx512` forces one compiled copy of the node loop.
+fn simd() -> Simd {
+    let args: Vec<String> = std::env::args().collect();
+    let pick = args
+        .iter()
+        .position(|a| a == "--simd")
+        .and_then(|i| args.get(i + 1));
+    match pick.map(String::as_str) {
+        Some("baseline") => Simd::Baseline,
+        Some("avx2") => Simd::Avx2,
+        _ => Simd::detect(),
+    }
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     v[v.len() / 2]
@@ -34,6 +49,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn bench(case: &Case, node_steps_per_rep: f64, reps: usize) -> (usize, f64, f64, f64) {
     let mut model = Model::new(&spec(case)).expect("stable");
+    model.set_simd(simd());
     let n = model.nodes();
     let steps = (node_steps_per_rep / n as f64).ceil().max(10.0) as u64;
     model.run_steps(steps / 4 + 1); // warm caches and branch predictors

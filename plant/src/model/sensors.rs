@@ -1,8 +1,10 @@
 //! Acceleration sensors along the string: running RMS over a window and the
 //! peak magnitude, per node.
 //!
-//! The solver adds each step's acceleration into per-node block sums (sum a,
-//! sum a^2) and tracks |a| maxima inside its node loop. Every `block_steps`
+//! The solver adds each step's squared acceleration into per-node block sums
+//! and tracks |a| maxima inside its node loop; the block's sum of a itself is
+//! the velocity change over the block divided by tau, so it costs nothing per
+//! step. Every `block_steps`
 //! steps the block is closed into a ring holding one window, and the running
 //! RMS is recomputed from the ring (never by subtracting old blocks, so no
 //! rounding drift accumulates over a long run). The window slides in block
@@ -23,8 +25,10 @@ pub struct Accelerometers {
     step_in_block: usize,
     ring_pos: usize,
     ring_filled: usize,
-    /// Current block: sum of a, per node.
-    pub(crate) block_sum: Vec<f64>,
+    /// Current block: sum of a, per node (filled when the block closes).
+    block_sum: Vec<f64>,
+    /// Velocities when the current block opened.
+    block_start_velocity: Vec<f64>,
     /// Current block: sum of a^2, per node.
     pub(crate) block_sum_sq: Vec<f64>,
     /// Peak |a| since the last `arm`, per node, m/s^2.
@@ -53,6 +57,7 @@ impl Accelerometers {
             ring_pos: 0,
             ring_filled: 0,
             block_sum: vec![0.0; n],
+            block_start_velocity: vec![0.0; n],
             block_sum_sq: vec![0.0; n],
             peak_abs: vec![0.0; n],
             ring_sum: vec![0.0; n * blocks],
@@ -77,20 +82,25 @@ impl Accelerometers {
         self.total_samples = 0;
     }
 
-    /// Counts one solver step; closes the block when it is full. Returns true
-    /// when the running RMS was updated.
+    /// Counts one solver step (`velocity`: the node velocities after it);
+    /// closes the block when it is full. Returns true when the running RMS
+    /// was updated.
     #[inline]
-    pub fn end_step(&mut self) -> bool {
+    pub fn end_step(&mut self, velocity: &[f64], inv_dt: f64) -> bool {
         self.step_in_block += 1;
         if self.step_in_block < self.block_steps {
             return false;
         }
-        self.close_block();
+        self.close_block(velocity, inv_dt);
         true
     }
 
-    fn close_block(&mut self) {
+    fn close_block(&mut self, velocity: &[f64], inv_dt: f64) {
         let n = self.n;
+        for p in 0..n {
+            self.block_sum[p] = (velocity[p] - self.block_start_velocity[p]) * inv_dt;
+        }
+        self.block_start_velocity.copy_from_slice(velocity);
         let base = self.ring_pos * n;
         self.ring_sum[base..base + n].copy_from_slice(&self.block_sum);
         self.ring_sum_sq[base..base + n].copy_from_slice(&self.block_sum_sq);

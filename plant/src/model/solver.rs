@@ -103,7 +103,8 @@ pub struct Model {
     v: Vec<f64>,
     /// Friction force per node (Dahl, Coulomb) or bristle force (LuGre), N.
     friction: Vec<f64>,
-    /// Last friction force applied per node, N (equals `friction` except LuGre damping).
+    /// LuGre only: the friction force applied per node, N (bristle force plus
+    /// bristle damping); the other laws apply `friction` itself.
     applied_friction: Vec<f64>,
     tension: Vec<f64>,
     time: f64,
@@ -123,6 +124,7 @@ pub struct Model {
     top_rest: f64,
     sensors: Accelerometers,
     initial: StaticState,
+    simd: Simd,
 }
 
 impl Model {
@@ -191,6 +193,7 @@ impl Model {
             sensors: Accelerometers::new(n, spec.rms_window, tau),
             initial,
             grid,
+            simd: Simd::detect(),
         };
         if model.law.model == FrictionModel::Coulomb {
             // Karnopp holds what is needed; the stored value is only an output.
@@ -216,7 +219,7 @@ impl Model {
         self.exciter.advance(self.tau);
         self.time = (self.steps + 1) as f64 * self.tau;
         self.steps += 1;
-        self.sensors.end_step();
+        self.sensors.end_step(&self.v, self.inv_tau);
     }
 
     /// Advances `n` steps.
@@ -324,18 +327,53 @@ impl Model {
     #[inline(always)]
     fn finish_node(&mut self, p: usize, v_old: f64, v_new: f64) {
         let a = (v_new - v_old) * self.inv_tau;
-        self.sensors.block_sum[p] += a;
         self.sensors.block_sum_sq[p] += a * a;
         self.sensors.peak_abs[p] = self.sensors.peak_abs[p].max(a.abs());
         self.v[p] = v_new;
         self.u[p] += self.tau * v_new;
     }
 
-    /// The node loop, monomorphized per friction law and normal-force mode.
+    /// The node loop, monomorphized per friction law and normal-force mode,
+    /// and compiled twice: for the baseline target and for AVX2, chosen at
+    /// run time. Both use the same IEEE operations in the same order (Rust
+    /// never contracts a * b + c into an FMA on its own), so they give
+    /// bit-identical results; the AVX2 copy only has wider vectors.
+    #[inline(always)]
+    fn interior<const LAW: u8, const FULL: bool>(&mut self) {
+        match self.simd {
+            // SAFETY: `Simd::Avx512` and `Simd::Avx2` are only chosen when the
+            // CPU reports those features (`Simd::detect`).
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx512 => unsafe { self.interior_avx512::<LAW, FULL>() },
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx2 => unsafe { self.interior_avx2::<LAW, FULL>() },
+            _ => self.interior_baseline::<LAW, FULL>(),
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq")]
+    #[inline(never)]
+    unsafe fn interior_avx512<const LAW: u8, const FULL: bool>(&mut self) {
+        self.interior_body::<LAW, FULL>();
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline(never)]
+    unsafe fn interior_avx2<const LAW: u8, const FULL: bool>(&mut self) {
+        self.interior_body::<LAW, FULL>();
+    }
+
+    #[inline(never)]
+    fn interior_baseline<const LAW: u8, const FULL: bool>(&mut self) {
+        self.interior_body::<LAW, FULL>();
+    }
+
     /// Written over equal-length slices so that bounds checks disappear and the
     /// loop vectorizes.
-    #[inline(never)]
-    fn interior<const LAW: u8, const FULL: bool>(&mut self) {
+    #[inline(always)]
+    fn interior_body<const LAW: u8, const FULL: bool>(&mut self) {
         let n = self.grid.len();
         if n < 3 {
             return;
@@ -360,7 +398,8 @@ impl Model {
         let v = &mut self.v[1..=m];
         let fr = &mut self.friction[1..=m];
         let applied = &mut self.applied_friction[1..=m];
-        let s1 = &mut self.sensors.block_sum[1..=m];
+        // Only LuGre's damping makes the applied force differ from the state.
+        let _ = &applied;
         let s2 = &mut self.sensors.block_sum_sq[1..=m];
         let peak = &mut self.sensors.peak_abs[1..=m];
         for i in 0..m {
@@ -377,17 +416,19 @@ impl Model {
                     fr[i] = f;
                     f
                 }
-                LUGRE => law.lugre(&mut fr[i], vel, n_i, mass[i]),
+                LUGRE => {
+                    let f = law.lugre(&mut fr[i], vel, n_i, mass[i]);
+                    applied[i] = f;
+                    f
+                }
                 _ => {
                     let f = law.karnopp(vel, other, n_i, ca[i], cb[i]);
                     fr[i] = f;
                     f
                 }
             };
-            applied[i] = f;
             let v_new = ca[i] * vel + cb[i] * (other - f);
             let a = (v_new - vel) * inv_tau;
-            s1[i] += a;
             s2[i] += a * a;
             peak[i] = peak[i].max(a.abs());
             v[i] = v_new;
@@ -414,6 +455,17 @@ impl Model {
         self.rock += clearance;
         self.rop = 0.0;
         self.wob = 0.0;
+    }
+
+    /// Forces a compiled copy of the node loop (tests compare them).
+    pub fn set_simd(&mut self, simd: Simd) {
+        let best = Simd::detect();
+        self.simd = match (simd, best) {
+            (Simd::Baseline, _) => Simd::Baseline,
+            (Simd::Avx2, Simd::Baseline) | (Simd::Avx512, Simd::Baseline) => Simd::Baseline,
+            (Simd::Avx2, _) => Simd::Avx2,
+            (Simd::Avx512, b) => b,
+        };
     }
 
     /// Restarts peak and overall acceleration statistics (after a settle time).
@@ -478,7 +530,10 @@ impl Model {
     }
     /// Friction force each node felt in the last step, N (uphole positive).
     pub fn applied_friction(&self) -> &[f64] {
-        &self.applied_friction
+        match self.law.model {
+            FrictionModel::Lugre => &self.applied_friction,
+            _ => &self.friction,
+        }
     }
     pub fn sensors(&self) -> &Accelerometers {
         &self.sensors
@@ -501,6 +556,36 @@ impl Model {
     /// The initial static equilibrium.
     pub fn initial_state(&self) -> &StaticState {
         &self.initial
+    }
+}
+
+/// Which compiled copy of the node loop runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Simd {
+    /// The baseline target (SSE2 on x86_64).
+    Baseline,
+    /// AVX2, when the CPU has it.
+    Avx2,
+    /// AVX-512 (F, VL, DQ), when the CPU has it.
+    Avx512,
+}
+
+impl Simd {
+    /// The best the CPU offers.
+    pub fn detect() -> Simd {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f")
+                && std::is_x86_feature_detected!("avx512vl")
+                && std::is_x86_feature_detected!("avx512dq")
+            {
+                return Simd::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                return Simd::Avx2;
+            }
+        }
+        Simd::Baseline
     }
 }
 

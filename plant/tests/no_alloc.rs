@@ -1,0 +1,55 @@
+//! The step loop allocates nothing: a counting global allocator watches
+//! thousands of steps of every friction law and normal-force mode.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use surfvib_plant::model::{Model, ModelSpec};
+use surfvib_shared::config::{Config, FrictionModel, NormalForce};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn stepping_never_allocates() {
+    for law in [
+        FrictionModel::Dahl,
+        FrictionModel::Lugre,
+        FrictionModel::Coulomb,
+    ] {
+        for nf in [NormalForce::Gravity, NormalForce::Full] {
+            let mut cfg = Config::paper_default();
+            cfg.friction.model = law;
+            cfg.friction.normal_force = nf;
+            cfg.operation.amplitude_kn = 20.0;
+            cfg.operation.frequency_hz = 10.0;
+            let mut model = Model::new(&ModelSpec::from_config(&cfg, None).unwrap()).unwrap();
+            model.step();
+            let before = ALLOCATIONS.load(Ordering::Relaxed);
+            // Several RMS blocks and windows close in this span.
+            model.run_steps(10_000);
+            let _ = model.outputs();
+            let after = ALLOCATIONS.load(Ordering::Relaxed);
+            assert_eq!(
+                after - before,
+                0,
+                "{law:?}/{nf:?} allocated {} times",
+                after - before
+            );
+        }
+    }
+}
