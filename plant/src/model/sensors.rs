@@ -97,8 +97,13 @@ impl Accelerometers {
 
     fn close_block(&mut self, velocity: &[f64], inv_dt: f64) {
         let n = self.n;
-        for p in 0..n {
-            self.block_sum[p] = (velocity[p] - self.block_start_velocity[p]) * inv_dt;
+        for ((sum, &v), &v0) in self
+            .block_sum
+            .iter_mut()
+            .zip(velocity)
+            .zip(&self.block_start_velocity)
+        {
+            *sum = (v - v0) * inv_dt;
         }
         self.block_start_velocity.copy_from_slice(velocity);
         let base = self.ring_pos * n;
