@@ -42,7 +42,7 @@ impl Source {
                 (cfg, origin, dir)
             }
             None => {
-                let origin = "<embedded configs/paper.toml>".to_string();
+                let origin = surfvib_shared::config::PAPER_ORIGIN.to_string();
                 let cfg = Config::from_toml_str(PAPER_TOML, &origin).map_err(CliError::usage)?;
                 (cfg, origin, PathBuf::new())
             }

@@ -38,6 +38,8 @@ fn simd() -> Simd {
     match pick.map(String::as_str) {
         Some("baseline") => Simd::Baseline,
         Some("avx2") => Simd::Avx2,
+        Some("avx512") => Simd::Avx512,
+        Some(other) => panic!("--simd {other}: expected baseline, avx2 or avx512"),
         _ => Simd::detect(),
     }
 }

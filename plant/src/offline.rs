@@ -6,7 +6,7 @@
 use surfvib_shared::grade::Grade;
 use surfvib_shared::units::{m_per_s2_to_g, STANDARD_GRAVITY};
 
-use crate::model::{Model, Outputs};
+use crate::model::{Model, Outputs, ProbeReading};
 
 /// Near-bit sensors are taken as the nodes within this distance of the bit, m.
 pub const NEAR_BIT_SPAN: f64 = 30.0;
@@ -22,10 +22,27 @@ pub struct RunOptions {
     pub sample_interval: f64,
 }
 
-/// Decimated time series at the surface and the bit.
+/// Decimated time series at the surface and the bit, plus the model's
+/// probed nodes (see `Model::set_probes`) at the same instants.
 #[derive(Debug, Clone, Default)]
 pub struct TimeSeries {
     pub samples: Vec<Outputs>,
+    /// Probes per sample.
+    pub probe_count: usize,
+    /// `probe_count` readings per sample, sample after sample.
+    pub probes: Vec<ProbeReading>,
+}
+
+impl TimeSeries {
+    fn record(&mut self, model: &Model) {
+        self.samples.push(model.outputs());
+        self.probes.extend(model.probes());
+    }
+
+    /// The probe readings of sample `i`.
+    pub fn probes_at(&self, i: usize) -> &[ProbeReading] {
+        &self.probes[i * self.probe_count..(i + 1) * self.probe_count]
+    }
 }
 
 /// Acceleration along the string after the settle time.
@@ -179,12 +196,15 @@ pub fn run(model: &mut Model, opts: &RunOptions, progress: &mut dyn FnMut(f64)) 
         u64::MAX
     };
     let progress_every = (total_steps / 100).max(1);
-    let mut series = TimeSeries::default();
+    let mut series = TimeSeries {
+        probe_count: model.probes().count(),
+        ..TimeSeries::default()
+    };
     if sample_every != u64::MAX {
-        series
-            .samples
-            .reserve((total_steps / sample_every + 1) as usize);
-        series.samples.push(model.outputs());
+        let n = (total_steps / sample_every + 1) as usize;
+        series.samples.reserve(n);
+        series.probes.reserve(n * series.probe_count);
+        series.record(model);
     }
     let mut acc = Accumulator::default();
     let start_step = model.steps();
@@ -200,7 +220,7 @@ pub fn run(model: &mut Model, opts: &RunOptions, progress: &mut dyn FnMut(f64)) 
             acc.add(&model.outputs());
         }
         if k % sample_every == 0 {
-            series.samples.push(model.outputs());
+            series.record(model);
         }
         if k % progress_every == 0 {
             progress(model.time());

@@ -2,7 +2,7 @@
 //! determinism across compiled copies of the node loop.
 
 use surfvib_plant::model::solver::Simd;
-use surfvib_plant::model::{Model, ModelError, ModelSpec};
+use surfvib_plant::model::{Model, ModelError, ModelSpec, DEFAULT_COURANT};
 use surfvib_shared::config::{Config, FrictionModel, NormalForce};
 
 fn paper() -> Config {
@@ -100,7 +100,9 @@ fn default_time_step_divides_the_tick_and_is_stable() {
         "dt {} does not divide 1 ms",
         m.dt()
     );
-    assert!(m.dt() <= 0.5 * m.stability_limit() + 1e-15);
+    assert!(m.dt() <= DEFAULT_COURANT * m.stability_limit() + 1e-15);
+    // The paper's grid: 5e-4 s, ten times the paper's tau.
+    assert!((m.dt() - 5e-4).abs() < 1e-15, "dt {}", m.dt());
 }
 
 #[test]
@@ -179,4 +181,26 @@ fn nominal_wob_change_moves_the_hook_load() {
     m.set_nominal_wob(100e3);
     m.step();
     assert!((m.outputs().hook_load - (h0 - 40e3)).abs() < 1e-6);
+}
+
+#[test]
+fn probes_read_the_acceleration_of_their_nodes() {
+    let mut cfg = paper();
+    cfg.operation.amplitude_kn = 20.0;
+    cfg.operation.frequency_hz = 10.0;
+    let mut m = model(&cfg);
+    let nodes = m.set_probes(&[0.0, 1290.0, 4200.0]);
+    assert_eq!(nodes, vec![0, 258, 840]);
+    for _ in 0..500 {
+        let before: Vec<f64> = nodes.iter().map(|&p| m.velocity()[p]).collect();
+        m.step();
+        for (r, v0) in m.probes().zip(before) {
+            let expected = (m.velocity()[r.node] - v0) / m.dt();
+            assert!((r.acceleration - expected).abs() <= 1e-12 * expected.abs().max(1e-12));
+            assert_eq!(r.displacement, m.displacement()[r.node]);
+        }
+    }
+    // The surface probe is the top node the outputs report.
+    let top = m.probes().next().unwrap();
+    assert_eq!(top.acceleration, m.outputs().surface_acceleration);
 }

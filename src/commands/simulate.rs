@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use serde_json::json;
+use surfvib_plant::model::spec::TopDrive;
 use surfvib_plant::offline::{self, RunOptions, RunResult};
 use surfvib_shared::config::Excitation;
 use surfvib_shared::grade::Grade;
@@ -37,14 +38,10 @@ pub struct Args {
         allow_negative_numbers = true
     )]
     pub duration: f64,
-    /// Statistics start after this time, s.
-    #[arg(
-        long,
-        value_name = "S",
-        default_value_t = 10.0,
-        allow_negative_numbers = true
-    )]
-    pub settle: f64,
+    /// Statistics start after this time, s (default: 10 s, or a third of a
+    /// shorter duration).
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub settle: Option<f64>,
     /// Time-series sampling interval, s.
     #[arg(
         long,
@@ -63,7 +60,10 @@ pub struct Args {
 
 pub fn run(args: Args) -> CliResult {
     let duration = positive("--duration", args.duration, "s")?;
-    let settle = non_negative("--settle", args.settle, "s")?;
+    let settle = match args.settle {
+        Some(s) => non_negative("--settle", s, "s")?,
+        None => (duration / 3.0).min(10.0),
+    };
     let sample_interval = positive("--sample-interval", args.sample_interval, "s")?;
     if settle >= duration {
         return Err(CliError::usage(format!(
@@ -86,6 +86,7 @@ pub fn run(args: Args) -> CliResult {
     }
     let out = args.out.as_deref().map(prepare_dir).transpose()?;
     let (spec, mut model) = loaded.model()?;
+    model.set_probes(&probe_depths(&spec));
 
     let opts = RunOptions {
         duration,
@@ -138,33 +139,69 @@ fn merge(into: &mut serde_json::Value, from: serde_json::Value) {
     }
 }
 
+/// Where the time series probes the string: surface, kickoff and landing
+/// (of a profile), the bit.
+fn probe_depths(spec: &surfvib_plant::model::ModelSpec) -> Vec<f64> {
+    let mut mds = vec![0.0];
+    if let Some((kickoff, landing)) = spec.kickoff_landing {
+        mds.extend([kickoff, landing]);
+    }
+    mds.push(spec.length());
+    mds
+}
+
 fn write_outputs(
     dir: &std::path::Path,
     spec: &surfvib_plant::model::ModelSpec,
     r: &RunResult,
 ) -> Result<(), CliError> {
-    write_csv(
-        &dir.join("timeseries.csv"),
-        "time_s,wob_kn,rop_m_per_h,hook_load_kn,bit_depth_m,surface_accel_g,surface_velocity_m_per_s,excitation,off_bottom",
-        |w: &mut dyn Write| {
-            for o in &r.series.samples {
-                writeln!(
-                    w,
-                    "{:.6},{:.4},{:.4},{:.4},{:.6},{:.5},{:.6},{:.4},{}",
-                    o.time,
-                    n_to_kn(o.wob),
-                    m_per_s_to_m_per_h(o.rop),
-                    n_to_kn(o.hook_load),
-                    o.bit_depth,
-                    m_per_s2_to_g(o.surface_acceleration),
-                    o.surface_velocity,
-                    o.excitation,
-                    u8::from(o.off_bottom)
-                )?;
+    // Probe columns: displacement, velocity and acceleration at each probed MD.
+    let first_probes = if r.series.probe_count > 0 && !r.series.samples.is_empty() {
+        r.series.probes_at(0).to_vec()
+    } else {
+        Vec::new()
+    };
+    let (excitation_label, excitation_scale) = match spec.top_drive {
+        TopDrive::Force => ("excitation_force_kn", 1e-3),
+        TopDrive::Displacement => ("excitation_displacement_m", 1.0),
+    };
+    let mut header = format!(
+        "time_s,wob_kn,rop_m_per_h,hook_load_kn,bit_depth_m,surface_accel_g,surface_velocity_m_per_s,{excitation_label},off_bottom"
+    );
+    for pr in &first_probes {
+        let md = pr.md.round();
+        header.push_str(&format!(",u_{md}m_m,v_{md}m_m_per_s,a_{md}m_g"));
+    }
+    write_csv(&dir.join("timeseries.csv"), &header, |w: &mut dyn Write| {
+        for (i, o) in r.series.samples.iter().enumerate() {
+            write!(
+                w,
+                "{:.6},{:.4},{:.4},{:.4},{:.6},{:.5},{:.6},{:.6},{}",
+                o.time,
+                n_to_kn(o.wob),
+                m_per_s_to_m_per_h(o.rop),
+                n_to_kn(o.hook_load),
+                o.bit_depth,
+                m_per_s2_to_g(o.surface_acceleration),
+                o.surface_velocity,
+                o.excitation * excitation_scale,
+                u8::from(o.off_bottom)
+            )?;
+            if r.series.probe_count > 0 {
+                for pr in r.series.probes_at(i) {
+                    write!(
+                        w,
+                        ",{:.7},{:.6},{:.5}",
+                        pr.displacement,
+                        pr.velocity,
+                        m_per_s2_to_g(pr.acceleration)
+                    )?;
+                }
             }
-            Ok(())
-        },
-    )?;
+            writeln!(w)?;
+        }
+        Ok(())
+    })?;
     let p = &r.profile;
     write_csv(
         &dir.join("profile.csv"),

@@ -146,7 +146,7 @@ pub fn run(args: Args) -> CliResult {
     } else {
         print_tables(&cases, &results, &args.amplitudes, &args.frequencies);
         println!(
-            "{} cases, {nodes} nodes, dt {dt:.3e} s, {duration} s each (statistics after {settle} s), {wall:.1} s wall",
+            "{} cases, {nodes} nodes, dt {dt:.3e} s, {duration} s each (statistics after {settle:.2} s), {wall:.1} s wall",
             cases.len()
         );
     }

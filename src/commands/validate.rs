@@ -1,6 +1,5 @@
 //! `surfvib validate`: (being written).
 
-
 use crate::error::{CliError, CliResult};
 
 #[derive(clap::Args, Debug)]

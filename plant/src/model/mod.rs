@@ -18,5 +18,5 @@ pub mod spec;
 pub mod statics;
 pub mod trajectory;
 
-pub use solver::{Model, ModelError, Outputs, DEFAULT_COURANT};
+pub use solver::{Model, ModelError, Outputs, ProbeReading, DEFAULT_COURANT};
 pub use spec::ModelSpec;

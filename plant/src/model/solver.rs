@@ -37,8 +37,13 @@ use super::statics::{node_tension, slack_off, StaticState};
 
 /// Default time step as a fraction of the stability limit, rounded down to a
 /// whole divisor of [`TICK`] so a real-time tick is a whole number of steps.
-/// docs/validation.md shows it keeps mean WOB within 1% of the paper's tau.
-pub const DEFAULT_COURANT: f64 = 0.5;
+/// On the paper's grid that is 5e-4 s (Courant number 0.52), ten times the
+/// paper's tau; docs/validation.md shows it keeps mean WOB within 1% of the
+/// paper's tau for every friction law.
+pub const DEFAULT_COURANT: f64 = 0.8;
+
+/// Most nodes whose acceleration can be probed every step.
+pub const MAX_PROBES: usize = 16;
 
 /// The real-time tick the default time step divides, s.
 pub const TICK: f64 = 1e-3;
@@ -125,6 +130,32 @@ pub struct Model {
     sensors: Accelerometers,
     initial: StaticState,
     simd: Simd,
+    probes: Probes,
+}
+
+/// Nodes whose displacement, velocity and acceleration are read every step.
+/// Fixed-size so that probing allocates nothing.
+#[derive(Debug, Clone, Copy)]
+struct Probes {
+    count: usize,
+    node: [usize; MAX_PROBES],
+    velocity_before: [f64; MAX_PROBES],
+    acceleration: [f64; MAX_PROBES],
+}
+
+/// One probed node now.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProbeReading {
+    /// Node index (0 = surface).
+    pub node: usize,
+    /// MD of the node, m.
+    pub md: f64,
+    /// Displacement, m.
+    pub displacement: f64,
+    /// Velocity, m/s.
+    pub velocity: f64,
+    /// Acceleration over the last step, m/s^2.
+    pub acceleration: f64,
 }
 
 impl Model {
@@ -194,6 +225,12 @@ impl Model {
             initial,
             grid,
             simd: Simd::detect(),
+            probes: Probes {
+                count: 0,
+                node: [0; MAX_PROBES],
+                velocity_before: [0.0; MAX_PROBES],
+                acceleration: [0.0; MAX_PROBES],
+            },
         };
         if model.law.model == FrictionModel::Coulomb {
             // Karnopp holds what is needed; the stored value is only an output.
@@ -205,6 +242,9 @@ impl Model {
 
     /// Advances one time step.
     pub fn step(&mut self) {
+        for i in 0..self.probes.count {
+            self.probes.velocity_before[i] = self.v[self.probes.node[i]];
+        }
         self.update_tension();
         self.step_top();
         match (self.law.model, self.normal_mode) {
@@ -220,6 +260,10 @@ impl Model {
         self.time = (self.steps + 1) as f64 * self.tau;
         self.steps += 1;
         self.sensors.end_step(&self.v, self.inv_tau);
+        for i in 0..self.probes.count {
+            let dv = self.v[self.probes.node[i]] - self.probes.velocity_before[i];
+            self.probes.acceleration[i] = dv * self.inv_tau;
+        }
     }
 
     /// Advances `n` steps.
@@ -455,6 +499,34 @@ impl Model {
         self.rock += clearance;
         self.rop = 0.0;
         self.wob = 0.0;
+    }
+
+    /// Nodes nearest to these MDs (m) are probed every step (at most
+    /// [`MAX_PROBES`]; extra ones are ignored). Returns the node indices.
+    pub fn set_probes(&mut self, mds: &[f64]) -> Vec<usize> {
+        let count = mds.len().min(MAX_PROBES);
+        let last = self.grid.len() - 1;
+        for (i, &md) in mds.iter().take(count).enumerate() {
+            let node = (md / self.grid.h).round().clamp(0.0, last as f64) as usize;
+            self.probes.node[i] = node;
+            self.probes.acceleration[i] = 0.0;
+        }
+        self.probes.count = count;
+        self.probes.node[..count].to_vec()
+    }
+
+    /// The probed nodes now, in the order given to [`Model::set_probes`].
+    pub fn probes(&self) -> impl Iterator<Item = ProbeReading> + '_ {
+        (0..self.probes.count).map(|i| {
+            let p = self.probes.node[i];
+            ProbeReading {
+                node: p,
+                md: self.grid.md[p],
+                displacement: self.u[p],
+                velocity: self.v[p],
+                acceleration: self.probes.acceleration[i],
+            }
+        })
     }
 
     /// Forces a compiled copy of the node loop (tests compare them).

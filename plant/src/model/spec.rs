@@ -134,6 +134,9 @@ pub struct ModelSpec {
     pub dt: Option<f64>,
     /// Running RMS window, s.
     pub rms_window: f64,
+    /// Kickoff and landing MD, m, when the well is the paper's kind of
+    /// profile (reports mark them); `None` for a survey.
+    pub kickoff_landing: Option<(f64, f64)>,
 }
 
 /// Why a config could not become a model.
@@ -154,6 +157,10 @@ impl ModelSpec {
     /// Builds the SI spec. `survey` is the trajectory read from the config's
     /// survey file or from `--survey`; without it the config's profile is used.
     pub fn from_config(cfg: &Config, survey: Option<Trajectory>) -> Result<ModelSpec, SpecError> {
+        let kickoff_landing = match (&survey, &cfg.well.survey, &cfg.well.profile) {
+            (None, None, Some(p)) => Some((p.kickoff_md_m, p.landing_md_m)),
+            _ => None,
+        };
         let trajectory = match survey {
             Some(t) => t,
             None => match (&cfg.well.survey, &cfg.well.profile) {
@@ -203,6 +210,7 @@ impl ModelSpec {
             dx: cfg.numerics.dx_m,
             dt: cfg.numerics.dt_s,
             rms_window: cfg.numerics.rms_window_s,
+            kickoff_landing,
         })
     }
 
