@@ -94,11 +94,13 @@ impl FrictionLaw {
     /// LuGre (Canudas de Wit 1995) with a Stribeck curve
     /// g(v) = F_c + (F_s - F_c) exp(-(v/v_s)^2). `bristle` is sigma0 z (N),
     /// updated in place; returns the friction force sigma0 z + sigma1 dz/dt.
+    /// The Stribeck exponential uses [`decay`] too (within 0.012 (F_s - F_c)
+    /// of the exact curve, the same shape, and no libm call in the node loop).
     #[inline(always)]
     pub fn lugre(&self, bristle: &mut f64, v: f64, normal: f64, mass: f64) -> f64 {
         let speed = v.abs();
         let mu = self.mu_dynamic
-            + (self.mu_static - self.mu_dynamic) * (-(v * v) * self.inv_stribeck2).exp();
+            + (self.mu_static - self.mu_dynamic) * decay(v * v * self.inv_stribeck2);
         let steady = (mu * normal).copysign(v);
         let x = speed * self.tau_over_delta * self.mu_dynamic / mu.max(1e-300);
         let old = *bristle;
