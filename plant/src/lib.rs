@@ -17,3 +17,4 @@
 
 pub mod model;
 pub mod offline;
+pub mod validation;

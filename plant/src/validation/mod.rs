@@ -309,10 +309,7 @@ pub fn all_cases() -> Vec<Case> {
 
 /// Runs every case in order on this thread.
 pub fn run_all(quality: Quality) -> Vec<Entry> {
-    all_cases()
-        .iter()
-        .flat_map(|c| (c.run)(quality))
-        .collect()
+    all_cases().iter().flat_map(|c| (c.run)(quality)).collect()
 }
 
 // ---- formats shared with the report writer ----
@@ -382,11 +379,7 @@ pub(crate) fn spec_of(cfg: &Config) -> ModelSpec {
 
 /// The spec of a config on a vertical hole as deep as its profile's TD.
 pub(crate) fn vertical_spec_of(cfg: &Config) -> ModelSpec {
-    let td = cfg
-        .well
-        .profile
-        .as_ref()
-        .map_or(4200.0, |p| p.td_md_m);
+    let td = cfg.well.profile.as_ref().map_or(4200.0, |p| p.td_md_m);
     let at = |md: f64| Station {
         md,
         inc: 0.0,

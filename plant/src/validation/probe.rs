@@ -7,6 +7,9 @@ use crate::model::Model;
 /// Node speeds below this count as stuck, m/s (the Karnopp window).
 pub const STUCK_SPEED: f64 = 1e-4;
 
+/// WOB whose std is below this fraction of its mean is steady: no period.
+pub const STEADY: f64 = 0.005;
+
 /// Samples of WOB for the fluctuation analysis are taken this often, s.
 const SAMPLE_INTERVAL: f64 = 0.01;
 
@@ -24,7 +27,8 @@ pub struct Probe {
     /// 1 Hz or more averages out), N.
     pub wob_slow_std: f64,
     /// Mean period of the WOB fluctuation, s, from hysteresis crossings of
-    /// mean +- std/2 of the 10 ms samples; `None` with fewer than two cycles.
+    /// mean +- std/2 of the 10 ms samples; `None` with fewer than two
+    /// crossings or when the std is below [`STEADY`] of the mean (steady WOB).
     pub fluctuation_period: Option<f64>,
     /// Cycles counted for `fluctuation_period`.
     pub fluctuation_cycles: usize,
@@ -39,31 +43,47 @@ pub struct Probe {
     pub fast_fraction: f64,
     /// Fraction of (node, step) samples of nodes with wall contact at |v| < [`STUCK_SPEED`].
     pub stuck_fraction: f64,
+    /// Fraction of (node, step) samples of nodes with wall contact moving
+    /// uphole at |v| >= [`STUCK_SPEED`] (friction then points downhole).
+    pub reversed_fraction: f64,
     pub off_bottom_fraction: f64,
     /// Statistics window, s.
     pub window: f64,
 }
 
 /// Runs `model` for `duration` s and measures after `settle` s. `v_switch`
-/// is the speed counted in `fast_fraction` (the Dahl v_cri).
+/// is the speed counted in `fast_fraction` (the Dahl v_cri). The sensors are
+/// armed at the settle time, as [`crate::offline::run`] does.
 pub fn probe(model: &mut Model, duration: f64, settle: f64, v_switch: f64) -> Probe {
     let dt = model.dt();
     let total = (duration / dt).round() as u64;
     let settle_steps = ((settle / dt).round() as u64).min(total);
     let sample_every = ((SAMPLE_INTERVAL / dt).round() as u64).max(1);
     let block_steps = ((SLOW_BLOCK / dt).round() as u64).max(1);
-    let contact: Vec<bool> = model.grid().gravity_normal.iter().map(|&g| g > 0.0).collect();
+    let contact: Vec<bool> = model
+        .grid()
+        .gravity_normal
+        .iter()
+        .map(|&g| g > 0.0)
+        .collect();
     let contact_nodes = contact.iter().filter(|&&c| c).count().max(1);
 
     let (mut n, mut mean, mut m2) = (0u64, 0.0f64, 0.0f64);
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     let (mut rop, mut hook, mut fric) = (0.0, 0.0, 0.0);
     let (mut max_speed, mut fast, mut stuck, mut off) = (0.0f64, 0u64, 0u64, 0u64);
+    let mut reversed = 0u64;
     let mut samples = Vec::new();
     let mut blocks = Vec::new();
     let mut block = (0.0, 0u64);
+    if settle_steps == 0 {
+        model.arm_sensors();
+    }
     for k in 1..=total {
         model.step();
+        if k == settle_steps {
+            model.arm_sensors();
+        }
         if k <= settle_steps {
             continue;
         }
@@ -84,6 +104,7 @@ pub fn probe(model: &mut Model, duration: f64, settle: f64, v_switch: f64) -> Pr
             if c {
                 fast += u64::from(s >= v_switch);
                 stuck += u64::from(s < STUCK_SPEED);
+                reversed += u64::from(v <= -STUCK_SPEED);
             }
         }
         if k % sample_every == 0 {
@@ -120,6 +141,7 @@ pub fn probe(model: &mut Model, duration: f64, settle: f64, v_switch: f64) -> Pr
         max_speed,
         fast_fraction: fast as f64 / node_samples,
         stuck_fraction: stuck as f64 / node_samples,
+        reversed_fraction: reversed as f64 / node_samples,
         off_bottom_fraction: off as f64 / nf,
         window: (total - settle_steps) as f64 * dt,
     }
@@ -129,7 +151,7 @@ pub fn probe(model: &mut Model, duration: f64, settle: f64, v_switch: f64) -> Pr
 /// visit below `mean - std/2` (a Schmitt trigger: noise well below the std
 /// does not count).
 fn fluctuation(samples: &[f64], mean: f64, std: f64, interval: f64) -> (Option<f64>, usize) {
-    if std <= 0.0 || samples.len() < 3 {
+    if std <= STEADY * mean.abs() || samples.len() < 3 {
         return (None, 0);
     }
     let (up, down) = (mean + 0.5 * std, mean - 0.5 * std);
