@@ -33,7 +33,7 @@ use super::friction::FrictionLaw;
 use super::grid::{full_normal, Grid};
 use super::sensors::Accelerometers;
 use super::spec::{BitSpec, ModelSpec, TopDrive};
-use super::statics::{node_tension, slack_off, StaticState};
+use super::statics::{slack_off, StaticState};
 
 /// Default time step as a fraction of the stability limit, rounded down to a
 /// whole divisor of [`TICK`] so a real-time tick is a whole number of steps.
@@ -111,7 +111,10 @@ pub struct Model {
     /// LuGre only: the friction force applied per node, N (bristle force plus
     /// bristle damping); the other laws apply `friction` itself.
     applied_friction: Vec<f64>,
-    tension: Vec<f64>,
+    /// Displacements being written by the current step (swapped with `u`
+    /// at its end): the node loop reads only old displacements, so segment
+    /// tensions are formed inline and never stored.
+    u_next: Vec<f64>,
     time: f64,
     steps: u64,
     rock: f64,
@@ -207,7 +210,7 @@ impl Model {
             v: vec![0.0; n],
             applied_friction: friction.clone(),
             friction,
-            tension: initial.tension.clone(),
+            u_next: initial.displacement.clone(),
             time: 0.0,
             steps: 0,
             rock: 0.0,
@@ -245,7 +248,6 @@ impl Model {
         for i in 0..self.probes.count {
             self.probes.velocity_before[i] = self.v[self.probes.node[i]];
         }
-        self.update_tension();
         self.step_top();
         match (self.law.model, self.normal_mode) {
             (FrictionModel::Dahl, NormalForce::Gravity) => self.interior::<DAHL, false>(),
@@ -256,6 +258,7 @@ impl Model {
             (FrictionModel::Coulomb, NormalForce::Full) => self.interior::<COULOMB, true>(),
         }
         self.step_bit();
+        std::mem::swap(&mut self.u, &mut self.u_next);
         self.exciter.advance(self.tau);
         self.time = (self.steps + 1) as f64 * self.tau;
         self.steps += 1;
@@ -273,30 +276,25 @@ impl Model {
         }
     }
 
-    fn update_tension(&mut self) {
-        let k = &self.grid.seg_stiffness;
-        let u = &self.u;
-        let t = &mut self.tension;
-        let m = t.len();
-        let (k, lo, hi) = (&k[..m], &u[..m], &u[1..=m]);
-        for j in 0..m {
-            t[j] = k[j] * (hi[j] - lo[j]);
-        }
+    /// Tension of segment j (nodes j, j+1) now, N.
+    #[inline(always)]
+    pub fn segment_tension(&self, j: usize) -> f64 {
+        self.grid.seg_stiffness[j] * (self.u[j + 1] - self.u[j])
     }
 
-    /// Normal force of node p now.
+    /// Normal force of an end node now (its tension is that of its one segment).
     #[inline(always)]
-    fn normal_at(&self, p: usize) -> f64 {
+    fn end_normal(&self, p: usize, tension: f64) -> f64 {
         match self.normal_mode {
             NormalForce::Gravity => self.normal[p],
-            NormalForce::Full => self.grid.full_normal(p, node_tension(&self.tension, p)),
+            NormalForce::Full => self.grid.full_normal(p, tension),
         }
     }
 
     /// Friction of an end node (scalar path), given the other forces on it.
-    fn end_node_friction(&mut self, p: usize, other: f64) -> f64 {
+    fn end_node_friction(&mut self, p: usize, other: f64, tension: f64) -> f64 {
         let v = self.v[p];
-        let normal = self.normal_at(p);
+        let normal = self.end_normal(p, tension);
         let f = match self.law.model {
             FrictionModel::Dahl => {
                 let f = self.law.dahl(self.friction[p], v, normal);
@@ -321,13 +319,14 @@ impl Model {
 
     fn step_top(&mut self) {
         let p = 0;
-        let other_no_hook = self.tension[0] + self.grid.axial_weight[0];
+        let tension = self.segment_tension(0);
+        let other_no_hook = tension + self.grid.axial_weight[0];
         let v_old = self.v[p];
         match self.top_drive {
             TopDrive::Force => {
                 let hook = self.hook_static + self.exciter.value();
                 let other = other_no_hook - hook;
-                let f = self.end_node_friction(p, other);
+                let f = self.end_node_friction(p, other, tension);
                 let v_new = self.ca[p] * v_old + self.cb[p] * (other - f);
                 self.finish_node(p, v_old, v_new);
                 self.hook_load = hook;
@@ -338,7 +337,7 @@ impl Model {
                 next.advance(self.tau);
                 let target = self.top_rest + next.value();
                 let v_new = (target - self.u[p]) * self.inv_tau;
-                let f = self.end_node_friction(p, other_no_hook - self.hook_load);
+                let f = self.end_node_friction(p, other_no_hook - self.hook_load, tension);
                 // v_new = ca v + cb (other - f - hook)  =>  hook.
                 self.hook_load = other_no_hook - f - (v_new - self.ca[p] * v_old) / self.cb[p];
                 self.finish_node(p, v_old, v_new);
@@ -349,9 +348,10 @@ impl Model {
 
     fn step_bit(&mut self) {
         let p = self.grid.len() - 1;
-        let other = -self.tension[p - 1] + self.grid.axial_weight[p];
+        let tension = self.segment_tension(p - 1);
+        let other = -tension + self.grid.axial_weight[p];
         let v_old = self.v[p];
-        let f = self.end_node_friction(p, other);
+        let f = self.end_node_friction(p, other, tension);
         let v_free = self.ca[p] * v_old + self.cb[p] * (other - f);
         let u_free = self.u[p] + self.tau * v_free;
         let rock_next = self.rock + self.tau * self.rop;
@@ -374,14 +374,14 @@ impl Model {
         self.sensors.block_sum_sq[p] += a * a;
         self.sensors.peak_abs[p] = self.sensors.peak_abs[p].max(a.abs());
         self.v[p] = v_new;
-        self.u[p] += self.tau * v_new;
+        self.u_next[p] = self.u[p] + self.tau * v_new;
     }
 
     /// The node loop, monomorphized per friction law and normal-force mode,
-    /// and compiled twice: for the baseline target and for AVX2, chosen at
+    /// and compiled for the baseline target, AVX2 and AVX-512, chosen at
     /// run time. Both use the same IEEE operations in the same order (Rust
     /// never contracts a * b + c into an FMA on its own), so they give
-    /// bit-identical results; the AVX2 copy only has wider vectors.
+    /// bit-identical results; the other copies only have wider vectors.
     #[inline(always)]
     fn interior<const LAW: u8, const FULL: bool>(&mut self) {
         match self.simd {
@@ -426,8 +426,11 @@ impl Model {
         let law = self.law;
         let tau = self.tau;
         let inv_tau = self.inv_tau;
-        let t_above = &self.tension[..m];
-        let t_below = &self.tension[1..=m];
+        let k_above = &self.grid.seg_stiffness[..m];
+        let k_below = &self.grid.seg_stiffness[1..=m];
+        let u_above = &self.u[..m];
+        let u_here = &self.u[1..=m];
+        let u_below = &self.u[2..m + 2];
         let g = &self.grid.axial_weight[1..=m];
         let ca = &self.ca[1..=m];
         let cb = &self.cb[1..=m];
@@ -438,7 +441,7 @@ impl Model {
             &self.grid.normal_c[1..=m],
         );
         let mass = &self.grid.mass[1..=m];
-        let u = &mut self.u[1..=m];
+        let u_next = &mut self.u_next[1..=m];
         let v = &mut self.v[1..=m];
         let fr = &mut self.friction[1..=m];
         let applied = &mut self.applied_friction[1..=m];
@@ -448,9 +451,12 @@ impl Model {
         let peak = &mut self.sensors.peak_abs[1..=m];
         for i in 0..m {
             let vel = v[i];
-            let other = t_below[i] - t_above[i] + g[i];
+            let u_i = u_here[i];
+            let t_above = k_above[i] * (u_i - u_above[i]);
+            let t_below = k_below[i] * (u_below[i] - u_i);
+            let other = t_below - t_above + g[i];
             let n_i = if FULL {
-                full_normal(na[i], nb[i], nc[i], 0.5 * (t_above[i] + t_below[i]))
+                full_normal(na[i], nb[i], nc[i], 0.5 * (t_above + t_below))
             } else {
                 normal[i]
             };
@@ -476,7 +482,7 @@ impl Model {
             s2[i] += a * a;
             peak[i] = peak[i].max(a.abs());
             v[i] = v_new;
-            u[i] += tau * v_new;
+            u_next[i] = u_i + tau * v_new;
         }
     }
 
@@ -596,9 +602,9 @@ impl Model {
     pub fn velocity(&self) -> &[f64] {
         &self.v
     }
-    /// Segment tensions at the start of the last step, N.
-    pub fn tension(&self) -> &[f64] {
-        &self.tension
+    /// Segment tensions now, N (tension positive).
+    pub fn tensions(&self) -> impl Iterator<Item = f64> + '_ {
+        (0..self.grid.len() - 1).map(|j| self.segment_tension(j))
     }
     /// Friction force each node felt in the last step, N (uphole positive).
     pub fn applied_friction(&self) -> &[f64] {
