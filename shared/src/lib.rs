@@ -7,6 +7,10 @@
 //!   with errors that name the field, the value and what is allowed;
 //! - [`grade`]: the vibration grade table (the paper's Table 1, after Baker
 //!   Hughes INTEQ) used by the plant, the controller and every report;
+//! - [`wire`]: the iceoryx2 payloads between plant and controllers
+//!   (`#[repr(C)]`, `ZeroCopySend`, versioned type names);
+//! - [`ipc`]: iceoryx2 configuration in code, per-run isolation (instance
+//!   prefix), service names, stale-resource clean-up;
 //! - [`units`]: the few conversions between SI (used everywhere inside) and the
 //!   units people read at the edges (kN, m/h, deg, g).
 //!
@@ -19,4 +23,6 @@
 
 pub mod config;
 pub mod grade;
+pub mod ipc;
 pub mod units;
+pub mod wire;

@@ -1,0 +1,186 @@
+//! iceoryx2 set-up shared by every surfvib process: the configuration (set in
+//! code, so no config file is looked up and nothing warns about a missing
+//! one), per-run isolation, service names, and stale-resource clean-up.
+//!
+//! Isolation: every run has an instance id; it becomes the iceoryx2
+//! `global.prefix` *and* part of each service name, so two runs (or two
+//! parallel tests) never open each other's shared memory.
+
+use iceoryx2::config::Config;
+use iceoryx2::node::{NodeCreationFailure, NodeView};
+use iceoryx2::prelude::*;
+
+/// Longest instance id accepted (it becomes part of file names).
+pub const MAX_INSTANCE_LEN: usize = 40;
+
+/// Why an instance id was refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum InstanceError {
+    /// Empty, too long, or with characters other than [A-Za-z0-9_-].
+    #[error(
+        "instance id {0:?} is not allowed: use 1 to {MAX_INSTANCE_LEN} characters from A-Z a-z 0-9 _ -"
+    )]
+    Invalid(String),
+}
+
+/// A run's identity on the machine.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Instance {
+    id: String,
+}
+
+impl Instance {
+    /// Checks and wraps an instance id.
+    pub fn new(id: &str) -> Result<Instance, InstanceError> {
+        let ok = !id.is_empty()
+            && id.len() <= MAX_INSTANCE_LEN
+            && id
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+        if ok {
+            Ok(Instance { id: id.to_string() })
+        } else {
+            Err(InstanceError::Invalid(id.to_string()))
+        }
+    }
+
+    /// A fresh id from the process id and the clock: unique on one machine.
+    pub fn unique() -> Instance {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as u64);
+        Instance {
+            id: format!("r{}x{:x}", std::process::id(), nanos & 0xffff_ffff),
+        }
+    }
+
+    pub fn id(&self) -> &str {
+        &self.id
+    }
+
+    /// The iceoryx2 configuration of this instance.
+    pub fn config(&self) -> Config {
+        let mut config = Config::default();
+        let prefix = format!("surfvib_{}_", self.id);
+        config.global.prefix = prefix
+            .as_str()
+            .try_into()
+            .expect("an instance id makes a valid file-name prefix");
+        config
+    }
+
+    /// Name of one of the run's services.
+    pub fn service_name(&self, service: Service) -> ServiceName {
+        format!("surfvib/{}/{}", self.id, service.suffix())
+            .as_str()
+            .try_into()
+            .expect("instance ids make valid service names")
+    }
+
+    /// A node of this instance, named after its role (e.g. "plant").
+    pub fn node(&self, role: &str) -> Result<Node<ipc::Service>, NodeCreationFailure> {
+        // Clean up what a crashed earlier run with the same id left behind,
+        // so opening services never waits on a dead peer.
+        self.remove_stale();
+        NodeBuilder::new()
+            .name(
+                &format!("surfvib-{role}")
+                    .as_str()
+                    .try_into()
+                    .expect("role names are valid node names"),
+            )
+            .config(&self.config())
+            // The processes handle signals themselves (the launcher stops them).
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+    }
+
+    /// Removes the resources of dead nodes of this instance; returns how many
+    /// dead nodes were cleaned.
+    pub fn remove_stale(&self) -> usize {
+        let mut cleaned = 0;
+        let _ = Node::<ipc::Service>::list(&self.config(), |state| {
+            if let NodeState::<ipc::Service>::Dead(view) = state {
+                if view.try_remove_stale_resources().is_ok() {
+                    cleaned += 1;
+                }
+            }
+            CallbackProgression::Continue
+        });
+        cleaned
+    }
+
+    /// Number of live nodes of this instance with the given role.
+    pub fn live_nodes(&self, role: &str) -> usize {
+        let wanted = format!("surfvib-{role}");
+        let mut n = 0;
+        let _ = Node::<ipc::Service>::list(&self.config(), |state| {
+            if let NodeState::<ipc::Service>::Alive(view) = state {
+                if view
+                    .details()
+                    .as_ref()
+                    .is_some_and(|d| d.name().as_str() == wanted)
+                {
+                    n += 1;
+                }
+            }
+            CallbackProgression::Continue
+        });
+        n
+    }
+}
+
+/// The services of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Service {
+    /// Plant -> controllers: [`crate::wire::PlantSample`].
+    Samples,
+    /// Plant -> controllers: an event after each sample (for event-driven controllers).
+    SampleEvents,
+    /// Controllers -> plant: [`crate::wire::Command`].
+    Commands,
+    /// Plant -> recorders, scorers: [`crate::wire::GroundTruth`].
+    GroundTruth,
+}
+
+impl Service {
+    fn suffix(self) -> &'static str {
+        match self {
+            Service::Samples => "plant/samples",
+            Service::SampleEvents => "plant/sample_events",
+            Service::Commands => "controller/commands",
+            Service::GroundTruth => "plant/ground_truth",
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn instance_ids_are_checked() {
+        assert!(Instance::new("run-1_A").is_ok());
+        for bad in ["", "a/b", "a b", "ü", &"x".repeat(MAX_INSTANCE_LEN + 1)] {
+            let e = Instance::new(bad).unwrap_err();
+            assert!(e.to_string().contains("not allowed"), "{e}");
+        }
+        let u = Instance::unique();
+        assert!(
+            Instance::new(u.id()).is_ok(),
+            "unique id {} is valid",
+            u.id()
+        );
+    }
+
+    #[test]
+    fn instances_differ_in_prefix_and_names() {
+        let a = Instance::new("a").unwrap();
+        let b = Instance::new("b").unwrap();
+        assert_ne!(a.config().global.prefix, b.config().global.prefix);
+        assert_ne!(
+            a.service_name(Service::Samples),
+            b.service_name(Service::Samples)
+        );
+    }
+}
