@@ -17,4 +17,5 @@
 
 pub mod model;
 pub mod offline;
+pub mod rt;
 pub mod validation;

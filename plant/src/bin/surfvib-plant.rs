@@ -1,0 +1,357 @@
+//! `surfvib-plant`: the drill-string plant as a real-time process.
+//!
+//! Steps the model in fixed ticks on a dedicated thread, publishes what the
+//! rig's sensors see over iceoryx2, applies the controllers' commands, and
+//! writes its report (and the recording) when the run ends or on SIGINT /
+//! SIGTERM. Usually started by `surfvib run`; see `--help`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use clap::Parser;
+use serde_json::json;
+use surfvib_plant::model::trajectory::Trajectory;
+use surfvib_plant::model::{Model, ModelSpec};
+use surfvib_plant::rt::actuator::{Actuator, Limits};
+use surfvib_plant::rt::tick_loop::{self, LoopReport, Settings};
+use surfvib_plant::rt::{os, recorder};
+use surfvib_shared::config::{Config, PAPER_ORIGIN, PAPER_TOML};
+use surfvib_shared::ipc::Instance;
+use surfvib_shared::units::{kn_to_n, m_per_s_to_m_per_h, n_to_kn, STANDARD_GRAVITY};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "surfvib-plant",
+    version,
+    about = "The surfvib drill-string plant process"
+)]
+struct Args {
+    /// Run instance id (isolates this run's shared memory).
+    #[arg(long)]
+    instance: String,
+    /// Config TOML (default: the embedded paper well).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Survey CSV instead of the config's trajectory.
+    #[arg(long)]
+    survey: Option<PathBuf>,
+    /// Simulated time to run, s.
+    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+    duration: f64,
+    /// Tick period, ms.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    tick_ms: f64,
+    /// Control period, ms (lockstep waits for a command at each boundary).
+    #[arg(long, default_value_t = 100.0, allow_negative_numbers = true)]
+    control_period_ms: f64,
+    /// Lockstep: deterministic, as fast as plant and controller go.
+    #[arg(long)]
+    lockstep: bool,
+    /// Lockstep: wait this long for the answering command, ms.
+    #[arg(long, default_value_t = 1000.0, allow_negative_numbers = true)]
+    lockstep_timeout_ms: f64,
+    /// No fresh command for this long -> vibrator to its safe state, ms.
+    #[arg(long, default_value_t = 500.0, allow_negative_numbers = true)]
+    watchdog_ms: f64,
+    /// Spin this long before each deadline instead of sleeping, us.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    spin_us: f64,
+    /// Pin the tick thread to this CPU (default in real time: the last CPU).
+    #[arg(long)]
+    cpu: Option<usize>,
+    /// SCHED_FIFO priority of the tick thread (default in real time: 80; 0 = none).
+    #[arg(long)]
+    fifo: Option<i32>,
+    /// Wait this long for a controller before tick 0, s.
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+    wait_for_controller_s: f64,
+    /// Largest force amplitude, kN.
+    #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
+    max_amplitude_kn: f64,
+    /// Frequency range, Hz.
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+    min_frequency_hz: f64,
+    #[arg(long, default_value_t = 40.0, allow_negative_numbers = true)]
+    max_frequency_hz: f64,
+    /// Amplitude rate limit, kN/s.
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+    amplitude_rate_kn_per_s: f64,
+    /// Frequency rate limit, Hz/s.
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
+    frequency_rate_hz_per_s: f64,
+    /// Write plant-report.json, latency .hgrm files and the recording here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    STOP.store(true, Ordering::Relaxed);
+}
+
+fn install_signal_handlers() {
+    // SAFETY: the handler only stores to an atomic (async-signal-safe).
+    unsafe {
+        let mut sa: libc::sigaction = std::mem::zeroed();
+        sa.sa_sigaction = on_signal as *const () as usize;
+        libc::sigemptyset(&mut sa.sa_mask);
+        libc::sigaction(libc::SIGINT, &sa, std::ptr::null_mut());
+        libc::sigaction(libc::SIGTERM, &sa, std::ptr::null_mut());
+    }
+}
+
+fn usage(msg: impl std::fmt::Display) -> ExitCode {
+    eprintln!("surfvib-plant: error: {msg}");
+    ExitCode::from(2)
+}
+
+fn positive(flag: &str, v: f64, unit: &str) -> Result<f64, String> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "--{flag} {v} is not allowed: it must be a positive number ({unit})"
+        ))
+    }
+}
+
+fn non_negative(flag: &str, v: f64, unit: &str) -> Result<f64, String> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "--{flag} {v} is not allowed: it must be zero or positive ({unit})"
+        ))
+    }
+}
+
+struct Prepared {
+    model: Model,
+    settings: Settings,
+    limits: Limits,
+    idle_frequency: f64,
+}
+
+fn prepare(a: &Args) -> Result<Prepared, String> {
+    let duration = positive("duration", a.duration, "s")?;
+    let tick_s = positive("tick-ms", a.tick_ms, "ms")? * 1e-3;
+    let control_s = positive("control-period-ms", a.control_period_ms, "ms")? * 1e-3;
+    let config = match &a.config {
+        Some(p) => Config::from_file(p).map_err(|e| e.to_string())?,
+        None => Config::from_toml_str(PAPER_TOML, PAPER_ORIGIN).map_err(|e| e.to_string())?,
+    };
+    let survey = match &a.survey {
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| format!("cannot read survey {}: {e}", p.display()))?;
+            Some(
+                Trajectory::from_survey_csv(&text)
+                    .map_err(|e| format!("survey {}: {e}", p.display()))?,
+            )
+        }
+        None => None,
+    };
+    let spec = ModelSpec::from_config(&config, survey).map_err(|e| e.to_string())?;
+    let model = Model::new(&spec).map_err(|e| e.to_string())?;
+    let steps = tick_s / model.dt();
+    if (steps - steps.round()).abs() > 1e-6 || steps.round() < 1.0 {
+        return Err(format!(
+            "--tick-ms {} is not a whole number of solver steps of dt = {:.3e} s; use a multiple of {} ms or set numerics.dt_s",
+            a.tick_ms,
+            model.dt(),
+            model.dt() * 1e3
+        ));
+    }
+    let control_ticks = (control_s / tick_s).round().max(1.0) as u64;
+    let ticks = (duration / tick_s).round() as u64;
+    let limits = Limits {
+        max_amplitude: kn_to_n(non_negative("max-amplitude-kn", a.max_amplitude_kn, "kN")?),
+        min_frequency: positive("min-frequency-hz", a.min_frequency_hz, "Hz")?,
+        max_frequency: positive("max-frequency-hz", a.max_frequency_hz, "Hz")?,
+        amplitude_rate: kn_to_n(positive(
+            "amplitude-rate-kn-per-s",
+            a.amplitude_rate_kn_per_s,
+            "kN/s",
+        )?),
+        frequency_rate: positive("frequency-rate-hz-per-s", a.frequency_rate_hz_per_s, "Hz/s")?,
+    };
+    if limits.min_frequency > limits.max_frequency {
+        return Err(format!(
+            "--min-frequency-hz {} must not exceed --max-frequency-hz {}",
+            a.min_frequency_hz, a.max_frequency_hz
+        ));
+    }
+    let ns = |s: f64| (s * 1e9).round() as u64;
+    let settings = Settings {
+        tick_ns: ns(tick_s),
+        ticks,
+        control_ticks,
+        lockstep: a.lockstep,
+        lockstep_timeout_ns: ns(
+            positive("lockstep-timeout-ms", a.lockstep_timeout_ms, "ms")? * 1e-3,
+        ),
+        watchdog_ns: ns(positive("watchdog-ms", a.watchdog_ms, "ms")? * 1e-3),
+        spin_guard_ns: ns(non_negative("spin-us", a.spin_us, "us")? * 1e-6),
+        max_catchup_ticks: 10,
+        wait_for_controller_ns: ns(non_negative(
+            "wait-for-controller-s",
+            a.wait_for_controller_s,
+            "s",
+        )?),
+        settle_ticks: ((duration / 3.0).min(10.0) / tick_s).round() as u64,
+        sections: spec.kickoff_landing,
+    };
+    Ok(Prepared {
+        idle_frequency: config.operation.frequency_hz.max(limits.min_frequency),
+        model,
+        settings,
+        limits,
+    })
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let instance = match Instance::new(&args.instance) {
+        Ok(i) => i,
+        Err(e) => return usage(e),
+    };
+    let p = match prepare(&args) {
+        Ok(p) => p,
+        Err(e) => return usage(e),
+    };
+    if let Some(dir) = &args.out {
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            return usage(format!(
+                "--out {}: cannot create the directory: {e}",
+                dir.display()
+            ));
+        }
+    }
+    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+    install_signal_handlers();
+
+    let (mut sink, recorder) = match recorder::start(args.out.as_deref()) {
+        Ok(r) => r,
+        Err(e) => return usage(format!("--out: cannot create the recording: {e}")),
+    };
+    let lockstep = args.lockstep;
+    let fifo = match args.fifo {
+        Some(0) => None,
+        Some(p) => Some(p),
+        None if lockstep => None,
+        None => Some(80),
+    };
+    let cpu = args
+        .cpu
+        .or((!lockstep).then(|| os::cpus().saturating_sub(1)));
+    let settings = p.settings;
+    let actuator = Actuator::new(p.limits, p.idle_frequency);
+    let inst = instance.clone();
+    let rt = std::thread::Builder::new()
+        .name("surfvib-rt".into())
+        .spawn(move || {
+            let setup = os::request(true, fifo, cpu);
+            for line in &setup.lines {
+                eprintln!("surfvib-plant: {line}");
+            }
+            let r = tick_loop::run(p.model, settings, actuator, &inst, &mut sink, &STOP, || {
+                eprintln!(
+                    "surfvib-plant: ready instance={} mode={}",
+                    inst.id(),
+                    if lockstep { "lockstep" } else { "real-time" }
+                )
+            });
+            drop(sink); // ends the recorder
+            (r, setup)
+        })
+        .expect("spawning the tick thread");
+    let (result, setup) = rt.join().expect("the tick thread does not panic");
+    let recorded = recorder.join().expect("the recorder thread does not panic");
+    let report = match result {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("surfvib-plant: failed: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let json = report_json(&report, &settings, &setup, &recorded);
+    if let Some(dir) = &args.out {
+        let write = |name: &str, text: &str| {
+            std::fs::write(dir.join(name), text)
+                .map_err(|e| eprintln!("surfvib-plant: writing {name}: {e}"))
+                .is_ok()
+        };
+        let ok = write(
+            "plant-report.json",
+            &serde_json::to_string_pretty(&json).expect("JSON"),
+        ) && write("tick_lateness.hgrm", &report.tick_lateness.hgrm())
+            && write("tick_compute.hgrm", &report.tick_compute.hgrm())
+            && write("command_latency.hgrm", &report.command_latency.hgrm())
+            && write("round_trip.hgrm", &report.round_trip.hgrm());
+        if !ok {
+            return ExitCode::from(1);
+        }
+    }
+    if let Some(e) = &recorded.error {
+        eprintln!("surfvib-plant: {e}");
+    }
+    eprintln!(
+        "surfvib-plant: done: {} ticks, {:.1} s simulated in {:.2} s, {} overruns, {} commands applied, {} rejected, {} dropped records",
+        report.ticks, report.sim_time_s, report.wall_time_s, report.overruns, report.commands_applied,
+        report.commands_rejected, report.dropped_records
+    );
+    ExitCode::SUCCESS
+}
+
+fn report_json(
+    r: &LoopReport,
+    s: &Settings,
+    setup: &os::RtSetup,
+    rec: &recorder::RecorderReport,
+) -> serde_json::Value {
+    let grades: serde_json::Map<String, serde_json::Value> = r
+        .time_in_grade_s
+        .iter()
+        .enumerate()
+        .map(|(g, t)| (g.to_string(), json!(t)))
+        .collect();
+    json!({
+        "mode": if s.lockstep { "lockstep" } else { "real-time" },
+        "tick_s": s.tick_ns as f64 * 1e-9,
+        "control_period_s": (s.control_ticks * s.tick_ns) as f64 * 1e-9,
+        "ticks": r.ticks,
+        "sim_time_s": r.sim_time_s,
+        "wall_time_s": r.wall_time_s,
+        "realtime_factor": r.sim_time_s / r.wall_time_s.max(1e-9),
+        "stopped_early": r.stopped_early,
+        "overruns": r.overruns,
+        "slipped_ticks": r.slipped_ticks,
+        "watchdog_trips": r.watchdog_trips,
+        "watchdog_time_s": r.watchdog_time_s,
+        "commands_applied": r.commands_applied,
+        "commands_rejected": r.commands_rejected,
+        "commands_stale": r.commands_stale,
+        "commands_wrong_version": r.commands_wrong_version,
+        "lockstep_timeouts": r.lockstep_timeouts,
+        "controller_seen": r.controller_seen,
+        "dropped_records": r.dropped_records,
+        "recorded": {"samples": rec.samples, "commands": rec.commands, "ground_truth": rec.truths,
+                     "files": rec.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+                     "error": rec.error},
+        "settle_s": s.settle_ticks as f64 * s.tick_ns as f64 * 1e-9,
+        "wob_mean_kn": n_to_kn(r.wob.mean()),
+        "wob_std_kn": n_to_kn(r.wob.std()),
+        "rop_mean_m_per_h": m_per_s_to_m_per_h(r.rop.mean()),
+        "rms_max_g": r.rms_max_m_s2 / STANDARD_GRAVITY,
+        "time_in_grade_s": grades,
+        "latency_us": {
+            "tick_lateness": r.tick_lateness.summary_us(),
+            "tick_compute": r.tick_compute.summary_us(),
+            "command": r.command_latency.summary_us(),
+            "round_trip": r.round_trip.summary_us(),
+        },
+        "rt_setup": setup.lines,
+    })
+}

@@ -1,0 +1,20 @@
+//! The real-time plant: the model stepped in fixed ticks, talking over
+//! iceoryx2.
+//!
+//! - [`clock`]: CLOCK_MONOTONIC, absolute-deadline sleep, spin guard;
+//! - [`os`]: mlockall, SCHED_FIFO, CPU affinity (asked for, never required);
+//! - [`actuator`]: limits, command checks, rate limits (pure);
+//! - [`watchdog`]: no fresh command -> safe state (pure);
+//! - [`surface`]: running RMS of the surface accelerometer;
+//! - [`metrics`]: HdrHistograms of lateness, compute and latency;
+//! - [`recorder`]: the bounded queue and the I/O thread behind it;
+//! - [`tick_loop`]: read -> update -> write, once per tick.
+
+pub mod actuator;
+pub mod clock;
+pub mod metrics;
+pub mod os;
+pub mod recorder;
+pub mod surface;
+pub mod tick_loop;
+pub mod watchdog;

@@ -1,0 +1,80 @@
+//! Real-time privileges: memory locking, SCHED_FIFO and CPU affinity.
+//!
+//! Each is asked for and the outcome reported in plain words; none is
+//! required (a container or an unprivileged user gets a working, noisier
+//! plant, and says so).
+
+/// What was asked and what the OS granted.
+#[derive(Debug, Clone, Default)]
+pub struct RtSetup {
+    /// One line per request: what was asked and whether it was granted.
+    pub lines: Vec<String>,
+    pub mlockall: bool,
+    pub fifo_priority: Option<i32>,
+    pub cpu: Option<usize>,
+}
+
+/// Locks memory and, for the calling thread, sets SCHED_FIFO at `fifo` and
+/// pins it to `cpu` (each when `Some`).
+pub fn request(lock_memory: bool, fifo: Option<i32>, cpu: Option<usize>) -> RtSetup {
+    let mut s = RtSetup::default();
+    if lock_memory {
+        // SAFETY: plain syscall with flag arguments.
+        let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+        s.mlockall = rc == 0;
+        s.lines.push(if rc == 0 {
+            "mlockall: memory locked (no page faults on the tick path)".into()
+        } else {
+            format!(
+                "mlockall refused ({}): pages may fault on the tick path",
+                last_error()
+            )
+        });
+    }
+    if let Some(prio) = fifo {
+        let param = libc::sched_param {
+            sched_priority: prio,
+        };
+        // SAFETY: `param` is valid; pthread_self() is the calling thread.
+        let rc =
+            unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
+        if rc == 0 {
+            s.fifo_priority = Some(prio);
+            s.lines.push(format!("SCHED_FIFO priority {prio}: granted"));
+        } else {
+            s.lines.push(format!(
+                "SCHED_FIFO priority {prio} refused ({}): running under the normal scheduler",
+                std::io::Error::from_raw_os_error(rc)
+            ));
+        }
+    }
+    if let Some(c) = cpu {
+        // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET stays in bounds for c < 1024.
+        let rc = unsafe {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            if c < 1024 {
+                libc::CPU_SET(c, &mut set);
+            }
+            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
+        };
+        if rc == 0 {
+            s.cpu = Some(c);
+            s.lines.push(format!("CPU affinity: pinned to CPU {c}"));
+        } else {
+            s.lines.push(format!(
+                "CPU affinity to CPU {c} refused ({})",
+                last_error()
+            ));
+        }
+    }
+    s
+}
+
+fn last_error() -> std::io::Error {
+    std::io::Error::last_os_error()
+}
+
+/// Number of CPUs this process may run on.
+pub fn cpus() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
