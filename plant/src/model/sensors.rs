@@ -38,6 +38,8 @@ pub struct Accelerometers {
     window_rms: Vec<f64>,
     scratch_mean: Vec<f64>,
     armed: bool,
+    /// Number of times the running RMS was recomputed (a block closed).
+    updates: u64,
     peak_window_rms: Vec<f64>,
     total_sum: Vec<f64>,
     total_sum_sq: Vec<f64>,
@@ -65,6 +67,7 @@ impl Accelerometers {
             window_rms: vec![0.0; n],
             scratch_mean: vec![0.0; n],
             armed: true,
+            updates: 0,
             peak_window_rms: vec![0.0; n],
             total_sum: vec![0.0; n],
             total_sum_sq: vec![0.0; n],
@@ -97,6 +100,7 @@ impl Accelerometers {
 
     fn close_block(&mut self, velocity: &[f64], inv_dt: f64) {
         let n = self.n;
+        self.updates += 1;
         for ((sum, &v), &v0) in self
             .block_sum
             .iter_mut()
@@ -141,6 +145,12 @@ impl Accelerometers {
                 self.peak_window_rms[p] = self.peak_window_rms[p].max(rms);
             }
         }
+    }
+
+    /// How many times the running RMS has been recomputed: readers that scan
+    /// it can skip ticks on which it did not change.
+    pub fn updates(&self) -> u64 {
+        self.updates
     }
 
     /// Running RMS per node, m/s^2 (about the window mean).

@@ -191,6 +191,18 @@ struct Plant<'a> {
     last_seq: u64,
     tick_s: f64,
     steps_per_tick: u64,
+    /// The RMS readings derived from the model's sensors, refreshed only when
+    /// the sensors recompute their window (every window/20).
+    rms: RmsReadings,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct RmsReadings {
+    seen_update: u64,
+    near_bit: f64,
+    max: f64,
+    max_at: usize,
+    sections: [f64; 3],
 }
 
 /// Runs the plant until `settings.ticks` or until `stop` is set.
@@ -222,6 +234,10 @@ pub fn run(
         last_seq: 0,
         tick_s,
         steps_per_tick,
+        rms: RmsReadings {
+            seen_update: u64::MAX,
+            ..RmsReadings::default()
+        },
     };
 
     // Give a controller the chance to connect before time starts.
@@ -353,6 +369,39 @@ impl Plant<'_> {
         }
     }
 
+    /// Rescans the per-node running RMS when the sensors have recomputed it.
+    fn refresh_rms(&mut self) {
+        let sensors = self.model.sensors();
+        if sensors.updates() == self.rms.seen_update {
+            return;
+        }
+        let rms = sensors.window_rms();
+        let near_bit = rms[self.layout.near_bit_from..]
+            .iter()
+            .copied()
+            .fold(0.0, f64::max);
+        let (mut max, mut max_at) = (0.0, 0);
+        for (i, &r) in rms.iter().enumerate() {
+            if r > max {
+                max = r;
+                max_at = i;
+            }
+        }
+        let section = |a: usize, b: usize| rms[a..b].iter().copied().fold(0.0, f64::max);
+        let n = rms.len();
+        self.rms = RmsReadings {
+            seen_update: sensors.updates(),
+            near_bit,
+            max,
+            max_at,
+            sections: [
+                section(0, self.layout.upper_end),
+                section(self.layout.upper_end, self.layout.middle_end),
+                section(self.layout.middle_end, n),
+            ],
+        };
+    }
+
     fn tick(&mut self, k: u64, ports: &Ports, now: u64, last: bool) {
         self.drain_commands(ports, k, None);
         let tripped = self.watchdog.check(self.clock(k, now), self.s.tick_ns);
@@ -367,25 +416,14 @@ impl Plant<'_> {
         let out = self.model.outputs();
         let surface_rms = self.surface_rms.push(out.surface_acceleration);
 
-        let rms = self.model.sensors().window_rms();
-        let near_bit = rms[self.layout.near_bit_from..]
-            .iter()
-            .copied()
-            .fold(0.0, f64::max);
-        let (mut max, mut max_at) = (0.0, 0);
-        for (i, &r) in rms.iter().enumerate() {
-            if r > max {
-                max = r;
-                max_at = i;
-            }
-        }
-        let section = |a: usize, b: usize| rms[a..b].iter().copied().fold(0.0, f64::max);
-        let n = rms.len();
-        let sections = [
-            section(0, self.layout.upper_end),
-            section(self.layout.upper_end, self.layout.middle_end),
-            section(self.layout.middle_end, n),
-        ];
+        self.refresh_rms();
+        let RmsReadings {
+            near_bit,
+            max,
+            max_at,
+            sections,
+            ..
+        } = self.rms;
         let grade = Grade::from_rms_g(max / STANDARD_GRAVITY);
 
         // Ideal telemetry: downhole values delivered at once.
