@@ -72,6 +72,13 @@ fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let (work, reps) = if quick { (2e7, 3) } else { (1e8, 7) };
     let mut cases = vec![];
+    if !std::env::args().any(|a| a == "--markdown") {
+        println!("surfvib-plant solver benchmark (median of {reps} repetitions, one core)");
+        println!(
+            "{:<40} {:>7} {:>11} {:>14} {:>14}",
+            "case", "nodes", "dt (s)", "ns/node-step", "x real time"
+        );
+    }
     for (name, m) in [
         ("dahl", FrictionModel::Dahl),
         ("lugre", FrictionModel::Lugre),
@@ -98,16 +105,22 @@ fn main() {
             dt: None,
         });
     }
-    println!("surfvib-plant solver benchmark (median of {reps} repetitions, one core)");
-    println!(
-        "{:<40} {:>7} {:>11} {:>14} {:>14}",
-        "case", "nodes", "dt (s)", "ns/node-step", "x real time"
-    );
-    for c in &cases {
-        let (n, dt, ns, rtf) = bench(c, work, reps);
-        println!(
-            "{:<40} {:>7} {:>11.3e} {:>14.3} {:>14.1}",
-            c.label, n, dt, ns, rtf
-        );
+    let markdown = std::env::args().any(|a| a == "--markdown");
+    let rows: Vec<(String, usize, f64, f64, f64)> = cases
+        .iter()
+        .map(|c| {
+            let (n, dt, ns, rtf) = bench(c, work, reps);
+            if !markdown {
+                println!("{:<40} {:>7} {:>11.3e} {:>14.3} {:>14.1}", c.label, n, dt, ns, rtf);
+            }
+            (c.label.clone(), n, dt, ns, rtf)
+        })
+        .collect();
+    if markdown {
+        println!("| case | nodes | dt (s) | ns per node-step | x real time |");
+        println!("|---|---:|---:|---:|---:|");
+        for (label, n, dt, ns, rtf) in rows {
+            println!("| {label} | {n} | {dt:.3e} | {ns:.2} | {rtf:.1} |");
+        }
     }
 }
