@@ -204,3 +204,25 @@ fn probes_read_the_acceleration_of_their_nodes() {
     let top = m.probes().next().unwrap();
     assert_eq!(top.acceleration, m.outputs().surface_acceleration);
 }
+
+#[test]
+fn displacement_excitation_moves_the_top_as_prescribed() {
+    let mut cfg = paper();
+    cfg.operation.excitation = surfvib_shared::config::Excitation::Displacement;
+    cfg.operation.displacement_amplitude_m = 2e-3;
+    cfg.operation.frequency_hz = 5.0;
+    let mut m = model(&cfg);
+    let rest = m.displacement()[0];
+    for _ in 0..2000 {
+        m.step();
+        let e = m.exciter();
+        let expected = rest + 2e-3 * e.phase.sin();
+        assert!(
+            (m.displacement()[0] - expected).abs() < 1e-12,
+            "top at {} instead of {expected}",
+            m.displacement()[0]
+        );
+    }
+    // The hook supplies the force that takes: it swings about its static value.
+    assert!(m.outputs().hook_load.is_finite());
+}

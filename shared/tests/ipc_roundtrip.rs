@@ -57,4 +57,20 @@ fn sample_and_command_round_trip_within_one_instance_only() {
     };
     cmd_pub.send_copy(cmd).unwrap();
     assert_eq!(*cmd_sub.receive().unwrap().unwrap(), cmd);
+
+    // Leave no shared-memory files of these test instances behind.
+    drop((publisher, sub_a, sub_b, cmd_pub, cmd_sub));
+    drop((samples_a, samples_b, commands, node_a, node_b));
+    for inst in [&a, &b] {
+        let prefix = format!("surfvib_{}_", inst.id());
+        for entry in std::fs::read_dir("/dev/shm")
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
+            if entry.file_name().to_string_lossy().starts_with(&prefix) {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
 }

@@ -59,7 +59,7 @@ impl Latency {
                 "{:12.3} {:14.12} {:10} {:14.2}\n",
                 v.value_iterated_to() as f64 / 1e3,
                 p,
-                v.count_since_last_iteration() + 0,
+                v.count_since_last_iteration(),
                 inv
             ));
         }

@@ -1,0 +1,660 @@
+#!/usr/bin/env python3
+"""A surfvib controller in Python, speaking the plant's iceoryx2 contract.
+
+It opens the services of one run (instance), reads the plant's samples, and at
+every control boundary answers with a vibrator command: a fixed amplitude and
+frequency, ramped up over the first seconds (soft start) and backed off while
+the surface RMS acceleration is above a limit.
+
+    python3 surfvib_controller.py --instance ID [--amplitude-kn 20]
+        [--frequency-hz 10] [--period-ms 100]
+
+The payloads below mirror `shared/src/wire.rs` field by field; the service
+names and the per-instance iceoryx2 prefix mirror `shared/src/ipc.rs`. Run
+`python3 surfvib_controller.py --print-layout` to see the layout as JSON.
+
+Exit codes: 0 the plant sent its final sample; 1 an unexpected iceoryx2
+failure; 2 a bad argument, a missing iceoryx2 package, or a contract mismatch
+(protocol version, payload type); 3 a time-out (the plant never came, or sent
+nothing for --sample-timeout-s after the first sample); 130/143 stopped by
+SIGINT/SIGTERM.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import re
+import signal
+import sys
+import time
+from typing import Any, Optional
+
+# ---------------------------------------------------------------------------
+# The wire contract (shared/src/wire.rs). Keep in step with it: any change of
+# a layout there bumps PROTOCOL_VERSION and the `_vN` of its type name.
+# ---------------------------------------------------------------------------
+
+#: Version of the payload layouts; every payload starts with it.
+PROTOCOL_VERSION = 1
+
+#: PlantSample.flags: the watchdog holds the vibrator in its safe state.
+FLAG_WATCHDOG = 1 << 0
+#: PlantSample.flags: wob_n holds a delivered value.
+FLAG_WOB_VALID = 1 << 1
+#: PlantSample.flags: downhole_rms_m_s2 holds a delivered value.
+FLAG_DOWNHOLE_RMS_VALID = 1 << 2
+#: PlantSample.flags: the plant runs in lockstep and waits for a command
+#: answering this sample's tick.
+FLAG_LOCKSTEP = 1 << 3
+#: PlantSample.flags: this is the last sample of the run.
+FLAG_FINAL = 1 << 4
+
+#: Standard gravity, m/s^2 (shared/src/units.rs).
+STANDARD_GRAVITY = 9.80665
+
+
+class PlantSample(ctypes.Structure):
+    """What the rig's sensors show the controller (wire.rs `PlantSample`)."""
+
+    _fields_ = [
+        ("protocol_version", ctypes.c_uint32),
+        ("flags", ctypes.c_uint32),
+        ("tick", ctypes.c_uint64),
+        ("sim_time_s", ctypes.c_double),
+        ("send_time_ns", ctypes.c_uint64),
+        ("hook_load_n", ctypes.c_double),
+        ("surface_accel_m_s2", ctypes.c_double),
+        ("surface_rms_m_s2", ctypes.c_double),
+        ("wob_n", ctypes.c_double),
+        ("wob_age_s", ctypes.c_double),
+        ("downhole_rms_m_s2", ctypes.c_double),
+        ("downhole_rms_age_s", ctypes.c_double),
+        ("applied_amplitude_n", ctypes.c_double),
+        ("applied_frequency_hz", ctypes.c_double),
+        ("applied_phase_rad", ctypes.c_double),
+        ("last_command_seq", ctypes.c_uint64),
+        ("rejected_commands", ctypes.c_uint64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The Rust `#[type_name]`: iceoryx2 matches services on it."""
+        return "surfvib_PlantSample_v1"
+
+
+class Command(ctypes.Structure):
+    """A controller's answer: the vibrator setting it wants (wire.rs `Command`)."""
+
+    _fields_ = [
+        ("protocol_version", ctypes.c_uint32),
+        ("enable", ctypes.c_uint32),
+        ("seq", ctypes.c_uint64),
+        ("answers_tick", ctypes.c_uint64),
+        ("amplitude_n", ctypes.c_double),
+        ("frequency_hz", ctypes.c_double),
+        ("send_time_ns", ctypes.c_uint64),
+        ("sample_send_time_ns", ctypes.c_uint64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The Rust `#[type_name]`: iceoryx2 matches services on it."""
+        return "surfvib_Command_v1"
+
+
+class GroundTruth(ctypes.Structure):
+    """What really happens along the string, for scoring only (wire.rs
+    `GroundTruth`). This controller does not use it."""
+
+    _fields_ = [
+        ("protocol_version", ctypes.c_uint32),
+        ("grade", ctypes.c_uint32),
+        ("tick", ctypes.c_uint64),
+        ("sim_time_s", ctypes.c_double),
+        ("wob_n", ctypes.c_double),
+        ("rop_m_s", ctypes.c_double),
+        ("bit_depth_m", ctypes.c_double),
+        ("rms_max_m_s2", ctypes.c_double),
+        ("rms_max_md_m", ctypes.c_double),
+        ("section_rms_max_m_s2", ctypes.c_double * 3),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The Rust `#[type_name]`: iceoryx2 matches services on it."""
+        return "surfvib_GroundTruth_v1"
+
+
+PAYLOADS = (PlantSample, Command, GroundTruth)
+
+
+def layout(payload: type) -> dict:
+    """Size, alignment, type name and field offsets of a payload type."""
+    return {
+        "type_name": payload.type_name(),
+        "size": ctypes.sizeof(payload),
+        "align": ctypes.alignment(payload),
+        "fields": [
+            {
+                "name": name,
+                "offset": getattr(payload, name).offset,
+                "size": getattr(payload, name).size,
+            }
+            for name, _ in payload._fields_
+        ],
+    }
+
+
+def contract() -> dict:
+    """The whole wire contract as data (what --print-layout prints)."""
+    return {
+        "protocol_version": PROTOCOL_VERSION,
+        "flags": {
+            name: value
+            for name, value in globals().items()
+            if name.startswith("FLAG_") and isinstance(value, int)
+        },
+        "payloads": [layout(t) for t in PAYLOADS],
+    }
+
+
+# ---------------------------------------------------------------------------
+# Per-run isolation (shared/src/ipc.rs)
+# ---------------------------------------------------------------------------
+
+#: Longest instance id accepted (it becomes part of file names).
+MAX_INSTANCE_LEN = 40
+_INSTANCE_RE = re.compile(r"^[A-Za-z0-9_-]{1,%d}$" % MAX_INSTANCE_LEN)
+
+SERVICE_SAMPLES = "plant/samples"
+SERVICE_SAMPLE_EVENTS = "plant/sample_events"
+SERVICE_COMMANDS = "controller/commands"
+SERVICE_GROUND_TRUTH = "plant/ground_truth"
+
+
+def check_instance(instance: str) -> str:
+    """Returns the id, or raises ValueError with the rule ipc.rs applies."""
+    if not _INSTANCE_RE.match(instance):
+        raise ValueError(
+            f"instance id {instance!r} is not allowed: use 1 to "
+            f"{MAX_INSTANCE_LEN} characters from A-Z a-z 0-9 _ -"
+        )
+    return instance
+
+
+def iceoryx2_prefix(instance: str) -> str:
+    """The iceoryx2 `global.prefix` of a run."""
+    return f"surfvib_{instance}_"
+
+
+def service_name(instance: str, suffix: str) -> str:
+    """Name of one of the run's services, e.g. surfvib/ID/plant/samples."""
+    return f"surfvib/{instance}/{suffix}"
+
+
+def node_name(role: str) -> str:
+    """Node names are surfvib-<role>."""
+    return f"surfvib-{role}"
+
+
+# ---------------------------------------------------------------------------
+# Control: when to answer, and what (pure, no I/O: unit-testable)
+# ---------------------------------------------------------------------------
+
+
+class BoundaryTracker:
+    """Decides which samples get a command.
+
+    Lockstep (FLAG_LOCKSTEP): the plant waits at ticks that are multiples of the
+    control period, so exactly those samples are answered, each once.
+    Free-running: the first sample seen in each new control period is answered
+    (samples may be dropped when the controller is slow; the boundary sample
+    itself may be one of them).
+    """
+
+    def __init__(self, period_ticks: int):
+        if period_ticks < 1:
+            raise ValueError("the control period must be at least one tick")
+        self.period_ticks = period_ticks
+        self._last_tick: Optional[int] = None
+        self._last_period: Optional[int] = None
+
+    def should_answer(self, tick: int, flags: int) -> bool:
+        if flags & FLAG_FINAL:
+            return False  # the run is over: nothing applies a command any more
+        if self._last_tick is not None and tick <= self._last_tick:
+            return False  # already answered (or an older sample)
+        if flags & FLAG_LOCKSTEP:
+            answer = tick % self.period_ticks == 0
+        else:
+            answer = (
+                self._last_period is None
+                or tick // self.period_ticks > self._last_period
+            )
+        if answer:
+            self._last_tick = tick
+            self._last_period = tick // self.period_ticks
+        return answer
+
+
+class SoftStartLaw:
+    """Fixed amplitude and frequency with a soft start and an RMS back-off.
+
+    amplitude = target * ramp * scale, where ramp rises linearly from one
+    control period's worth to 1 over `ramp_s` of plant time after the first
+    sample (so even the first command vibrates gently), and scale drops by
+    `backoff` (down to `min_scale`) at each command while the surface running
+    RMS acceleration is above `rms_limit_m_s2`, and recovers by `recover` per
+    command once it is below again.
+    """
+
+    def __init__(
+        self,
+        amplitude_n: float,
+        frequency_hz: float,
+        period_s: float,
+        ramp_s: float = 5.0,
+        rms_limit_m_s2: float = 0.8 * STANDARD_GRAVITY,
+        backoff: float = 0.7,
+        recover: float = 0.05,
+        min_scale: float = 0.1,
+    ):
+        self.amplitude_n = amplitude_n
+        self.frequency_hz = frequency_hz
+        self.period_s = period_s
+        self.ramp_s = ramp_s
+        self.rms_limit_m_s2 = rms_limit_m_s2
+        self.backoff = backoff
+        self.recover = recover
+        self.min_scale = min_scale
+        self.scale = 1.0
+        self.t0: Optional[float] = None
+        self.backed_off = 0  # commands issued while over the limit
+
+    def start(self, sim_time_s: float) -> None:
+        """Marks the start of the soft-start ramp (the first sample seen)."""
+        if self.t0 is None:
+            self.t0 = sim_time_s
+
+    def update(self, sample: PlantSample) -> tuple[int, float, float]:
+        """Returns (enable, amplitude_n, frequency_hz) answering `sample`."""
+        self.start(sample.sim_time_s)
+        assert self.t0 is not None
+        if self.ramp_s > 0.0:
+            elapsed = sample.sim_time_s - self.t0 + self.period_s
+            ramp = min(1.0, max(0.0, elapsed / self.ramp_s))
+        else:
+            ramp = 1.0
+        if sample.surface_rms_m_s2 > self.rms_limit_m_s2:
+            self.scale = max(self.min_scale, self.scale * self.backoff)
+            self.backed_off += 1
+        else:
+            self.scale = min(1.0, self.scale + self.recover)
+        amplitude = self.amplitude_n * ramp * self.scale
+        return 1, amplitude, self.frequency_hz
+
+
+def make_command(
+    seq: int, sample: PlantSample, enable: int, amplitude_n: float, frequency_hz: float
+) -> Command:
+    """The Command answering `sample` (send_time_ns is stamped here)."""
+    return Command(
+        protocol_version=PROTOCOL_VERSION,
+        enable=enable,
+        seq=seq,
+        answers_tick=sample.tick,
+        amplitude_n=amplitude_n,
+        frequency_hz=frequency_hz,
+        send_time_ns=time.monotonic_ns(),
+        sample_send_time_ns=sample.send_time_ns,
+    )
+
+
+# ---------------------------------------------------------------------------
+# iceoryx2
+# ---------------------------------------------------------------------------
+
+EXIT_OK = 0
+EXIT_FAILURE = 1
+EXIT_CONTRACT = 2
+EXIT_TIMEOUT = 3
+
+REQUIREMENTS_HINT = "pip install -r controller/python/requirements.txt"
+
+
+class ControllerExit(Exception):
+    """Ends the run with an exit code and a message for stderr."""
+
+    def __init__(self, code: int, message: str):
+        super().__init__(message)
+        self.code = code
+        self.message = message
+
+
+def import_iceoryx2() -> Any:
+    try:
+        import iceoryx2  # noqa: PLC0415 (imported late so the layout works without it)
+    except ImportError as e:
+        raise ControllerExit(
+            EXIT_CONTRACT,
+            f"the iceoryx2 Python package is missing ({e}): {REQUIREMENTS_HINT}",
+        ) from e
+    return iceoryx2
+
+
+def make_config(iox: Any, instance: str) -> Any:
+    """The run's iceoryx2 config: defaults, with the per-instance prefix."""
+    config = iox.config.default()
+    config.global_cfg.prefix = iox.FileName.new(iceoryx2_prefix(instance))
+    return config
+
+
+def remove_stale_nodes(iox: Any, config: Any) -> int:
+    """Removes what dead nodes of this instance left behind (as ipc.rs does)."""
+    cleaned = 0
+    try:
+        states = iox.Node.list(iox.ServiceType.Ipc, config)
+    except Exception:  # noqa: BLE001 (clean-up is best effort)
+        return 0
+    for state in states:
+        if isinstance(state, iox.NodeState.Dead):
+            try:
+                state[0].try_remove_stale_resources()
+                cleaned += 1
+            except Exception:  # noqa: BLE001
+                pass
+    return cleaned
+
+
+def create_node(iox: Any, config: Any, role: str) -> Any:
+    remove_stale_nodes(iox, config)
+    return (
+        iox.NodeBuilder.new()
+        .name(iox.NodeName.new(node_name(role)))
+        .config(config)
+        # Python handles SIGINT/SIGTERM itself (see main()).
+        .signal_handling_mode(iox.SignalHandlingMode.Disabled)
+        .create(iox.ServiceType.Ipc)
+    )
+
+
+def _error_name(e: Exception) -> str:
+    return e.args[0] if e.args and isinstance(e.args[0], str) else repr(e)
+
+
+#: Open failures that mean "not there yet": wait and try again.
+RETRY_OPEN_ERRORS = ("DoesNotExist", "HangsInCreation", "IsMarkedForDestruction", "ServiceInCorruptedState")
+#: Open failures that mean the plant speaks another contract.
+CONTRACT_OPEN_ERRORS = ("IncompatibleTypes", "IncompatibleMessagingPattern", "VersionMismatch")
+
+
+def open_publish_subscribe(
+    iox: Any, node: Any, instance: str, suffix: str, payload: type, deadline: float
+) -> Any:
+    """Opens a service the plant creates, waiting for it until `deadline`
+    (time.monotonic()). The controller never creates the plant's services, so
+    the plant's own settings always apply."""
+    name = iox.ServiceName.new(service_name(instance, suffix))
+    while True:
+        try:
+            return node.service_builder(name).publish_subscribe(payload).open()
+        except iox.PublishSubscribeOpenError as e:
+            reason = _error_name(e)
+            if reason in CONTRACT_OPEN_ERRORS:
+                raise ControllerExit(
+                    EXIT_CONTRACT,
+                    f"service {service_name(instance, suffix)} does not match this controller "
+                    f"({reason}; expected payload {payload.type_name()}, {ctypes.sizeof(payload)} "
+                    "bytes): the plant was built against another wire layout or iceoryx2 version",
+                ) from e
+            if reason not in RETRY_OPEN_ERRORS:
+                raise ControllerExit(
+                    EXIT_FAILURE,
+                    f"cannot open service {service_name(instance, suffix)}: {reason}",
+                ) from e
+        if time.monotonic() >= deadline:
+            raise ControllerExit(
+                EXIT_TIMEOUT,
+                f"no plant: service {service_name(instance, suffix)} does not exist "
+                f"(is `surfvib-plant --instance {instance}` running?)",
+            )
+        time.sleep(0.02)
+
+
+def open_event(iox: Any, node: Any, instance: str, suffix: str) -> Any:
+    """Opens an event service if it exists, else returns None."""
+    name = iox.ServiceName.new(service_name(instance, suffix))
+    try:
+        return node.service_builder(name).event().open()
+    except Exception:  # noqa: BLE001 (optional: the controller polls without it)
+        return None
+
+
+def copy_payload(sample: Any, payload: type) -> Any:
+    """Copies a received payload out of shared memory and releases the sample."""
+    value = payload()
+    ctypes.memmove(ctypes.byref(value), sample.payload_ptr, ctypes.sizeof(payload))
+    sample.delete()
+    return value
+
+
+class Stats:
+    def __init__(self) -> None:
+        self.samples = 0
+        self.commands = 0
+        self.first_tick: Optional[int] = None
+        self.last_tick: Optional[int] = None
+        self.lockstep = False
+
+
+def log(message: str) -> None:
+    print(f"surfvib_controller: {message}", file=sys.stderr, flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Connects, controls, and returns the exit code (raises ControllerExit)."""
+    iox = import_iceoryx2()
+    iox.set_log_level_from_env_or(iox.LogLevel.Warn)
+    instance = args.instance
+    config = make_config(iox, instance)
+    node = create_node(iox, config, args.role)
+
+    deadline = time.monotonic() + args.connect_timeout_s
+    samples = open_publish_subscribe(iox, node, instance, SERVICE_SAMPLES, PlantSample, deadline)
+    commands = open_publish_subscribe(iox, node, instance, SERVICE_COMMANDS, Command, deadline)
+    events = open_event(iox, node, instance, SERVICE_SAMPLE_EVENTS) if args.wait == "event" else None
+
+    # Subscriber (and listener) before the publisher: the plant starts its
+    # clock once a command publisher exists, and a subscriber only receives
+    # what is sent after it connected.
+    subscriber = samples.subscriber_builder().create()
+    listener = events.listener_builder().create() if events is not None else None
+    publisher = commands.publisher_builder().create()
+    wait_how = "events" if listener is not None else f"polling every {args.poll_us} us"
+    log(
+        f"instance {instance}: connected ({wait_how}); answering every {args.period_ms} ms "
+        f"with {args.amplitude_kn} kN at {args.frequency_hz} Hz"
+    )
+
+    period_ticks = max(1, round(args.period_ms / args.tick_ms))
+    tracker = BoundaryTracker(period_ticks)
+    law = SoftStartLaw(
+        amplitude_n=args.amplitude_kn * 1e3,
+        frequency_hz=args.frequency_hz,
+        period_s=args.period_ms * 1e-3,
+        ramp_s=args.ramp_s,
+        rms_limit_m_s2=args.rms_limit_g * STANDARD_GRAVITY,
+    )
+    stats = Stats()
+    seq = 0
+    wait_timeout = iox.Duration.from_millis(args.event_wait_ms) if listener is not None else None
+    poll_s = args.poll_us * 1e-6
+    last_sample_at = time.monotonic()
+    warned_period = False
+
+    try:
+        while True:
+            got_any = False
+            while True:
+                received = subscriber.receive()
+                if received is None:
+                    break
+                sample = copy_payload(received, PlantSample)
+                got_any = True
+                stats.samples += 1
+                if sample.protocol_version != PROTOCOL_VERSION:
+                    raise ControllerExit(
+                        EXIT_CONTRACT,
+                        f"protocol mismatch: the plant speaks protocol version "
+                        f"{sample.protocol_version}, this controller speaks {PROTOCOL_VERSION}",
+                    )
+                if stats.first_tick is None:
+                    stats.first_tick = sample.tick
+                    law.start(sample.sim_time_s)
+                stats.last_tick = sample.tick
+                stats.lockstep = bool(sample.flags & FLAG_LOCKSTEP)
+                if tracker.should_answer(sample.tick, sample.flags):
+                    enable, amplitude_n, frequency_hz = law.update(sample)
+                    seq += 1
+                    publisher.send_copy(make_command(seq, sample, enable, amplitude_n, frequency_hz))
+                    stats.commands += 1
+                    if args.verbose:
+                        log(
+                            f"tick {sample.tick}: seq {seq}, {amplitude_n / 1e3:.2f} kN at "
+                            f"{frequency_hz:g} Hz (surface RMS {sample.surface_rms_m_s2:.2f} m/s^2)"
+                        )
+                if sample.flags & FLAG_FINAL:
+                    log(
+                        f"final sample at tick {sample.tick}: {stats.samples} samples, "
+                        f"{stats.commands} commands sent, lockstep {stats.lockstep}, "
+                        f"{law.backed_off} backed off, plant saw {sample.rejected_commands} rejected"
+                    )
+                    return EXIT_OK
+            now = time.monotonic()
+            if got_any:
+                last_sample_at = now
+            elif stats.first_tick is None:
+                if now >= deadline + args.sample_timeout_s:
+                    raise ControllerExit(
+                        EXIT_TIMEOUT,
+                        f"the plant's services exist but no sample came within "
+                        f"{args.connect_timeout_s + args.sample_timeout_s:g} s of the start",
+                    )
+            elif (
+                stats.lockstep
+                and not warned_period
+                and now - last_sample_at > 0.25
+                and stats.last_tick % period_ticks != 0
+            ):
+                # A lockstep plant only stalls at its own control boundaries.
+                warned_period = True
+                log(
+                    f"warning: the plant waits at tick {stats.last_tick}, which is no multiple of "
+                    f"{period_ticks} ticks: does --period-ms {args.period_ms} match the plant's "
+                    "--control-period-ms?"
+                )
+            elif now - last_sample_at >= args.sample_timeout_s:
+                raise ControllerExit(
+                    EXIT_TIMEOUT,
+                    f"no sample for {args.sample_timeout_s:g} s after tick {stats.last_tick} "
+                    f"({stats.samples} samples, {stats.commands} commands): the plant is gone",
+                )
+            if listener is not None:
+                # Wakes on the plant's notify after each send; the time-out only
+                # bounds the wait, so a plant that never notifies still works.
+                listener.timed_wait(wait_timeout)
+            else:
+                time.sleep(poll_s)
+    finally:
+        # Release the ports and the node now, not at interpreter exit (when
+        # iceoryx2 objects may never be dropped and stay behind as stale).
+        publisher.delete()
+        subscriber.delete()
+        if listener is not None:
+            listener.delete()
+        del publisher, subscriber, listener, samples, commands, events, node
+
+
+def parse_args(argv: Optional[list[str]]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(
+        prog="surfvib_controller.py",
+        description="A surfvib controller over iceoryx2: soft-start fixed setting with RMS back-off.",
+    )
+    p.add_argument("--instance", help="the run's instance id (printed by the launcher)")
+    p.add_argument("--amplitude-kn", type=float, default=20.0, help="force amplitude, kN (default 20)")
+    p.add_argument("--frequency-hz", type=float, default=10.0, help="frequency, Hz (default 10)")
+    p.add_argument(
+        "--period-ms", type=int, default=100,
+        help="control period, ms; must equal the plant's --control-period-ms (default 100)",
+    )
+    p.add_argument("--tick-ms", type=float, default=1.0, help="the plant's tick, ms (default 1)")
+    p.add_argument("--ramp-s", type=float, default=5.0, help="soft-start ramp, s of plant time (default 5)")
+    p.add_argument(
+        "--rms-limit-g", type=float, default=0.8,
+        help="back off while the surface RMS acceleration is above this, g (default 0.8)",
+    )
+    p.add_argument(
+        "--connect-timeout-s", type=float, default=30.0,
+        help="how long to wait for the plant's services (default 30)",
+    )
+    p.add_argument(
+        "--sample-timeout-s", type=float, default=5.0,
+        help="exit 3 when no sample comes for this long (default 5)",
+    )
+    p.add_argument(
+        "--wait", choices=("event", "poll"), default="event",
+        help="wake on the plant's sample events (default; polls if the service is absent) or poll",
+    )
+    p.add_argument("--poll-us", type=int, default=200, help="poll interval, us (default 200)")
+    p.add_argument(
+        "--event-wait-ms", type=int, default=2,
+        help="longest wait for one sample event, ms (default 2)",
+    )
+    p.add_argument("--role", default="controller", help="node role: node name surfvib-<role>")
+    p.add_argument("--verbose", action="store_true", help="log every command")
+    p.add_argument("--print-layout", action="store_true", help="print the payload layouts as JSON and exit")
+    args = p.parse_args(argv)
+    if args.print_layout:
+        return args
+    if args.instance is None:
+        p.error("--instance is required")
+    try:
+        check_instance(args.instance)
+    except ValueError as e:
+        p.error(str(e))
+    if args.period_ms < 1 or args.tick_ms <= 0 or args.period_ms < args.tick_ms:
+        p.error("--period-ms must be at least one tick (--tick-ms)")
+    if not (args.amplitude_kn >= 0.0) or not (args.frequency_hz > 0.0):
+        p.error("--amplitude-kn must be >= 0 and --frequency-hz > 0")
+    if args.poll_us < 1 or args.event_wait_ms < 1:
+        p.error("--poll-us and --event-wait-ms must be >= 1")
+    return args
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    args = parse_args(argv)
+    if args.print_layout:
+        print(json.dumps(contract(), indent=2))
+        return EXIT_OK
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        # Runs between two Python statements (never inside an iceoryx2 call);
+        # unwinding through run()'s `finally` releases the ports.
+        raise ControllerExit(128 + signum, f"stopped by signal {signal.Signals(signum).name}")
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    try:
+        return run(args)
+    except ControllerExit as e:
+        log(e.message)
+        return e.code
+    except Exception as e:  # noqa: BLE001 (an iceoryx2 call failed: say which, exit 1)
+        log(f"failed: {type(e).__name__}: {e}")
+        return EXIT_FAILURE
+
+
+if __name__ == "__main__":
+    sys.exit(main())
