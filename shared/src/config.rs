@@ -29,7 +29,8 @@
 //!   1e9..1e12 Pa) so that a unit slip (mm for m, GPa for Pa) is caught;
 //! - relations hold: kickoff < landing <= TD, ID < OD, mud lighter than the
 //!   pipe, mu_static >= mu_dynamic, a nonzero excitation amplitude has a
-//!   nonzero frequency, and for a profile well the string lengths add up to TD.
+//!   nonzero frequency, for a profile well the string lengths add up to TD,
+//!   and a mud-pulse telemetry frame has at least one bit.
 //!
 //! A relation is only checked once both of its operands passed their own
 //! checks, so the first error is always the field that is actually wrong.
@@ -183,6 +184,10 @@ pub struct Config {
     /// step from the stability limit and a 1 s RMS window.
     #[serde(default)]
     pub numerics: Numerics,
+    /// How downhole values (WOB, near-bit RMS) reach the surface
+    /// (`[telemetry]`). Optional: defaults to an ideal channel.
+    #[serde(default)]
+    pub telemetry: Telemetry,
 }
 
 /// The well path: either a planar profile or a survey file.
@@ -399,6 +404,147 @@ impl Default for Numerics {
     }
 }
 
+/// The kind of downhole-to-surface telemetry channel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TelemetryMode {
+    /// Every tick, no delay, no quantisation: a test bench, not a rig.
+    #[default]
+    Ideal,
+    /// Wired drill pipe: a sample every `sample_interval_s`, delivered
+    /// `latency_s` later, unquantised.
+    Wired,
+    /// Mud-pulse MWD: frames of `sync_bits` + the fields + `filler_bits` at
+    /// `bit_rate_bps`, each value quantised, delivered at the end of its frame
+    /// plus `latency_s`.
+    MudPulse,
+}
+
+/// The telemetry channel that carries downhole weight on bit and near-bit
+/// RMS acceleration to the surface (surface values are available every tick).
+///
+/// Every field is optional and every field is validated whatever the mode,
+/// so switching `mode` never activates a broken value; a field that does not
+/// apply to the mode is ignored. With the defaults a mud-pulse frame is
+/// 24 + 10 + 8 + 80 = 122 bits, 30.5 s at 4 bit/s: a downhole value refreshes
+/// every ~30 s (field practice: 10-60 s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Telemetry {
+    /// `"ideal"`, `"wired"` or `"mud_pulse"`. Default `"ideal"`.
+    #[serde(default)]
+    pub mode: TelemetryMode,
+    /// Delay from the end of a transmission to its arrival at the surface, s,
+    /// in [0, 60]. Default by mode: wired 0.05, mud_pulse 3 (pressure-pulse
+    /// travel up the mud column); ideal ignores it.
+    #[serde(default)]
+    pub latency_s: Option<f64>,
+    /// Wired: time between samples, s, in [0.001, 60]. Default 0.01. The
+    /// plant samples at most once per tick.
+    #[serde(default = "defaults::sample_interval")]
+    pub sample_interval_s: f64,
+    /// Mud pulse: bit rate, bit/s, in [0.5, 20]. Default 4 (mud pulse runs
+    /// 1-12 bit/s).
+    #[serde(default = "defaults::bit_rate")]
+    pub bit_rate_bps: f64,
+    /// Mud pulse: synchronisation bits that open every frame, in [0, 1000].
+    /// Default 24.
+    #[serde(default = "defaults::sync_bits")]
+    pub sync_bits: u32,
+    /// Mud pulse: bits of other MWD data sharing the frame (after the
+    /// fields), in [0, 10000]. Default 80.
+    #[serde(default = "defaults::filler_bits")]
+    pub filler_bits: u32,
+    /// Mud pulse: bits of the WOB field, in [0, 32]; 0 means WOB is not
+    /// transmitted. Default 10.
+    #[serde(default = "defaults::wob_bits")]
+    pub wob_bits: u32,
+    /// Mud pulse: full scale of the WOB field, kN, in (0, 10000]; WOB is
+    /// quantised uniformly over [0, full scale] and clamped. Default 400.
+    #[serde(default = "defaults::wob_range")]
+    pub wob_range_kn: f64,
+    /// Mud pulse: bits of the near-bit RMS field, in [0, 32]; 0 means it is
+    /// not transmitted. Default 8.
+    #[serde(default = "defaults::rms_bits")]
+    pub rms_bits: u32,
+    /// Mud pulse: full scale of the RMS field, g, in (0, 100]; quantised
+    /// uniformly over [0, full scale] and clamped. Default 5.
+    #[serde(default = "defaults::rms_range")]
+    pub rms_range_g: f64,
+    /// Time without any arrival after which a delivered value is no longer
+    /// valid (a dropout), s, in (0, 3600]. Default by mode: 3 frame periods
+    /// for mud_pulse, 1 for ideal and wired.
+    #[serde(default)]
+    pub stale_after_s: Option<f64>,
+    /// Averaging window of the downhole WOB the tool reports (a running mean
+    /// over this window is what gets sampled), s, in [0, 60]; 0 sends the
+    /// instantaneous WOB. Default 1, like the RMS window: WOB ripples at the
+    /// excitation frequency and a sparse instantaneous sample would alias it.
+    #[serde(default = "defaults::wob_average")]
+    pub wob_average_s: f64,
+}
+
+impl Default for Telemetry {
+    fn default() -> Self {
+        Telemetry {
+            mode: TelemetryMode::default(),
+            latency_s: None,
+            sample_interval_s: defaults::sample_interval(),
+            bit_rate_bps: defaults::bit_rate(),
+            sync_bits: defaults::sync_bits(),
+            filler_bits: defaults::filler_bits(),
+            wob_bits: defaults::wob_bits(),
+            wob_range_kn: defaults::wob_range(),
+            rms_bits: defaults::rms_bits(),
+            rms_range_g: defaults::rms_range(),
+            stale_after_s: None,
+            wob_average_s: defaults::wob_average(),
+        }
+    }
+}
+
+impl Telemetry {
+    /// The default channel of a mode (every other field at its default).
+    pub fn of_mode(mode: TelemetryMode) -> Telemetry {
+        Telemetry {
+            mode,
+            ..Telemetry::default()
+        }
+    }
+
+    /// `latency_s` or the mode's default, s: 0 for ideal (which has no
+    /// delay whatever is written), 0.05 wired, 3 mud_pulse.
+    pub fn effective_latency_s(&self) -> f64 {
+        match self.mode {
+            TelemetryMode::Ideal => 0.0,
+            TelemetryMode::Wired => self.latency_s.unwrap_or(0.05),
+            TelemetryMode::MudPulse => self.latency_s.unwrap_or(3.0),
+        }
+    }
+
+    /// Bits in one mud-pulse frame: sync + WOB + RMS + filler.
+    pub fn frame_bits(&self) -> u64 {
+        u64::from(self.sync_bits)
+            + u64::from(self.wob_bits)
+            + u64::from(self.rms_bits)
+            + u64::from(self.filler_bits)
+    }
+
+    /// Duration of one mud-pulse frame, s (frame bits / bit rate).
+    pub fn frame_period_s(&self) -> f64 {
+        self.frame_bits() as f64 / self.bit_rate_bps
+    }
+
+    /// `stale_after_s` or the mode's default, s: 3 frame periods for
+    /// mud_pulse, 1 otherwise.
+    pub fn effective_stale_after_s(&self) -> f64 {
+        self.stale_after_s.unwrap_or(match self.mode {
+            TelemetryMode::MudPulse => 3.0 * self.frame_period_s(),
+            TelemetryMode::Ideal | TelemetryMode::Wired => 1.0,
+        })
+    }
+}
+
 mod defaults {
     pub fn v_critical() -> f64 {
         0.01
@@ -416,6 +562,33 @@ mod defaults {
         5.0
     }
     pub fn rms_window() -> f64 {
+        1.0
+    }
+    pub fn sample_interval() -> f64 {
+        0.01
+    }
+    pub fn bit_rate() -> f64 {
+        4.0
+    }
+    pub fn sync_bits() -> u32 {
+        24
+    }
+    pub fn filler_bits() -> u32 {
+        80
+    }
+    pub fn wob_bits() -> u32 {
+        10
+    }
+    pub fn wob_range() -> f64 {
+        400.0
+    }
+    pub fn rms_bits() -> u32 {
+        8
+    }
+    pub fn rms_range() -> f64 {
+        5.0
+    }
+    pub fn wob_average() -> f64 {
         1.0
     }
 }
@@ -494,6 +667,7 @@ impl Config {
         self.check_bit(&mut c);
         self.check_operation(&mut c);
         self.check_numerics(&mut c);
+        self.check_telemetry(&mut c);
         c.errors
     }
 
@@ -827,6 +1001,75 @@ impl Config {
             "",
         );
     }
+
+    fn check_telemetry(&self, c: &mut Checks) {
+        let t = &self.telemetry;
+        if let Some(latency) = t.latency_s {
+            c.number(
+                "telemetry.latency_s",
+                latency,
+                Range::closed(0.0, 60.0),
+                " s",
+                " (mud pulse ~3, wired drill pipe sub-second)",
+            );
+        }
+        c.number(
+            "telemetry.sample_interval_s",
+            t.sample_interval_s,
+            Range::closed(1e-3, 60.0),
+            " s",
+            "",
+        );
+        c.number(
+            "telemetry.bit_rate_bps",
+            t.bit_rate_bps,
+            Range::closed(0.5, 20.0),
+            " bit/s",
+            " (mud pulse runs 1-12 bit/s)",
+        );
+        c.count("telemetry.sync_bits", t.sync_bits, 1000);
+        c.count("telemetry.filler_bits", t.filler_bits, 10_000);
+        c.count("telemetry.wob_bits", t.wob_bits, 32);
+        c.number(
+            "telemetry.wob_range_kn",
+            t.wob_range_kn,
+            Range::new(Bound::Excl(0.0), Bound::Incl(10_000.0)),
+            " kN",
+            "",
+        );
+        c.count("telemetry.rms_bits", t.rms_bits, 32);
+        c.number(
+            "telemetry.rms_range_g",
+            t.rms_range_g,
+            Range::new(Bound::Excl(0.0), Bound::Incl(100.0)),
+            " g",
+            "",
+        );
+        if t.frame_bits() == 0 {
+            c.fail(
+                "telemetry.sync_bits",
+                "0",
+                "must be > 0 when wob_bits, rms_bits and filler_bits are all 0 \
+                 (a mud-pulse frame needs at least one bit)",
+            );
+        }
+        if let Some(stale) = t.stale_after_s {
+            c.number(
+                "telemetry.stale_after_s",
+                stale,
+                Range::new(Bound::Excl(0.0), Bound::Incl(3600.0)),
+                " s",
+                " (or omit it: 3 frame periods for mud_pulse, 1 s otherwise)",
+            );
+        }
+        c.number(
+            "telemetry.wob_average_s",
+            t.wob_average_s,
+            Range::closed(0.0, 60.0),
+            " s",
+            " (0 sends the instantaneous WOB)",
+        );
+    }
 }
 
 /// Returns `td_md_m` when it passed its own checks.
@@ -992,6 +1235,15 @@ impl Checks {
             value: value.into(),
             allowed: allowed.into(),
         });
+    }
+
+    /// Records a failure unless the whole number `n` is at most `max`; returns whether it is.
+    fn count(&mut self, field: &str, n: u32, max: u32) -> bool {
+        let ok = n <= max;
+        if !ok {
+            self.fail(field, n.to_string(), format!("must be in [0, {max}] bits"));
+        }
+        ok
     }
 
     /// Records a failure unless `x` is finite and in `range`; returns whether it is.
@@ -1638,6 +1890,67 @@ mod tests {
             case("numerics.rms_window_s", "100", &["(0, 60] s"], |c| {
                 c.numerics.rms_window_s = 100.0
             }),
+            // telemetry
+            case("telemetry.latency_s", "-1", &["[0, 60] s"], |c| {
+                c.telemetry.latency_s = Some(-1.0)
+            }),
+            case(
+                "telemetry.latency_s",
+                "120",
+                &["[0, 60] s", "mud pulse"],
+                |c| c.telemetry.latency_s = Some(120.0),
+            ),
+            case(
+                "telemetry.sample_interval_s",
+                "1e-4",
+                &["[0.001, 60] s"],
+                |c| c.telemetry.sample_interval_s = 1e-4,
+            ),
+            case("telemetry.bit_rate_bps", "0.1", &["[0.5, 20] bit/s"], |c| {
+                c.telemetry.bit_rate_bps = 0.1
+            }),
+            case("telemetry.bit_rate_bps", "100", &["1-12 bit/s"], |c| {
+                c.telemetry.bit_rate_bps = 100.0
+            }),
+            case("telemetry.sync_bits", "1001", &["[0, 1000] bits"], |c| {
+                c.telemetry.sync_bits = 1001
+            }),
+            case(
+                "telemetry.filler_bits",
+                "20000",
+                &["[0, 10000] bits"],
+                |c| c.telemetry.filler_bits = 20_000,
+            ),
+            case("telemetry.wob_bits", "33", &["[0, 32] bits"], |c| {
+                c.telemetry.wob_bits = 33
+            }),
+            case("telemetry.wob_range_kn", "0", &["(0, 10000] kN"], |c| {
+                c.telemetry.wob_range_kn = 0.0
+            }),
+            case("telemetry.rms_bits", "40", &["[0, 32] bits"], |c| {
+                c.telemetry.rms_bits = 40
+            }),
+            case("telemetry.rms_range_g", "-5", &["(0, 100] g"], |c| {
+                c.telemetry.rms_range_g = -5.0
+            }),
+            case("telemetry.sync_bits", "0", &["at least one bit"], |c| {
+                c.telemetry = Telemetry {
+                    sync_bits: 0,
+                    filler_bits: 0,
+                    wob_bits: 0,
+                    rms_bits: 0,
+                    ..Telemetry::default()
+                }
+            }),
+            case(
+                "telemetry.stale_after_s",
+                "0",
+                &["(0, 3600] s", "omit"],
+                |c| c.telemetry.stale_after_s = Some(0.0),
+            ),
+            case("telemetry.wob_average_s", "61", &["[0, 60] s"], |c| {
+                c.telemetry.wob_average_s = 61.0
+            }),
         ]
     }
 
@@ -1742,6 +2055,19 @@ mod tests {
             ("numerics.dx_m", |c| &mut c.numerics.dx_m),
             ("numerics.dt_s", |c| c.numerics.dt_s.insert(5e-5)),
             ("numerics.rms_window_s", |c| &mut c.numerics.rms_window_s),
+            ("telemetry.latency_s", |c| c.telemetry.latency_s.insert(3.0)),
+            ("telemetry.sample_interval_s", |c| {
+                &mut c.telemetry.sample_interval_s
+            }),
+            ("telemetry.bit_rate_bps", |c| &mut c.telemetry.bit_rate_bps),
+            ("telemetry.wob_range_kn", |c| &mut c.telemetry.wob_range_kn),
+            ("telemetry.rms_range_g", |c| &mut c.telemetry.rms_range_g),
+            ("telemetry.stale_after_s", |c| {
+                c.telemetry.stale_after_s.insert(10.0)
+            }),
+            ("telemetry.wob_average_s", |c| {
+                &mut c.telemetry.wob_average_s
+            }),
         ]
     }
 
@@ -1900,6 +2226,93 @@ mod tests {
             "test.toml: well.profile.kickoff_md_m = 2500 must be less than \
              well.profile.landing_md_m = 2190 (kickoff must be above landing)"
         );
+    }
+
+    #[test]
+    fn telemetry_defaults_to_ideal_and_the_paper_has_none() {
+        assert!(!PAPER_TOML.contains("[telemetry]"));
+        let c = Config::paper_default();
+        assert_eq!(c.telemetry, Telemetry::default());
+        assert_eq!(c.telemetry.mode, TelemetryMode::Ideal);
+        assert_eq!(c.telemetry.effective_latency_s(), 0.0);
+        assert_eq!(c.telemetry.effective_stale_after_s(), 1.0);
+    }
+
+    #[test]
+    fn telemetry_mode_alone_gives_that_modes_defaults() {
+        let c = parse(&format!(
+            "{PAPER_TOML}\n[telemetry]\nmode = \"mud_pulse\"\n"
+        ))
+        .unwrap();
+        let t = c.telemetry;
+        assert_eq!(t, Telemetry::of_mode(TelemetryMode::MudPulse));
+        assert_eq!(t.frame_bits(), 24 + 10 + 8 + 80);
+        assert_eq!(t.frame_period_s(), 30.5);
+        assert_eq!(t.effective_latency_s(), 3.0);
+        assert_eq!(t.effective_stale_after_s(), 3.0 * 30.5);
+
+        let c = parse(&format!("{PAPER_TOML}\n[telemetry]\nmode = \"wired\"\n")).unwrap();
+        assert_eq!(c.telemetry.effective_latency_s(), 0.05);
+        assert_eq!(c.telemetry.sample_interval_s, 0.01);
+        assert_eq!(c.telemetry.effective_stale_after_s(), 1.0);
+    }
+
+    #[test]
+    fn telemetry_fields_parse_and_round_trip() {
+        let text = format!(
+            "{PAPER_TOML}
+[telemetry]
+mode = \"mud_pulse\"
+latency_s = 2.5
+bit_rate_bps = 2
+sync_bits = 16
+filler_bits = 0
+wob_bits = 12
+wob_range_kn = 300.0
+rms_bits = 6
+rms_range_g = 4.0
+sample_interval_s = 0.02
+stale_after_s = 200.0
+wob_average_s = 0
+"
+        );
+        let c = parse(&text).unwrap();
+        let t = c.telemetry;
+        assert_eq!(t.mode, TelemetryMode::MudPulse);
+        assert_eq!(t.effective_latency_s(), 2.5);
+        assert_eq!(
+            (t.sync_bits, t.wob_bits, t.rms_bits, t.filler_bits),
+            (16, 12, 6, 0)
+        );
+        assert_eq!(t.frame_period_s(), 17.0);
+        assert_eq!(t.effective_stale_after_s(), 200.0);
+        assert_eq!(
+            (t.wob_range_kn, t.rms_range_g, t.wob_average_s),
+            (300.0, 4.0, 0.0)
+        );
+        assert_eq!(parse(&c.to_toml()).unwrap(), c);
+        // Ideal has no delay whatever latency_s says.
+        let mut ideal = c.clone();
+        ideal.telemetry.mode = TelemetryMode::Ideal;
+        assert_eq!(ideal.telemetry.effective_latency_s(), 0.0);
+    }
+
+    #[test]
+    fn telemetry_unknown_keys_and_modes_are_refused() {
+        let (line, _, _, message, shown) =
+            expect_parse(&format!("{PAPER_TOML}\n[telemetry]\nlatency = 3\n"));
+        assert!(message.contains("latency"), "{message}");
+        assert!(
+            message.contains("latency_s"),
+            "expected keys listed: {message}"
+        );
+        assert!(line.is_some(), "{shown}");
+        let (_, _, _, message, _) =
+            expect_parse(&format!("{PAPER_TOML}\n[telemetry]\nmode = \"smoke\"\n"));
+        assert!(message.contains("mud_pulse"), "{message}");
+        let (_, _, _, message, _) =
+            expect_parse(&format!("{PAPER_TOML}\n[telemetry]\nwob_bits = -1\n"));
+        assert!(!message.is_empty());
     }
 
     #[test]

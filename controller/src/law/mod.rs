@@ -3,6 +3,40 @@
 //! A law is called once per control period with what a controller on the rig
 //! would know at that moment, and answers with the vibrator setting it wants.
 //! SI units throughout (N, Hz, m/s^2, s).
+//!
+//! The built-in laws, each with a `Params` struct of documented defaults:
+//!
+//! - [`fixed`]: one amplitude and frequency (the paper's open-loop practice);
+//! - [`scan`]: steps through a grid of settings, scores each by its mean
+//!   delivered WOB among those whose RMS stayed safe, then holds the best;
+//! - [`adaptive`]: an amplitude governor that keeps the RMS in a safe band
+//!   plus extremum seeking on frequency for the most WOB, built for
+//!   delayed, sparse (mud-pulse) downhole data.
+//!
+//! Shared pieces: [`actuator`] (the vibrator's ranges and slew rates, which
+//! every law respects) and [`input`] (a law's own clock, reading downhole
+//! samples and their freshness, distrusting NaN and negative numbers).
+//!
+//! What every law does with an observation it cannot trust: a non-finite or
+//! negative RMS counts as unsafe, a downhole value that is invalid,
+//! non-finite or negative is ignored, a non-finite time advances the law by
+//! one period. While `watchdog_tripped` is set a law commands nothing
+//! (amplitude 0, disabled) and afterwards ramps up again from 0.
+//!
+//! Laws slew from their own last setpoint, not from `applied_*` (which can
+//! lag a control period behind); those fields are there for logs and for
+//! laws that want to compare.
+
+pub mod actuator;
+pub mod adaptive;
+pub mod fixed;
+pub mod input;
+pub mod scan;
+
+pub use actuator::ActuatorLimits;
+pub use adaptive::Adaptive;
+pub use fixed::Fixed;
+pub use scan::Scan;
 
 /// A downhole value as the telemetry delivered it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -11,6 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::Parser;
 use serde_json::json;
+use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
 use surfvib_plant::model::trajectory::Trajectory;
 use surfvib_plant::model::{Model, ModelSpec};
 use surfvib_plant::rt::actuator::{Actuator, Limits};
@@ -129,6 +130,7 @@ fn non_negative(flag: &str, v: f64, unit: &str) -> Result<f64, String> {
 
 struct Prepared {
     model: Model,
+    telemetry: Telemetry,
     settings: Settings,
     limits: Limits,
     idle_frequency: f64,
@@ -203,7 +205,10 @@ fn prepare(a: &Args) -> Result<Prepared, String> {
         settle_ticks: ((duration / 3.0).min(10.0) / tick_s).round() as u64,
         sections: spec.kickoff_landing,
     };
+    let telemetry = Telemetry::new(TelemetryConfig::from_config(&config.telemetry))
+        .map_err(|e| format!("telemetry: {e}"))?;
     Ok(Prepared {
+        telemetry,
         idle_frequency: config.operation.frequency_hz.max(limits.min_frequency),
         model,
         settings,
@@ -256,13 +261,22 @@ fn main() -> ExitCode {
             for line in &setup.lines {
                 eprintln!("surfvib-plant: {line}");
             }
-            let r = tick_loop::run(p.model, settings, actuator, &inst, &mut sink, &STOP, || {
-                eprintln!(
-                    "surfvib-plant: ready instance={} mode={}",
-                    inst.id(),
-                    if lockstep { "lockstep" } else { "real-time" }
-                )
-            });
+            let r = tick_loop::run(
+                p.model,
+                p.telemetry,
+                settings,
+                actuator,
+                &inst,
+                &mut sink,
+                &STOP,
+                || {
+                    eprintln!(
+                        "surfvib-plant: ready instance={} mode={}",
+                        inst.id(),
+                        if lockstep { "lockstep" } else { "real-time" }
+                    )
+                },
+            );
             drop(sink); // ends the recorder
             (r, setup)
         })

@@ -7,7 +7,8 @@
 //! - [`friction`]: Dahl, LuGre and Coulomb-Karnopp, per node;
 //! - [`excitation`]: the phase-continuous surface exciter;
 //! - [`sensors`]: running RMS and peak acceleration per node;
-//! - [`solver`]: the explicit scheme of eq. (22) and its boundaries.
+//! - [`solver`]: the explicit scheme of eq. (22) and its boundaries;
+//! - [`telemetry`]: the downhole-to-surface channel (ideal, wired, mud pulse).
 
 pub mod excitation;
 pub mod friction;
@@ -16,6 +17,7 @@ pub mod sensors;
 pub mod solver;
 pub mod spec;
 pub mod statics;
+pub mod telemetry;
 pub mod trajectory;
 
 pub use solver::{Model, ModelError, Outputs, ProbeReading, DEFAULT_COURANT};

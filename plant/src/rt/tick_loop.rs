@@ -29,6 +29,7 @@ use super::metrics::{Latency, Running};
 use super::recorder::{Record, RecordSink};
 use super::surface::RunningRms;
 use super::watchdog::Watchdog;
+use crate::model::telemetry::Telemetry;
 use crate::model::Model;
 use crate::offline::NEAR_BIT_SPAN;
 
@@ -181,6 +182,7 @@ impl Layout {
 /// The loop's state between ticks.
 struct Plant<'a> {
     model: Model,
+    telemetry: Telemetry,
     s: Settings,
     actuator: Actuator,
     watchdog: Watchdog,
@@ -206,8 +208,10 @@ struct RmsReadings {
 }
 
 /// Runs the plant until `settings.ticks` or until `stop` is set.
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     model: Model,
+    telemetry: Telemetry,
     settings: Settings,
     actuator: Actuator,
     instance: &Instance,
@@ -227,6 +231,7 @@ pub fn run(
         watchdog: Watchdog::new(settings.watchdog_ns),
         layout,
         model,
+        telemetry,
         s: settings,
         actuator,
         sink,
@@ -426,8 +431,18 @@ impl Plant<'_> {
         } = self.rms;
         let grade = Grade::from_rms_g(max / STANDARD_GRAVITY);
 
-        // Ideal telemetry: downhole values delivered at once.
-        let mut flags = wire::FLAG_WOB_VALID | wire::FLAG_DOWNHOLE_RMS_VALID;
+        // Downhole values reach the surface through the telemetry channel.
+        let sim_time_s = k as f64 * self.tick_s;
+        self.telemetry.tick(sim_time_s, out.wob, near_bit);
+        let wob = self.telemetry.wob(sim_time_s);
+        let downhole_rms = self.telemetry.downhole_rms(sim_time_s);
+        let mut flags = 0;
+        if wob.valid {
+            flags |= wire::FLAG_WOB_VALID;
+        }
+        if downhole_rms.valid {
+            flags |= wire::FLAG_DOWNHOLE_RMS_VALID;
+        }
         if tripped {
             flags |= wire::FLAG_WATCHDOG;
         }
@@ -437,7 +452,6 @@ impl Plant<'_> {
         if last {
             flags |= wire::FLAG_FINAL;
         }
-        let sim_time_s = k as f64 * self.tick_s;
         let sample = PlantSample {
             protocol_version: PROTOCOL_VERSION,
             flags,
@@ -447,10 +461,14 @@ impl Plant<'_> {
             hook_load_n: out.hook_load,
             surface_accel_m_s2: out.surface_acceleration,
             surface_rms_m_s2: surface_rms,
-            wob_n: out.wob,
-            wob_age_s: 0.0,
-            downhole_rms_m_s2: near_bit,
-            downhole_rms_age_s: 0.0,
+            wob_n: if wob.valid { wob.value } else { 0.0 },
+            wob_age_s: finite_age(wob.age_s),
+            downhole_rms_m_s2: if downhole_rms.valid {
+                downhole_rms.value
+            } else {
+                0.0
+            },
+            downhole_rms_age_s: finite_age(downhole_rms.age_s),
             applied_amplitude_n: amplitude,
             applied_frequency_hz: frequency,
             applied_phase_rad: out.phase,
@@ -483,5 +501,16 @@ impl Plant<'_> {
             self.report.wob.add(out.wob);
             self.report.rop.add(out.rop);
         }
+    }
+}
+
+/// Ages travel as finite numbers: "never delivered" is sent as a huge age
+/// (the validity flag says the rest).
+#[inline]
+fn finite_age(age: f64) -> f64 {
+    if age.is_finite() {
+        age
+    } else {
+        f64::MAX
     }
 }

@@ -1,0 +1,286 @@
+//! The laws against the paper case in-process: the plant model in 1 ms
+//! ticks, the telemetry channel, a law every 100 ms, ground truth (the
+//! largest running RMS anywhere along the string) graded every tick.
+//!
+//! Run in release mode (`cargo test --release -p surfvib-controller`); a
+//! run simulates 60-600 s at a few hundred times real time. Each test
+//! prints its summary (`-- --nocapture`).
+
+mod common;
+
+use common::*;
+use surfvib_controller::law::scan::Verdict;
+use surfvib_controller::law::{adaptive, fixed, scan, Adaptive, Fixed, Scan};
+use surfvib_plant::model::telemetry::TelemetryConfig;
+
+/// The bar for the closed-loop laws: never grade 3 anywhere along the
+/// string, under 1% of the time at grade 2, and far more WOB than sliding
+/// without vibration.
+fn assert_safe_and_better(r: &Report, min_wob_n: f64) {
+    assert!(
+        r.worst_grade() < 3,
+        "reached grade {}: {}",
+        r.worst_grade(),
+        r.summary()
+    );
+    assert!(r.time_at_or_above(2) < 0.01, "{}", r.summary());
+    assert!(r.tail_mean_wob_n > BASELINE_WOB_N, "{}", r.summary());
+    assert!(r.tail_mean_wob_n > min_wob_n, "{}", r.summary());
+}
+
+fn adaptive_run(tcfg: TelemetryConfig, duration_s: f64) -> (Report, Adaptive) {
+    let mut rig = Rig::paper(tcfg);
+    let mut law = Adaptive::new(adaptive::Params::default());
+    let r = rig.run(&mut law, duration_s, 30.0);
+    println!("{}", r.summary());
+    (r, law)
+}
+
+/// Frequencies the law settled on (changes of the applied frequency).
+fn frequency_moves(r: &Report) -> usize {
+    r.rows
+        .windows(2)
+        .filter(|w| w[0].applied.frequency_hz == w[1].applied.frequency_hz)
+        .map(|w| w[0].applied.frequency_hz)
+        .collect::<Vec<_>>()
+        .windows(2)
+        .filter(|w| w[0] != w[1])
+        .count()
+}
+
+#[test]
+fn adaptive_ideal_telemetry() {
+    let (r, _) = adaptive_run(TelemetryConfig::ideal(), 120.0);
+    assert_safe_and_better(&r, 175e3);
+    assert!(
+        frequency_moves(&r) >= 2,
+        "the search moved: {}",
+        r.summary()
+    );
+}
+
+#[test]
+fn adaptive_wired_telemetry() {
+    let (r, _) = adaptive_run(TelemetryConfig::wired(), 120.0);
+    assert_safe_and_better(&r, 175e3);
+    assert!(
+        frequency_moves(&r) >= 2,
+        "the search moved: {}",
+        r.summary()
+    );
+}
+
+#[test]
+fn adaptive_mud_pulse_telemetry() {
+    let (r, law) = adaptive_run(TelemetryConfig::mud_pulse(), 120.0);
+    assert_safe_and_better(&r, 175e3);
+    // The first evaluation needs a WOB sample measured after the governor
+    // settled; with 30.5 s frames and 27.5 s of age it arrives after ~60 s.
+    let (score, f) = law.last_score().expect("one evaluation in 120 s");
+    assert!(score > 170e3 && f == 10.0, "{score} N at {f} Hz");
+    let first_move = r
+        .rows
+        .iter()
+        .find(|row| row.applied.frequency_hz != 10.0)
+        .unwrap();
+    assert!(
+        first_move.t > 60.0,
+        "no move before fresh data: {}",
+        first_move.t
+    );
+}
+
+#[test]
+fn adaptive_mud_pulse_keeps_climbing_over_ten_minutes() {
+    let (r, law) = adaptive_run(TelemetryConfig::mud_pulse(), 600.0);
+    assert_safe_and_better(&r, 180e3);
+    assert!(frequency_moves(&r) >= 4, "{}", r.summary());
+    println!("  last score {:?}", law.last_score());
+}
+
+#[test]
+fn adaptive_rides_out_a_dropout_and_a_watchdog_trip() {
+    // Mud pulse off from 40 to 160 s (longer than stale_after, 91.5 s),
+    // the plant's watchdog holding the vibrator off from 170 to 175 s.
+    let mut rig = Rig::paper(TelemetryConfig::mud_pulse());
+    let mut law = Adaptive::new(adaptive::Params::default());
+    let mut invalid_seen = false;
+    let r = rig.run_with(&mut law, 300.0, 30.0, |rig, t| {
+        rig.telemetry.set_dropout((40.0..160.0).contains(&t));
+        rig.watchdog = (170.0..175.0).contains(&t);
+        if t > 135.0 && t < 160.0 {
+            invalid_seen |= !rig.observation().wob.valid;
+        }
+    });
+    println!("{}", r.summary());
+    assert!(invalid_seen, "the WOB went invalid during the dropout");
+    assert_safe_and_better(&r, 175e3);
+    // No frequency decision without fresh data: constant from 75 s (the
+    // last frame that got through was measured before 40 s) to the end of
+    // the dropout.
+    let during: Vec<f64> = r
+        .rows
+        .iter()
+        .filter(|row| (75.0..160.0).contains(&row.t))
+        .map(|row| row.applied.frequency_hz)
+        .collect();
+    assert!(
+        during.windows(2).all(|w| w[0] == w[1]),
+        "frequency moved during the dropout"
+    );
+    // Off while the watchdog holds, then a soft restart.
+    let held = r.rows.iter().filter(|row| (170.2..175.0).contains(&row.t));
+    assert!(held.clone().all(|row| row.applied.amplitude_n == 0.0));
+    let back = r.rows.iter().find(|row| row.t > 175.05).unwrap();
+    assert!(
+        back.applied.amplitude_n <= 500.0 + 1e-6,
+        "{:?}",
+        back.applied
+    );
+}
+
+#[test]
+fn adaptive_started_at_20_hz_stays_safe() {
+    let mut rig = Rig::paper(TelemetryConfig::wired());
+    let mut law = Adaptive::new(adaptive::Params {
+        initial_frequency_hz: 20.0,
+        ..adaptive::Params::default()
+    });
+    let r = rig.run(&mut law, 90.0, 30.0);
+    println!("{}", r.summary());
+    assert_safe_and_better(&r, 170e3);
+}
+
+#[test]
+fn adaptive_closed_loop_is_deterministic() {
+    let run = || {
+        let mut rig = Rig::paper(TelemetryConfig::mud_pulse());
+        let mut law = Adaptive::new(adaptive::Params::default());
+        rig.run(&mut law, 70.0, 10.0)
+            .rows
+            .iter()
+            .map(|row| (row.setpoint, row.applied, row.wob_n.to_bits()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn fixed_20kn_10hz_reproduces_the_paper_case() {
+    let mut rig = Rig::paper(TelemetryConfig::ideal());
+    let mut law = Fixed::new(fixed::Params::default());
+    let r = rig.run(&mut law, 60.0, 30.0);
+    println!("{}", r.summary());
+    assert!((r.tail_mean_wob_n - 184e3).abs() < 2e3, "{}", r.summary());
+    assert_eq!(
+        (r.final_applied.amplitude_n, r.final_applied.frequency_hz),
+        (20e3, 10.0)
+    );
+    assert!(r.worst_grade() <= 1, "{}", r.summary());
+}
+
+#[test]
+fn scan_ends_holding_the_best_safe_setting() {
+    let mut rig = Rig::paper(TelemetryConfig::ideal());
+    let mut law = Scan::new(scan::Params::default());
+    let r = rig.run(&mut law, 450.0, 30.0);
+    println!("{}", r.summary());
+    for c in law.grid() {
+        println!(
+            "  {:4.0} kN {:4.0} Hz {:?}",
+            c.amplitude_n / 1e3,
+            c.frequency_hz,
+            c.verdict
+        );
+    }
+    let held = law.held().expect("scan over").expect("a safe setting");
+    let last_change = r
+        .rows
+        .windows(2)
+        .rev()
+        .find(|w| w[0].applied != w[1].applied)
+        .map_or(0.0, |w| w[1].t);
+    println!("  holding {held:?} since {last_change:.1} s");
+    let best = law
+        .grid()
+        .iter()
+        .filter_map(|c| match c.verdict {
+            Verdict::Safe { mean_wob_n } => Some(mean_wob_n),
+            _ => None,
+        })
+        .fold(f64::MIN, f64::max);
+    assert_eq!(held.verdict, Verdict::Safe { mean_wob_n: best });
+    assert_eq!(
+        (r.final_applied.amplitude_n, r.final_applied.frequency_hz),
+        (held.amplitude_n, held.frequency_hz)
+    );
+    // Every setting was tried or skipped for a weaker unsafe one.
+    assert!(law.grid().iter().all(|c| c.verdict != Verdict::Untested));
+    // Held safely: ground truth below grade 2 over the last 30 s.
+    let tail = r.rows.iter().filter(|row| row.t > 420.0);
+    assert!(tail.clone().all(|row| row.max_rms_g < 1.0));
+    assert!(r.worst_grade() < 3, "{}", r.summary());
+    assert!(r.tail_mean_wob_n > 180e3, "{}", r.summary());
+}
+
+#[test]
+fn scan_dwells_for_two_mud_pulse_refreshes() {
+    let mut rig = Rig::paper(TelemetryConfig::mud_pulse());
+    let mut law = Scan::new(scan::Params {
+        amplitudes_n: vec![10e3, 20e3],
+        frequencies_hz: vec![10.0, 15.0],
+        ..scan::Params::default()
+    });
+    let r = rig.run(&mut law, 480.0, 30.0);
+    println!("{}", r.summary());
+    for c in law.grid() {
+        println!(
+            "  {:4.0} kN {:4.0} Hz {:?}",
+            c.amplitude_n / 1e3,
+            c.frequency_hz,
+            c.verdict
+        );
+    }
+    let held = law.held().expect("scan over").expect("a safe setting");
+    // Time spent at each visited setting: at least two frames (61 s).
+    let frame = TelemetryConfig::mud_pulse().refresh_interval_s();
+    for c in law
+        .grid()
+        .iter()
+        .filter(|c| matches!(c.verdict, Verdict::Safe { .. }))
+    {
+        // The first stretch of control periods at the setting (the held
+        // one stays on afterwards).
+        let at = |row: &&Row| {
+            row.applied.amplitude_n == c.amplitude_n && row.applied.frequency_hz == c.frequency_hz
+        };
+        let from = r.rows.iter().position(|row| at(&row)).unwrap();
+        let stretch: Vec<&Row> = r.rows[from..].iter().take_while(at).collect();
+        let dwell = stretch.last().unwrap().t - stretch[0].t;
+        let held_here = (held.amplitude_n, held.frequency_hz) == (c.amplitude_n, c.frequency_hz);
+        let dwell = if held_here {
+            // Scored before the hold began: the dwell ended when the last
+            // setting was first reached.
+            dwell.min(
+                r.rows
+                    .iter()
+                    .find(|row| row.t > stretch[0].t && !at(row))
+                    .map_or(dwell, |row| row.t - stretch[0].t),
+            )
+        } else {
+            dwell
+        };
+        println!(
+            "  dwell at {} kN {} Hz: {dwell:.1} s",
+            c.amplitude_n / 1e3,
+            c.frequency_hz
+        );
+        assert!(dwell >= 2.0 * frame, "{dwell} s at {c:?}");
+    }
+    assert!(
+        r.worst_grade() < 3 && r.time_at_or_above(2) < 0.01,
+        "{}",
+        r.summary()
+    );
+    assert_eq!(r.final_applied.amplitude_n, held.amplitude_n);
+}
