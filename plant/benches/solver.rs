@@ -111,7 +111,10 @@ fn main() {
         .map(|c| {
             let (n, dt, ns, rtf) = bench(c, work, reps);
             if !markdown {
-                println!("{:<40} {:>7} {:>11.3e} {:>14.3} {:>14.1}", c.label, n, dt, ns, rtf);
+                println!(
+                    "{:<40} {:>7} {:>11.3e} {:>14.3} {:>14.1}",
+                    c.label, n, dt, ns, rtf
+                );
             }
             (c.label.clone(), n, dt, ns, rtf)
         })
