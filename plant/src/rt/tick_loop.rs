@@ -191,6 +191,7 @@ struct Plant<'a> {
     sink: &'a mut RecordSink,
     report: LoopReport,
     last_seq: u64,
+    last_send_ns: u64,
     tick_s: f64,
     steps_per_tick: u64,
     /// The RMS readings derived from the model's sensors, refreshed only when
@@ -237,6 +238,7 @@ pub fn run(
         sink,
         report: LoopReport::default(),
         last_seq: 0,
+        last_send_ns: 0,
         tick_s,
         steps_per_tick,
         rms: RmsReadings {
@@ -322,9 +324,14 @@ impl Plant<'_> {
                 self.report.commands_rejected += 1;
                 continue;
             }
-            if c.seq <= self.last_seq {
-                // A controller that hung and woke up sends what it meant
-                // long ago, or a restarted one starts again at 1.
+            // Stale: an answer to a sample older than the watchdog time (a
+            // controller that hung and woke up sends what it meant long
+            // ago), or a repeat of a command already seen. A lower sequence
+            // number sent later than the last command is a restarted
+            // controller, not a stale one.
+            let too_old = tick.saturating_sub(c.answers_tick) * self.s.tick_ns > self.s.watchdog_ns;
+            let repeat = c.seq <= self.last_seq && c.send_time_ns <= self.last_send_ns;
+            if too_old || repeat {
                 self.report.commands_stale += 1;
                 continue;
             }
@@ -346,6 +353,7 @@ impl Plant<'_> {
                 Ok(()) => {
                     self.report.commands_applied += 1;
                     self.last_seq = c.seq;
+                    self.last_send_ns = c.send_time_ns;
                     let clock = self.clock(tick, now);
                     self.watchdog.feed(clock);
                 }
