@@ -1,7 +1,8 @@
 //! # surfvib
 //!
 //! The command-line front end: offline simulation of the surface-vibration
-//! drill-string model (`friction`, `simulate`, `sweep`, `validate`, `check`).
+//! drill-string model (`friction`, `simulate`, `sweep`, `validate`, `check`),
+//! and `run`, the launcher of the real-time plant and controller processes.
 //! The physics lives in `surfvib-plant`, the shared contract in
 //! `surfvib-shared`; this crate parses flags, loads files, runs, and writes
 //! reports. User mistakes exit with code 2 and one clear message; failures
@@ -12,6 +13,7 @@ mod error;
 mod input;
 mod output;
 mod parallel;
+mod run;
 mod summary;
 
 use std::process::ExitCode;
@@ -22,7 +24,7 @@ use clap::{Parser, Subcommand};
 #[command(
     name = "surfvib",
     version,
-    about = "Surface axial vibration of a sliding drill-string: simulate, sweep, validate"
+    about = "Surface axial vibration of a sliding drill-string: simulate, sweep, validate, run the plant and controller processes"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -41,6 +43,8 @@ enum Command {
     Validate(commands::validate::Args),
     /// Validate a config file.
     Check(commands::check::Args),
+    /// Run the plant and a controller as processes over iceoryx2 (real time or lockstep) and report.
+    Run(commands::run::Args),
 }
 
 fn main() -> ExitCode {
@@ -51,6 +55,7 @@ fn main() -> ExitCode {
         Command::Sweep(a) => commands::sweep::run(a),
         Command::Validate(a) => commands::validate::run(a),
         Command::Check(a) => commands::check::run(a),
+        Command::Run(a) => commands::run::run(a),
     };
     match result {
         Ok(code) => code,

@@ -17,5 +17,6 @@
 
 pub mod model;
 pub mod offline;
+pub mod recording;
 pub mod rt;
 pub mod validation;

@@ -2,6 +2,7 @@
 
 pub mod check;
 pub mod friction;
+pub mod run;
 pub mod simulate;
 pub mod sweep;
 pub mod validate;

@@ -14,6 +14,7 @@ use serde_json::json;
 use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
 use surfvib_plant::model::trajectory::Trajectory;
 use surfvib_plant::model::{Model, ModelSpec};
+use surfvib_plant::recording::RunMeta;
 use surfvib_plant::rt::actuator::{Actuator, Limits};
 use surfvib_plant::rt::tick_loop::{self, LoopReport, Settings};
 use surfvib_plant::rt::{os, recorder};
@@ -134,6 +135,10 @@ struct Prepared {
     settings: Settings,
     limits: Limits,
     idle_frequency: f64,
+    /// For the recording: the resolved config, where it came from, the survey.
+    config_toml: String,
+    config_origin: String,
+    survey_csv: Option<String>,
 }
 
 fn prepare(a: &Args) -> Result<Prepared, String> {
@@ -144,14 +149,21 @@ fn prepare(a: &Args) -> Result<Prepared, String> {
         Some(p) => Config::from_file(p).map_err(|e| e.to_string())?,
         None => Config::from_toml_str(PAPER_TOML, PAPER_ORIGIN).map_err(|e| e.to_string())?,
     };
+    let config_toml = toml::to_string(&config)
+        .unwrap_or_else(|e| format!("# cannot serialize the config: {e}\n"));
+    let config_origin = a
+        .config
+        .as_ref()
+        .map_or(PAPER_ORIGIN.to_string(), |p| p.display().to_string());
+    let mut survey_csv = None;
     let survey = match &a.survey {
         Some(p) => {
             let text = std::fs::read_to_string(p)
                 .map_err(|e| format!("cannot read survey {}: {e}", p.display()))?;
-            Some(
-                Trajectory::from_survey_csv(&text)
-                    .map_err(|e| format!("survey {}: {e}", p.display()))?,
-            )
+            let t = Trajectory::from_survey_csv(&text)
+                .map_err(|e| format!("survey {}: {e}", p.display()))?;
+            survey_csv = Some(text);
+            Some(t)
         }
         None => None,
     };
@@ -213,6 +225,9 @@ fn prepare(a: &Args) -> Result<Prepared, String> {
         model,
         settings,
         limits,
+        config_toml,
+        config_origin,
+        survey_csv,
     })
 }
 
@@ -237,10 +252,11 @@ fn main() -> ExitCode {
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     install_signal_handlers();
 
-    let (mut sink, recorder) = match recorder::start(args.out.as_deref()) {
-        Ok(r) => r,
-        Err(e) => return usage(format!("--out: cannot create the recording: {e}")),
-    };
+    let (mut sink, mut recorder) =
+        match recorder::start_with(args.out.as_deref(), &run_meta(&args, &p)) {
+            Ok(r) => r,
+            Err(e) => return usage(format!("--out: cannot create the recording: {e}")),
+        };
     let lockstep = args.lockstep;
     let fifo = match args.fifo {
         Some(0) => None,
@@ -282,7 +298,7 @@ fn main() -> ExitCode {
         })
         .expect("spawning the tick thread");
     let (result, setup) = rt.join().expect("the tick thread does not panic");
-    let recorded = recorder.join().expect("the recorder thread does not panic");
+    let recorded = recorder.drained();
     let report = match result {
         Ok(r) => r,
         Err(e) => {
@@ -291,6 +307,7 @@ fn main() -> ExitCode {
         }
     };
     let json = report_json(&report, &settings, &setup, &recorded);
+    let recorded = recorder.finish(Some(serde_json::to_string_pretty(&json).expect("JSON")));
     if let Some(dir) = &args.out {
         let write = |name: &str, text: &str| {
             std::fs::write(dir.join(name), text)
@@ -317,6 +334,29 @@ fn main() -> ExitCode {
         report.commands_rejected, report.dropped_records
     );
     ExitCode::SUCCESS
+}
+
+/// What the recording holds besides the records.
+fn run_meta(a: &Args, p: &Prepared) -> RunMeta {
+    let mode = if a.lockstep { "lockstep" } else { "real-time" };
+    let mut meta = RunMeta {
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        config_toml: Some(p.config_toml.clone()),
+        ..RunMeta::default()
+    };
+    for (k, v) in [
+        ("program", "surfvib-plant"),
+        ("config_origin", &p.config_origin),
+        ("mode", mode),
+    ] {
+        meta.metadata.insert(k.into(), v.into());
+    }
+    if let Some(csv) = &p.survey_csv {
+        let csv = csv.clone().into_bytes();
+        meta.attachments
+            .push(("survey.csv".into(), "text/csv".into(), csv));
+    }
+    meta
 }
 
 fn report_json(

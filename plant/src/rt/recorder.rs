@@ -1,29 +1,52 @@
 //! The recorder thread: everything the tick loop publishes also goes into a
 //! bounded crossbeam queue that the tick loop never waits on (a full queue
-//! drops the record and counts it); a named I/O thread drains it into files.
+//! drops the record and counts it); a named I/O thread drains it into
+//! `recording.mcap` (see [`crate::recording`]), deriving the events it can
+//! see in the stream on the way.
 //!
-//! Files (CSV, one row per record): `samples.csv`, `commands.csv`,
-//! `ground_truth.csv`. A write error stops writing (and is reported) but the
-//! queue keeps being drained, so a full disk never stalls the plant.
+//! A write error stops writing (and is reported) but the queue keeps being
+//! drained, so a full disk never stalls the plant. Chunks reach the file
+//! every half second of simulated time and after a second without records,
+//! so a SIGKILL loses about the last half second.
+//!
+//! ```no_run
+//! # use surfvib_plant::rt::recorder::{self, Record};
+//! # use surfvib_plant::recording::RunMeta;
+//! let meta = RunMeta { version: "0.1.0".into(), ..RunMeta::default() };
+//! let (mut sink, mut recorder) = recorder::start_with(Some("out".as_ref()), &meta).unwrap();
+//! // ... the tick thread pushes records, then drops the sink ...
+//! # sink.push(Record::Sample(Default::default()));
+//! drop(sink);
+//! let counts = recorder.drained(); // all records are written
+//! let report = recorder.finish(Some(format!("{{\"samples\": {}}}", counts.samples)));
+//! ```
 
-use std::fs::File;
-use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::thread::JoinHandle;
+use std::time::Duration;
 
-use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
+use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, Sender, TrySendError};
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
+
+pub use crate::recording::{Event, EventKind};
+use crate::recording::{EventDeriver, McapRecorder, RunMeta, WriteError, FILE_NAME};
 
 /// Queue capacity: several seconds of 1 kHz records, so a slow disk is
 /// absorbed without drops.
 pub const QUEUE_CAPACITY: usize = 1 << 16;
 
+/// With no record for this long, the open chunk is flushed to the file.
+pub const IDLE_FLUSH: Duration = Duration::from_secs(1);
+
 /// One record (plain `Copy` data: sending it allocates nothing).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Record {
     Sample(PlantSample),
     Command(Command),
     Truth(GroundTruth),
+    /// An event only the tick loop knows about (see
+    /// [`EventKind::is_derived`]: the derived ones the recorder adds).
+    Event(Event),
 }
 
 /// The tick loop's end of the queue.
@@ -50,139 +73,191 @@ pub struct RecorderReport {
     pub samples: u64,
     pub commands: u64,
     pub truths: u64,
+    /// Events: sent by the tick loop plus derived.
+    pub events: u64,
     /// The first write error, if any.
     pub error: Option<String>,
+    /// The recording (`recording.mcap`), if one was written.
     pub files: Vec<PathBuf>,
 }
 
-/// Starts the recorder thread writing into `dir` (or only draining, if `None`).
+/// Starts the recorder thread writing `dir/recording.mcap` (or only
+/// draining, if `None`), with no config and no plant report in the file;
+/// the file is closed as soon as the sink is dropped and the queue drained.
+/// See [`start_with`] for the full recording.
 pub fn start(dir: Option<&Path>) -> std::io::Result<(RecordSink, JoinHandle<RecorderReport>)> {
+    let meta = RunMeta {
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        ..RunMeta::default()
+    };
+    let (sink, parts) = spawn(dir, &meta).map_err(std::io::Error::other)?;
+    // Dropping the closing sender: the thread closes the file right after
+    // draining.
+    Ok((sink, parts.handle))
+}
+
+/// Starts the recorder thread writing `dir/recording.mcap` with `meta`
+/// (version, resolved config, ...), or only draining if `dir` is `None`.
+/// Close it with [`Recorder::drained`] then [`Recorder::finish`] (or drop
+/// it: the file is then closed without a plant report).
+pub fn start_with(
+    dir: Option<&Path>,
+    meta: &RunMeta,
+) -> Result<(RecordSink, Recorder), WriteError> {
+    let (sink, parts) = spawn(dir, meta)?;
+    Ok((
+        sink,
+        Recorder {
+            handle: Some(parts.handle),
+            drained_rx: parts.drained_rx,
+            closing_tx: Some(parts.closing_tx),
+            drained: None,
+        },
+    ))
+}
+
+struct Parts {
+    handle: JoinHandle<RecorderReport>,
+    drained_rx: Receiver<RecorderReport>,
+    closing_tx: Sender<Option<String>>,
+}
+
+fn spawn(dir: Option<&Path>, meta: &RunMeta) -> Result<(RecordSink, Parts), WriteError> {
     let (tx, rx) = bounded(QUEUE_CAPACITY);
-    let files = match dir {
-        Some(d) => Some(Files::create(d)?),
+    let out = match dir {
+        Some(d) => Some(McapRecorder::create(&d.join(FILE_NAME), meta)?),
         None => None,
     };
+    let (drained_tx, drained_rx) = bounded(1);
+    let (closing_tx, closing_rx) = bounded(1);
     let handle = std::thread::Builder::new()
         .name("surfvib-recorder".into())
-        .spawn(move || drain(rx, files))?;
-    Ok((RecordSink { tx, dropped: 0 }, handle))
+        .spawn(move || drain(rx, out, drained_tx, closing_rx))
+        .map_err(|source| WriteError::Create {
+            path: PathBuf::from("(recorder thread)"),
+            source,
+        })?;
+    Ok((
+        RecordSink { tx, dropped: 0 },
+        Parts {
+            handle,
+            drained_rx,
+            closing_tx,
+        },
+    ))
 }
 
-struct Files {
-    samples: BufWriter<File>,
-    commands: BufWriter<File>,
-    truths: BufWriter<File>,
-    paths: Vec<PathBuf>,
+/// The owner's end of the recorder thread.
+pub struct Recorder {
+    handle: Option<JoinHandle<RecorderReport>>,
+    drained_rx: Receiver<RecorderReport>,
+    closing_tx: Option<Sender<Option<String>>>,
+    drained: Option<RecorderReport>,
 }
 
-impl Files {
-    fn create(dir: &Path) -> std::io::Result<Files> {
-        let open = |name: &str, header: &str| -> std::io::Result<(BufWriter<File>, PathBuf)> {
-            let path = dir.join(name);
-            let mut w = BufWriter::with_capacity(1 << 16, File::create(&path)?);
-            writeln!(w, "{header}")?;
-            Ok((w, path))
-        };
-        let (samples, p1) = open(
-            "samples.csv",
-            "tick,sim_time_s,send_time_ns,flags,hook_load_n,surface_accel_m_s2,surface_rms_m_s2,wob_n,wob_age_s,downhole_rms_m_s2,downhole_rms_age_s,applied_amplitude_n,applied_frequency_hz,applied_phase_rad,last_command_seq,rejected_commands",
-        )?;
-        let (commands, p2) = open(
-            "commands.csv",
-            "seq,answers_tick,enable,amplitude_n,frequency_hz,send_time_ns,sample_send_time_ns",
-        )?;
-        let (truths, p3) = open(
-            "ground_truth.csv",
-            "tick,sim_time_s,grade,wob_n,rop_m_s,bit_depth_m,rms_max_m_s2,rms_max_md_m,rms_upper_m_s2,rms_middle_m_s2,rms_lower_m_s2",
-        )?;
-        Ok(Files {
-            samples,
-            commands,
-            truths,
-            paths: vec![p1, p2, p3],
-        })
+impl Recorder {
+    /// Waits until the sink is dropped and every queued record is written;
+    /// returns the counts so far. The file is still open.
+    pub fn drained(&mut self) -> RecorderReport {
+        if self.drained.is_none() {
+            self.drained = Some(self.drained_rx.recv().unwrap_or_else(|_| RecorderReport {
+                error: Some("the recorder thread ended early".into()),
+                ..RecorderReport::default()
+            }));
+        }
+        self.drained.clone().unwrap_or_default()
     }
 
-    fn write(&mut self, r: &Record) -> std::io::Result<()> {
-        match r {
-            Record::Sample(s) => writeln!(
-                self.samples,
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-                s.tick,
-                s.sim_time_s,
-                s.send_time_ns,
-                s.flags,
-                s.hook_load_n,
-                s.surface_accel_m_s2,
-                s.surface_rms_m_s2,
-                s.wob_n,
-                s.wob_age_s,
-                s.downhole_rms_m_s2,
-                s.downhole_rms_age_s,
-                s.applied_amplitude_n,
-                s.applied_frequency_hz,
-                s.applied_phase_rad,
-                s.last_command_seq,
-                s.rejected_commands
-            ),
-            Record::Command(c) => writeln!(
-                self.commands,
-                "{},{},{},{},{},{},{}",
-                c.seq,
-                c.answers_tick,
-                c.enable,
-                c.amplitude_n,
-                c.frequency_hz,
-                c.send_time_ns,
-                c.sample_send_time_ns
-            ),
-            Record::Truth(g) => writeln!(
-                self.truths,
-                "{},{},{},{},{},{},{},{},{},{},{}",
-                g.tick,
-                g.sim_time_s,
-                g.grade,
-                g.wob_n,
-                g.rop_m_s,
-                g.bit_depth_m,
-                g.rms_max_m_s2,
-                g.rms_max_md_m,
-                g.section_rms_max_m_s2[0],
-                g.section_rms_max_m_s2[1],
-                g.section_rms_max_m_s2[2]
-            ),
+    /// Attaches `plant_report_json` (as `plant-report.json`), closes the
+    /// file and returns the final report. Waits for the sink to be dropped
+    /// first.
+    pub fn finish(mut self, plant_report_json: Option<String>) -> RecorderReport {
+        if let Some(tx) = self.closing_tx.take() {
+            let _ = tx.send(plant_report_json);
+        }
+        self.join()
+    }
+
+    fn join(&mut self) -> RecorderReport {
+        self.closing_tx = None;
+        match self.handle.take().map(JoinHandle::join) {
+            Some(Ok(report)) => report,
+            Some(Err(_)) => RecorderReport {
+                error: Some("the recorder thread panicked".into()),
+                ..self.drained.clone().unwrap_or_default()
+            },
+            None => self.drained.clone().unwrap_or_default(),
         }
     }
+}
 
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.samples.flush()?;
-        self.commands.flush()?;
-        self.truths.flush()
+impl Drop for Recorder {
+    /// Closes the file (without a plant report) so that it is complete even
+    /// when the owner gives up early.
+    fn drop(&mut self) {
+        if self.handle.is_some() {
+            let _ = self.join();
+        }
     }
 }
 
-fn drain(rx: Receiver<Record>, mut files: Option<Files>) -> RecorderReport {
+fn drain(
+    rx: Receiver<Record>,
+    mut out: Option<McapRecorder>,
+    drained_tx: Sender<RecorderReport>,
+    closing_rx: Receiver<Option<String>>,
+) -> RecorderReport {
     let mut report = RecorderReport {
-        files: files.as_ref().map(|f| f.paths.clone()).unwrap_or_default(),
+        files: out.iter().map(|w| w.path().to_path_buf()).collect(),
         ..RecorderReport::default()
     };
+    let mut deriver = EventDeriver::new();
+    let mut derived = Vec::with_capacity(4);
     // Ends when the tick loop drops its sender.
-    for r in rx.iter() {
-        match r {
-            Record::Sample(_) => report.samples += 1,
-            Record::Command(_) => report.commands += 1,
+    loop {
+        let r = match rx.recv_timeout(IDLE_FLUSH) {
+            Ok(r) => r,
+            Err(RecvTimeoutError::Timeout) => {
+                if let Some(Err(e)) = out.as_mut().map(McapRecorder::flush) {
+                    report.error = Some(format!("recording stopped: {e}"));
+                    out = None;
+                }
+                continue;
+            }
+            Err(RecvTimeoutError::Disconnected) => break,
+        };
+        derived.clear();
+        match &r {
+            Record::Sample(s) => {
+                report.samples += 1;
+                deriver.on_sample(s, &mut |e| derived.push(e));
+            }
+            Record::Command(c) => {
+                report.commands += 1;
+                deriver.on_command(c, &mut |e| derived.push(e));
+            }
             Record::Truth(_) => report.truths += 1,
+            Record::Event(_) => report.events += 1,
         }
-        if let Some(f) = files.as_mut() {
-            if let Err(e) = f.write(&r) {
+        report.events += derived.len() as u64;
+        if let Some(w) = out.as_mut() {
+            let written = std::iter::once(r)
+                .chain(derived.iter().map(|e| Record::Event(*e)))
+                .try_for_each(|r| w.write(&r));
+            if let Err(e) = written {
                 report.error = Some(format!("recording stopped: {e}"));
-                files = None;
+                out = None;
             }
         }
     }
-    if let Some(mut f) = files {
-        if let Err(e) = f.flush() {
-            report.error = Some(format!("recording incomplete: {e}"));
+    let _ = drained_tx.send(report.clone());
+    // Wait for the plant report (or for the owner to give up on it).
+    let plant_report = closing_rx.recv().ok().flatten();
+    if let Some(w) = out {
+        if let Err(e) = w.finish(plant_report.as_deref().map(str::as_bytes)) {
+            report
+                .error
+                .get_or_insert(format!("recording incomplete: {e}"));
         }
     }
     report

@@ -1,0 +1,280 @@
+//! `surfvib-controller`: the controller process. It reads the plant's samples
+//! over iceoryx2, runs a control law every control period and publishes the
+//! commands, until the plant's last sample (exit 0), SIGINT/SIGTERM (exit
+//! 0), or a dead plant (exit 3). Bad flags and a plant speaking another
+//! protocol exit 2; other failures exit 1. With `--out DIR` it writes
+//! `DIR/controller-report.json` at the end, whatever the ending.
+//!
+//! ```text
+//! surfvib-controller --instance ID --law adaptive --wait busy --out runs/ID
+//! ```
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use clap::{Parser, ValueEnum};
+use serde_json::json;
+use surfvib_controller::ipc::{self, Ending, Hooks, Ports, Wait};
+use surfvib_controller::laws::{by_name, LawArgs};
+use surfvib_controller::runner::{percentiles_us, Runner};
+use surfvib_shared::ipc::Instance;
+
+const NAME: &str = "surfvib-controller";
+
+#[derive(Parser)]
+#[command(
+    name = "surfvib-controller",
+    version,
+    about = "Surface-vibrator controller: reads plant samples over iceoryx2, runs a control law, publishes commands"
+)]
+struct Args {
+    /// Instance id of the run (the plant's --instance).
+    #[arg(long, value_name = "ID")]
+    instance: String,
+    /// Control law: fixed, scan or adaptive.
+    #[arg(long, value_name = "LAW", default_value = "adaptive")]
+    law: String,
+    /// Amplitude of the fixed law, kN.
+    #[arg(long, value_name = "KN", allow_negative_numbers = true)]
+    amplitude_kn: Option<f64>,
+    /// Frequency of the fixed law, Hz.
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    frequency_hz: Option<f64>,
+    /// Control period, ms of simulated time.
+    #[arg(
+        long,
+        value_name = "MS",
+        default_value_t = 100.0,
+        allow_negative_numbers = true
+    )]
+    period_ms: f64,
+    /// How to wait for samples: busy (spin), event (iceoryx2 event + WaitSet)
+    /// or listener (iceoryx2 event, blocking wait on the listener).
+    #[arg(long, value_enum, default_value_t = WaitArg::Busy)]
+    wait: WaitArg,
+    /// Write controller-report.json here.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Silence after which the plant's liveness is checked, s.
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
+    plant_timeout_s: f64,
+    /// Pin the controller to this CPU (keep it off the plant's tick CPU, so
+    /// a busy-polling controller is never queued behind the plant's tick).
+    #[arg(long, value_name = "N")]
+    cpu: Option<usize>,
+    /// How long to wait for the plant's services at start, s.
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 10.0,
+        allow_negative_numbers = true
+    )]
+    startup_timeout_s: f64,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum WaitArg {
+    Busy,
+    Event,
+    Listener,
+}
+
+/// Raised by SIGINT/SIGTERM; the loop polls it.
+static STOP: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    STOP.store(true, Ordering::Relaxed);
+}
+
+fn install_signal_handlers() {
+    for sig in [libc::SIGINT, libc::SIGTERM] {
+        // SAFETY: the handler only stores to an atomic (async-signal-safe);
+        // the sigaction struct is zeroed and then filled in. No SA_RESTART,
+        // so a blocking wait returns EINTR and the loop sees the flag.
+        unsafe {
+            let mut sa: libc::sigaction = std::mem::zeroed();
+            sa.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
+            libc::sigemptyset(&mut sa.sa_mask);
+            sa.sa_flags = 0;
+            libc::sigaction(sig, &sa, std::ptr::null_mut());
+        }
+    }
+}
+
+/// Pins the process to one CPU; says so either way, never fails.
+fn pin_to(cpu: usize) {
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET stays in
+    // bounds for cpu < CPU_SETSIZE (1024).
+    let rc = unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if cpu < 1024 {
+            libc::CPU_SET(cpu, &mut set);
+        }
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
+    };
+    if rc == 0 {
+        eprintln!("{NAME}: CPU affinity: pinned to CPU {cpu}");
+    } else {
+        eprintln!(
+            "{NAME}: CPU affinity to CPU {cpu} refused ({}); running unpinned",
+            std::io::Error::last_os_error()
+        );
+    }
+}
+
+fn usage(msg: impl std::fmt::Display) -> ExitCode {
+    eprintln!("{NAME}: error: {msg}");
+    ExitCode::from(2)
+}
+
+fn positive(flag: &str, v: f64, unit: &str) -> Result<f64, String> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{flag} {v} is not allowed: it must be a positive number ({unit})"
+        ))
+    }
+}
+
+fn non_negative(flag: &str, v: f64, unit: &str) -> Result<f64, String> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{flag} {v} is not allowed: it must be zero or a positive number ({unit})"
+        ))
+    }
+}
+
+struct Stderr;
+
+impl Hooks for Stderr {
+    fn plant_restarted(&mut self, previous_tick: u64, tick: u64) {
+        eprintln!(
+            "{NAME}: the plant restarted (tick went back from {previous_tick} to {tick}); carrying on with the new plant"
+        );
+    }
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let checked = (|| {
+        let instance = Instance::new(&args.instance).map_err(|e| format!("--instance: {e}"))?;
+        let period_s = positive("--period-ms", args.period_ms, "ms")? * 1e-3;
+        let plant_timeout = positive("--plant-timeout-s", args.plant_timeout_s, "s")?;
+        let startup = positive("--startup-timeout-s", args.startup_timeout_s, "s")?;
+        let law_args = LawArgs {
+            amplitude_n: args
+                .amplitude_kn
+                .map(|a| non_negative("--amplitude-kn", a, "kN"))
+                .transpose()?
+                .map(|a| a * 1e3),
+            frequency_hz: args
+                .frequency_hz
+                .map(|f| non_negative("--frequency-hz", f, "Hz"))
+                .transpose()?,
+            period_s,
+        };
+        let law = by_name(&args.law, &law_args).map_err(|e| format!("--law: {e}"))?;
+        if let Some(dir) = &args.out {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                format!("--out {}: cannot create the directory: {e}", dir.display())
+            })?;
+        }
+        Ok::<_, String>((instance, period_s, plant_timeout, startup, law))
+    })();
+    let (instance, period_s, plant_timeout, startup, law) = match checked {
+        Ok(v) => v,
+        Err(m) => return usage(m),
+    };
+    let wait = match args.wait {
+        WaitArg::Busy => Wait::Busy,
+        WaitArg::Event => Wait::Event,
+        WaitArg::Listener => Wait::Listener,
+    };
+    ipc::quiet_iceoryx2();
+    install_signal_handlers();
+    if let Some(cpu) = args.cpu {
+        pin_to(cpu);
+    }
+
+    let ports = match Ports::open(&instance, wait, Duration::from_secs_f64(startup), &STOP) {
+        Ok(p) => p,
+        Err(e @ ipc::OpenError::Incompatible(_)) => return usage(e),
+        Err(e) => {
+            eprintln!("{NAME}: failed: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let mut runner = Runner::new(law, period_s);
+    eprintln!(
+        "{NAME}: ready (instance {}, law {}, wait {}, period {} ms)",
+        instance.id(),
+        runner.law_name(),
+        wait.name(),
+        args.period_ms
+    );
+    let ending = ports.run(
+        &mut runner,
+        wait,
+        Duration::from_secs_f64(plant_timeout),
+        &STOP,
+        &mut Stderr,
+    );
+    drop(ports);
+
+    let counts = runner.counts();
+    let (ending_name, code) = match &ending {
+        Ending::Final => ("final", 0),
+        Ending::Stopped => ("stopped", 0),
+        Ending::PlantGone { .. } => ("plant_gone", 3),
+        Ending::Protocol(_) => ("protocol_mismatch", 2),
+        Ending::Failed(_) => ("failed", 1),
+    };
+    let report = json!({
+        "law": runner.law_name(),
+        "wait": wait.name(),
+        "instance": instance.id(),
+        "period_ms": args.period_ms,
+        "ending": ending_name,
+        "commands_sent": counts.commands_sent,
+        "samples_seen": counts.samples_seen,
+        "samples_missed": counts.samples_missed,
+        "plant_restarts": counts.plant_restarts,
+        "latency_us": { "sample": percentiles_us(runner.latency_ns()) },
+    });
+    if let Some(dir) = &args.out {
+        let path = dir.join("controller-report.json");
+        let text = serde_json::to_string_pretty(&report).expect("JSON values serialize");
+        if let Err(e) = std::fs::write(&path, text + "\n") {
+            eprintln!("{NAME}: failed: writing {}: {e}", path.display());
+            return ExitCode::from(1);
+        }
+    }
+    let p50 = report["latency_us"]["sample"]["p50"]
+        .as_f64()
+        .unwrap_or(f64::NAN);
+    match ending {
+        Ending::Final | Ending::Stopped => eprintln!(
+            "{NAME}: done ({ending_name}): {} samples seen, {} missed, {} commands sent, sample latency p50 {p50:.1} us",
+            counts.samples_seen, counts.samples_missed, counts.commands_sent
+        ),
+        Ending::PlantGone { silent_s } => eprintln!(
+            "{NAME}: plant is gone: no sample for {silent_s:.1} s and no live plant node in instance {} (it died or was killed); stopping after {} samples, {} commands",
+            instance.id(),
+            counts.samples_seen,
+            counts.commands_sent
+        ),
+        Ending::Protocol(e) => eprintln!("{NAME}: error: {e}"),
+        Ending::Failed(m) => eprintln!("{NAME}: failed: {m}"),
+    }
+    ExitCode::from(code)
+}

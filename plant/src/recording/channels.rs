@@ -1,0 +1,419 @@
+//! The four channels' JSON encoding, JSON Schema and CSV columns, all from
+//! one field table per payload (so they cannot disagree).
+
+use std::fmt::Write as _;
+
+use serde_json::{Map, Value};
+use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
+
+use super::event::{Event, EventKind};
+
+/// JSON type of a field, for its schema.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Kind {
+    Integer,
+    Number,
+    Numbers3,
+    Enum(&'static [EventKind]),
+}
+
+/// One field of a payload.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Field {
+    pub name: &'static str,
+    pub kind: Kind,
+    pub description: &'static str,
+}
+
+/// A field value: how it is written (JSON, CSV) and read back.
+pub(crate) trait FieldValue: Sized {
+    const KIND: Kind;
+    fn put_json(&self, out: &mut Vec<u8>);
+    fn put_csv(&self, out: &mut String);
+    fn get_json(v: &Value) -> Option<Self>;
+}
+
+impl FieldValue for u32 {
+    const KIND: Kind = Kind::Integer;
+    fn put_json(&self, out: &mut Vec<u8>) {
+        let _ = std::io::Write::write_fmt(out, format_args!("{self}"));
+    }
+    fn put_csv(&self, out: &mut String) {
+        let _ = write!(out, "{self}");
+    }
+    fn get_json(v: &Value) -> Option<u32> {
+        v.as_u64().and_then(|x| u32::try_from(x).ok())
+    }
+}
+
+impl FieldValue for u64 {
+    const KIND: Kind = Kind::Integer;
+    fn put_json(&self, out: &mut Vec<u8>) {
+        let _ = std::io::Write::write_fmt(out, format_args!("{self}"));
+    }
+    fn put_csv(&self, out: &mut String) {
+        let _ = write!(out, "{self}");
+    }
+    fn get_json(v: &Value) -> Option<u64> {
+        v.as_u64()
+    }
+}
+
+impl FieldValue for f64 {
+    const KIND: Kind = Kind::Number;
+    /// Shortest representation that parses back to the same bits; `null`
+    /// for a non-finite value (JSON has no NaN).
+    fn put_json(&self, out: &mut Vec<u8>) {
+        // Writing into a Vec cannot fail.
+        let _ = serde_json::to_writer(&mut *out, self);
+    }
+    fn put_csv(&self, out: &mut String) {
+        // Display is also the shortest round-trip form (NaN, inf spelled out).
+        let _ = write!(out, "{self}");
+    }
+    fn get_json(v: &Value) -> Option<f64> {
+        match v {
+            Value::Null => Some(f64::NAN),
+            v => v.as_f64(),
+        }
+    }
+}
+
+impl FieldValue for [f64; 3] {
+    const KIND: Kind = Kind::Numbers3;
+    fn put_json(&self, out: &mut Vec<u8>) {
+        out.push(b'[');
+        for (i, x) in self.iter().enumerate() {
+            if i > 0 {
+                out.push(b',');
+            }
+            x.put_json(out);
+        }
+        out.push(b']');
+    }
+    fn put_csv(&self, out: &mut String) {
+        for (i, x) in self.iter().enumerate() {
+            if i > 0 {
+                out.push(',');
+            }
+            x.put_csv(out);
+        }
+    }
+    fn get_json(v: &Value) -> Option<[f64; 3]> {
+        let a = v.as_array()?;
+        if a.len() != 3 {
+            return None;
+        }
+        Some([
+            f64::get_json(&a[0])?,
+            f64::get_json(&a[1])?,
+            f64::get_json(&a[2])?,
+        ])
+    }
+}
+
+impl FieldValue for EventKind {
+    const KIND: Kind = Kind::Enum(EventKind::ALL);
+    fn put_json(&self, out: &mut Vec<u8>) {
+        // Names are plain snake_case: no escaping needed.
+        out.push(b'"');
+        out.extend_from_slice(self.name().as_bytes());
+        out.push(b'"');
+    }
+    fn put_csv(&self, out: &mut String) {
+        out.push_str(self.name());
+    }
+    fn get_json(v: &Value) -> Option<EventKind> {
+        EventKind::from_name(v.as_str()?)
+    }
+}
+
+/// A payload recorded on one channel.
+pub(crate) trait JsonMessage: Sized {
+    const TOPIC: &'static str;
+    const SCHEMA_NAME: &'static str;
+    const DESCRIPTION: &'static str;
+    /// The CSV file `surfvib export` writes the channel into.
+    const CSV_FILE: &'static str;
+    const FIELDS: &'static [Field];
+    /// Appends the JSON object (fields in table order, no whitespace).
+    fn write_json(&self, out: &mut Vec<u8>);
+    /// Appends the CSV values (no log time, no newline).
+    fn write_csv(&self, out: &mut String);
+    fn from_json(o: &Map<String, Value>) -> Result<Self, String>;
+
+    /// The channel's JSON Schema.
+    fn json_schema() -> String {
+        let mut props = Map::new();
+        for f in Self::FIELDS {
+            let mut p = match f.kind {
+                Kind::Integer => serde_json::json!({"type": "integer", "minimum": 0}),
+                Kind::Number => serde_json::json!({"type": "number"}),
+                Kind::Numbers3 => serde_json::json!({
+                    "type": "array", "items": {"type": "number"},
+                    "minItems": 3, "maxItems": 3
+                }),
+                Kind::Enum(all) => serde_json::json!({
+                    "type": "string",
+                    "enum": all.iter().map(|k| k.name()).collect::<Vec<_>>()
+                }),
+            };
+            p["description"] = Value::from(f.description);
+            props.insert(f.name.to_string(), p);
+        }
+        let schema = serde_json::json!({
+            "$schema": "https://json-schema.org/draft/2020-12/schema",
+            "title": Self::SCHEMA_NAME,
+            "description": Self::DESCRIPTION,
+            "type": "object",
+            "properties": props,
+            "required": Self::FIELDS.iter().map(|f| f.name).collect::<Vec<_>>(),
+        });
+        serde_json::to_string_pretty(&schema).expect("a JSON value serializes")
+    }
+
+    /// The CSV header: `log_time_ns`, then the fields (an array field as
+    /// `name_0,name_1,name_2`).
+    fn csv_header() -> String {
+        let mut h = String::from("log_time_ns");
+        for f in Self::FIELDS {
+            match f.kind {
+                Kind::Numbers3 => {
+                    for i in 0..3 {
+                        let _ = write!(h, ",{}_{i}", f.name);
+                    }
+                }
+                _ => {
+                    h.push(',');
+                    h.push_str(f.name);
+                }
+            }
+        }
+        h
+    }
+}
+
+fn get<T: FieldValue>(o: &Map<String, Value>, name: &str) -> Result<T, String> {
+    let v = o
+        .get(name)
+        .ok_or_else(|| format!("field {name} is missing"))?;
+    T::get_json(v).ok_or_else(|| format!("field {name} has an unexpected value {v}"))
+}
+
+/// Implements [`JsonMessage`] for a struct from its field table. The struct
+/// literal in `from_json` names every field, so a field added to the wire
+/// struct and not here does not compile.
+macro_rules! json_message {
+    (
+        $ty:ty, topic: $topic:expr, schema: $schema:literal, csv: $csv:literal,
+        description: $desc:literal,
+        fields: { $($name:ident: $t:ty = $fdesc:literal,)* }
+    ) => {
+        impl JsonMessage for $ty {
+            const TOPIC: &'static str = $topic;
+            const SCHEMA_NAME: &'static str = $schema;
+            const DESCRIPTION: &'static str = $desc;
+            const CSV_FILE: &'static str = $csv;
+            const FIELDS: &'static [Field] = &[$(Field {
+                name: stringify!($name),
+                kind: <$t as FieldValue>::KIND,
+                description: $fdesc,
+            },)*];
+
+            fn write_json(&self, out: &mut Vec<u8>) {
+                let mut sep = b'{';
+                $(
+                    out.push(sep);
+                    sep = b',';
+                    out.extend_from_slice(concat!("\"", stringify!($name), "\":").as_bytes());
+                    <$t as FieldValue>::put_json(&self.$name, out);
+                )*
+                let _ = sep;
+                out.push(b'}');
+            }
+
+            fn write_csv(&self, out: &mut String) {
+                let mut first = true;
+                $(
+                    if !first {
+                        out.push(',');
+                    }
+                    first = false;
+                    <$t as FieldValue>::put_csv(&self.$name, out);
+                )*
+                let _ = first;
+            }
+
+            fn from_json(o: &Map<String, Value>) -> Result<Self, String> {
+                Ok(Self { $($name: get::<$t>(o, stringify!($name))?,)* })
+            }
+        }
+    };
+}
+
+json_message! {
+    PlantSample, topic: super::TOPIC_SAMPLE, schema: "surfvib.PlantSample", csv: "samples.csv",
+    description: "What the rig's sensors show the controller, every plant tick (surfvib_shared::wire::PlantSample).",
+    fields: {
+        protocol_version: u32 = "Wire protocol version of the sender.",
+        flags: u32 = "FLAG_* bits: 1 watchdog, 2 wob valid, 4 downhole rms valid, 8 lockstep, 16 final.",
+        tick: u64 = "Plant tick.",
+        sim_time_s: f64 = "Simulated time, s.",
+        send_time_ns: u64 = "CLOCK_MONOTONIC when the plant sent this, ns (wall clock).",
+        hook_load_n: f64 = "Hook load, N.",
+        surface_accel_m_s2: f64 = "Surface acceleration, m/s^2.",
+        surface_rms_m_s2: f64 = "Running RMS of the surface acceleration, m/s^2.",
+        wob_n: f64 = "Downhole WOB as the telemetry delivered it, N.",
+        wob_age_s: f64 = "Age of wob_n, s.",
+        downhole_rms_m_s2: f64 = "Near-bit running RMS acceleration as delivered, m/s^2.",
+        downhole_rms_age_s: f64 = "Age of downhole_rms_m_s2, s.",
+        applied_amplitude_n: f64 = "Force amplitude being applied, N.",
+        applied_frequency_hz: f64 = "Frequency being applied, Hz.",
+        applied_phase_rad: f64 = "Exciter phase, rad.",
+        last_command_seq: u64 = "Sequence number of the last command applied (0: none yet).",
+        rejected_commands: u64 = "Commands rejected so far.",
+    }
+}
+
+json_message! {
+    Command, topic: super::TOPIC_COMMAND, schema: "surfvib.Command", csv: "commands.csv",
+    description: "A controller's command as the plant received it (surfvib_shared::wire::Command).",
+    fields: {
+        protocol_version: u32 = "Wire protocol version of the sender.",
+        enable: u32 = "1: vibrate at this setting; 0: no vibration.",
+        seq: u64 = "Sequence number (first is 1).",
+        answers_tick: u64 = "Plant tick of the sample this command answers.",
+        amplitude_n: f64 = "Force amplitude, N.",
+        frequency_hz: f64 = "Frequency, Hz.",
+        send_time_ns: u64 = "CLOCK_MONOTONIC when the controller sent this, ns (wall clock).",
+        sample_send_time_ns: u64 = "send_time_ns of the sample answered, ns (wall clock).",
+    }
+}
+
+json_message! {
+    GroundTruth, topic: super::TOPIC_GROUND_TRUTH, schema: "surfvib.GroundTruth", csv: "ground_truth.csv",
+    description: "What really happens along the string, every plant tick (surfvib_shared::wire::GroundTruth).",
+    fields: {
+        protocol_version: u32 = "Wire protocol version of the sender.",
+        grade: u32 = "Largest vibration grade along the string (0..=7).",
+        tick: u64 = "Plant tick.",
+        sim_time_s: f64 = "Simulated time, s.",
+        wob_n: f64 = "True weight on bit, N.",
+        rop_m_s: f64 = "Rate of penetration, m/s.",
+        bit_depth_m: f64 = "Bit depth along the hole, m.",
+        rms_max_m_s2: f64 = "Largest running RMS acceleration along the string, m/s^2.",
+        rms_max_md_m: f64 = "MD where it occurs, m.",
+        section_rms_max_m_s2: [f64; 3] = "Largest running RMS per section (vertical, build, lateral; survey well: upper, middle, lower third), m/s^2.",
+    }
+}
+
+json_message! {
+    Event, topic: super::TOPIC_EVENTS, schema: "surfvib.Event", csv: "events.csv",
+    description: "Something that happened in the run (watchdog, controller, rejections, timeouts, end).",
+    fields: {
+        tick: u64 = "Plant tick when it happened.",
+        sim_time_s: f64 = "Simulated time when it happened, s.",
+        kind: EventKind = "What happened.",
+        value: f64 = "A number that goes with it (see the kind; 0 if none).",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn json_round_trips_bit_for_bit() {
+        let s = PlantSample {
+            protocol_version: 1,
+            flags: 7,
+            tick: 12345,
+            sim_time_s: 12.345,
+            send_time_ns: 987_654_321_012,
+            hook_load_n: 1.0 / 3.0,
+            surface_accel_m_s2: -2.5e-300,
+            surface_rms_m_s2: f64::MIN_POSITIVE,
+            wob_n: 60_000.000_000_000_01,
+            wob_age_s: 0.1 + 0.2,
+            downhole_rms_m_s2: f64::MAX,
+            downhole_rms_age_s: 5e-324,
+            applied_amplitude_n: 20e3,
+            applied_frequency_hz: 10.0,
+            applied_phase_rad: std::f64::consts::PI,
+            last_command_seq: u64::MAX,
+            rejected_commands: 0,
+        };
+        let mut buf = Vec::new();
+        s.write_json(&mut buf);
+        let v: Value = serde_json::from_slice(&buf).unwrap();
+        let back = PlantSample::from_json(v.as_object().unwrap()).unwrap();
+        assert_eq!(back, s);
+        for (a, b) in [
+            (back.hook_load_n, s.hook_load_n),
+            (back.surface_accel_m_s2, s.surface_accel_m_s2),
+            (back.downhole_rms_age_s, s.downhole_rms_age_s),
+        ] {
+            assert_eq!(a.to_bits(), b.to_bits());
+        }
+    }
+
+    #[test]
+    fn non_finite_is_null_and_reads_back_as_nan() {
+        let g = GroundTruth {
+            rms_max_m_s2: f64::NAN,
+            section_rms_max_m_s2: [1.0, f64::INFINITY, 3.0],
+            ..GroundTruth::default()
+        };
+        let mut buf = Vec::new();
+        g.write_json(&mut buf);
+        let text = String::from_utf8(buf.clone()).unwrap();
+        assert!(text.contains("\"rms_max_m_s2\":null"), "{text}");
+        assert!(text.contains("[1.0,null,3.0]"), "{text}");
+        let v: Value = serde_json::from_slice(&buf).unwrap();
+        let back = GroundTruth::from_json(v.as_object().unwrap()).unwrap();
+        assert!(back.rms_max_m_s2.is_nan() && back.section_rms_max_m_s2[1].is_nan());
+    }
+
+    #[test]
+    fn schemas_list_every_field_and_csv_headers_match_rows() {
+        fn check<T: JsonMessage + Default>() {
+            let schema: Value = serde_json::from_str(&T::json_schema()).unwrap();
+            let props = schema["properties"].as_object().unwrap();
+            assert_eq!(props.len(), T::FIELDS.len());
+            let mut buf = Vec::new();
+            T::default().write_json(&mut buf);
+            let v: Value = serde_json::from_slice(&buf).unwrap();
+            for k in v.as_object().unwrap().keys() {
+                assert!(
+                    props.contains_key(k),
+                    "{k} not in the schema of {}",
+                    T::TOPIC
+                );
+            }
+            let mut row = String::from("0,");
+            T::default().write_csv(&mut row);
+            assert_eq!(row.split(',').count(), T::csv_header().split(',').count());
+        }
+        check::<PlantSample>();
+        check::<Command>();
+        check::<GroundTruth>();
+    }
+
+    #[test]
+    fn events_encode_their_kind_by_name() {
+        let e = Event {
+            tick: 3,
+            sim_time_s: 0.003,
+            kind: EventKind::WatchdogTripped,
+            value: 0.0,
+        };
+        let mut buf = Vec::new();
+        e.write_json(&mut buf);
+        assert_eq!(
+            String::from_utf8(buf.clone()).unwrap(),
+            r#"{"tick":3,"sim_time_s":0.003,"kind":"watchdog_tripped","value":0.0}"#
+        );
+        let v: Value = serde_json::from_slice(&buf).unwrap();
+        assert_eq!(Event::from_json(v.as_object().unwrap()).unwrap(), e);
+    }
+}

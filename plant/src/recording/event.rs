@@ -1,0 +1,202 @@
+//! Events of a run: small `Copy` records on the `/events` channel.
+//!
+//! Some are derived by the recorder thread from the stream it records
+//! ([`EventDeriver`]: watchdog transitions, the first command, rejected
+//! commands, the final sample), so the tick loop does not have to send them.
+//! The others only the tick loop knows about ([`EventKind::is_derived`] is
+//! false for them); it sends them as
+//! [`Record::Event`](crate::rt::recorder::Record::Event).
+
+use surfvib_shared::wire::{Command, PlantSample, FLAG_FINAL, FLAG_WATCHDOG};
+
+/// One event. Plain `Copy` data: sending it from the tick thread allocates
+/// nothing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Event {
+    /// Plant tick when it happened.
+    pub tick: u64,
+    /// Simulated time when it happened, s.
+    pub sim_time_s: f64,
+    /// What happened.
+    pub kind: EventKind,
+    /// A number that goes with it (see [`EventKind`]; 0 if none).
+    pub value: f64,
+}
+
+macro_rules! event_kinds {
+    ($($(#[$doc:meta])* $variant:ident = $name:literal, derived: $derived:literal;)*) => {
+        /// What an [`Event`] reports. Written as its snake_case name.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        pub enum EventKind {
+            $($(#[$doc])* $variant,)*
+        }
+
+        impl EventKind {
+            /// Every kind, in declaration order.
+            pub const ALL: &'static [EventKind] = &[$(EventKind::$variant),*];
+
+            /// The name written into the recording.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(EventKind::$variant => $name,)*
+                }
+            }
+
+            /// The kind with this name.
+            pub fn from_name(name: &str) -> Option<EventKind> {
+                match name {
+                    $($name => Some(EventKind::$variant),)*
+                    _ => None,
+                }
+            }
+
+            /// Whether the recorder derives it from the recorded stream (the
+            /// tick loop must not send it too).
+            pub fn is_derived(self) -> bool {
+                match self {
+                    $(EventKind::$variant => $derived,)*
+                }
+            }
+        }
+    };
+}
+
+event_kinds! {
+    /// The watchdog put the vibrator into its safe state. Value: 0.
+    WatchdogTripped = "watchdog_tripped", derived: true;
+    /// A fresh command released the watchdog. Value: 0.
+    WatchdogCleared = "watchdog_cleared", derived: true;
+    /// The first command from a controller arrived. Value: its `seq`.
+    ControllerSeen = "controller_seen", derived: true;
+    /// Commands were rejected since the last sample. Value: rejected so far.
+    CommandRejected = "command_rejected", derived: true;
+    /// The last sample of the run was recorded. Value: 0.
+    RunFinished = "run_finished", derived: true;
+    /// A command was ignored as stale. Value: its `seq`. (Tick loop.)
+    CommandStale = "command_stale", derived: false;
+    /// Lockstep: no answering command within the timeout. Value: timeouts so
+    /// far. (Tick loop.)
+    LockstepTimeout = "lockstep_timeout", derived: false;
+    /// A tick finished more than a tick late. Value: lateness, s. (Tick loop.)
+    Overrun = "overrun", derived: false;
+    /// SIGINT / SIGTERM asked the run to stop early. Value: 0. (Tick loop.)
+    StopRequested = "stop_requested", derived: false;
+}
+
+impl std::fmt::Display for EventKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Derives the [`EventKind::is_derived`] events from the recorded stream.
+/// Deterministic: it looks only at the records' contents, in their order.
+#[derive(Debug, Clone, Default)]
+pub struct EventDeriver {
+    last_sample: Option<(u64, f64, u32, u64)>, // tick, sim time, flags, rejected
+    seen_command: bool,
+}
+
+impl EventDeriver {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Events caused by this sample (at most three).
+    pub fn on_sample(&mut self, s: &PlantSample, out: &mut impl FnMut(Event)) {
+        let ev = |kind, value| Event {
+            tick: s.tick,
+            sim_time_s: s.sim_time_s,
+            kind,
+            value,
+        };
+        let (was_tripped, rejected_before) = match self.last_sample {
+            Some((_, _, flags, rejected)) => (flags & FLAG_WATCHDOG != 0, rejected),
+            None => (false, 0),
+        };
+        let tripped = s.flags & FLAG_WATCHDOG != 0;
+        if tripped && !was_tripped {
+            out(ev(EventKind::WatchdogTripped, 0.0));
+        } else if !tripped && was_tripped {
+            out(ev(EventKind::WatchdogCleared, 0.0));
+        }
+        if s.rejected_commands > rejected_before {
+            out(ev(EventKind::CommandRejected, s.rejected_commands as f64));
+        }
+        if s.flags & FLAG_FINAL != 0 {
+            out(ev(EventKind::RunFinished, 0.0));
+        }
+        self.last_sample = Some((s.tick, s.sim_time_s, s.flags, s.rejected_commands));
+    }
+
+    /// Events caused by this command (at most one).
+    pub fn on_command(&mut self, c: &Command, out: &mut impl FnMut(Event)) {
+        if !self.seen_command {
+            self.seen_command = true;
+            let (tick, sim_time_s) = match self.last_sample {
+                Some((tick, t, _, _)) => (tick, t),
+                None => (0, 0.0),
+            };
+            out(Event {
+                tick,
+                sim_time_s,
+                kind: EventKind::ControllerSeen,
+                value: c.seq as f64,
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for &k in EventKind::ALL {
+            assert_eq!(EventKind::from_name(k.name()), Some(k));
+        }
+        assert_eq!(EventKind::from_name("nope"), None);
+    }
+
+    #[test]
+    fn watchdog_transitions_and_rejections_become_events() {
+        let mut d = EventDeriver::new();
+        let mut got = Vec::new();
+        let mut s = PlantSample {
+            flags: FLAG_WATCHDOG,
+            ..PlantSample::default()
+        };
+        d.on_sample(&s, &mut |e| got.push(e.kind));
+        s.tick = 1;
+        d.on_sample(&s, &mut |e| got.push(e.kind));
+        d.on_command(
+            &Command {
+                seq: 1,
+                ..Command::default()
+            },
+            &mut |e| got.push(e.kind),
+        );
+        d.on_command(
+            &Command {
+                seq: 2,
+                ..Command::default()
+            },
+            &mut |e| got.push(e.kind),
+        );
+        s.tick = 2;
+        s.flags = FLAG_FINAL;
+        s.rejected_commands = 2;
+        d.on_sample(&s, &mut |e| got.push(e.kind));
+        assert_eq!(
+            got,
+            [
+                EventKind::WatchdogTripped,
+                EventKind::ControllerSeen,
+                EventKind::WatchdogCleared,
+                EventKind::CommandRejected,
+                EventKind::RunFinished
+            ]
+        );
+    }
+}

@@ -1,0 +1,84 @@
+//! Recording of a run as one MCAP file, and reading it back.
+//!
+//! The plant's recorder thread ([`crate::rt::recorder`]) writes
+//! `recording.mcap` into `--out` with [`McapRecorder`]; [`read_recording`]
+//! reads one back (also a truncated one: a run killed by SIGKILL); and
+//! [`export_csv`] writes its channels as CSV for `surfvib export`.
+//!
+//! # The file
+//!
+//! | topic | payload | log time |
+//! |-------|---------|----------|
+//! | `/plant/sample` | [`PlantSample`](surfvib_shared::wire::PlantSample) | its `sim_time_s`, ns |
+//! | `/controller/command` | [`Command`](surfvib_shared::wire::Command) | sim time of the latest sample recorded before it, ns |
+//! | `/plant/ground_truth` | [`GroundTruth`](surfvib_shared::wire::GroundTruth) | its `sim_time_s`, ns |
+//! | `/events` | [`Event`] | its `sim_time_s`, ns |
+//!
+//! Every channel has message encoding `json` and a JSON Schema (schema
+//! encoding `jsonschema`) whose field names are those of
+//! `surfvib_shared::wire` (units in the names), so the mcap CLI, Python
+//! `mcap` and Foxglove decode and plot them. Non-finite floats are written as
+//! `null`. Publish time equals log time: no wall-clock time enters the file
+//! except the `send_time_ns` fields the wire contract carries, so two lockstep
+//! runs of the same config differ only there (and in the wall-clock fields of
+//! the plant report).
+//!
+//! Besides the messages: a metadata record `surfvib` (version, config origin,
+//! ..., and the resolved config as `config.toml`), an attachment
+//! `config.toml` at the start and, at a clean close, an attachment
+//! `plant-report.json`.
+//!
+//! Chunks are zstd-compressed and closed every half second of simulated time
+//! (and after a second without records, and at 4 MiB). Each closed chunk is
+//! written to the file followed by a provisional end (Data End, a Footer
+//! without summary, magic) that the next chunk overwrites: a run killed by
+//! SIGKILL leaves a valid MCAP without summary holding everything up to its
+//! last closed chunk (about half a second lost), which Python
+//! `make_reader(...).iter_messages()` and Foxglove read as it is; a clean
+//! close writes the summary (indexes, statistics) instead. Chunk boundaries
+//! depend on the records only, so the same records make the same bytes.
+//!
+//! ```no_run
+//! let rec = surfvib_plant::recording::read_recording("out/recording.mcap".as_ref()).unwrap();
+//! println!("{} samples, complete: {}", rec.samples().count(), rec.complete);
+//! surfvib_plant::recording::export_csv("out/recording.mcap".as_ref(), "csv".as_ref()).unwrap();
+//! ```
+
+mod channels;
+mod event;
+mod export;
+mod reader;
+mod writer;
+
+pub use event::{Event, EventDeriver, EventKind};
+pub use export::{export_csv, export_recording_csv, ExportError};
+pub use reader::{read_recording, ReadError, RecordedAttachment, RecordedMessage, Recording};
+pub use writer::{McapRecorder, RunMeta, WriteError};
+
+/// File name of the recording in `--out`.
+pub const FILE_NAME: &str = "recording.mcap";
+
+/// Topic of the plant's samples.
+pub const TOPIC_SAMPLE: &str = "/plant/sample";
+/// Topic of the controllers' commands, as the plant received them.
+pub const TOPIC_COMMAND: &str = "/controller/command";
+/// Topic of the ground truth.
+pub const TOPIC_GROUND_TRUTH: &str = "/plant/ground_truth";
+/// Topic of the run's events.
+pub const TOPIC_EVENTS: &str = "/events";
+
+/// Name of the metadata record holding version, config origin and config.
+pub const METADATA_NAME: &str = "surfvib";
+/// Attachment holding the resolved config.
+pub const ATTACHMENT_CONFIG: &str = "config.toml";
+/// Attachment holding the plant report (clean close only).
+pub const ATTACHMENT_PLANT_REPORT: &str = "plant-report.json";
+
+/// Simulated time in ns (log time of a record).
+pub(crate) fn sim_ns(sim_time_s: f64) -> u64 {
+    if sim_time_s.is_finite() && sim_time_s > 0.0 {
+        (sim_time_s * 1e9).round() as u64
+    } else {
+        0
+    }
+}

@@ -1,0 +1,567 @@
+//! The MCAP recording: what the recorder thread writes reads back exactly;
+//! a file cut anywhere (a SIGKILL) still yields every whole chunk; the real
+//! plant binary records a run, and leaves a readable file when killed.
+//! Python `mcap` is checked too when it is installed (`pip install mcap`).
+//! Run in release: `cargo test --release -p surfvib-plant --test recording`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command as Process, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use surfvib_plant::recording::{
+    self, export_csv, read_recording, EventKind, McapRecorder, RunMeta, FILE_NAME,
+};
+use surfvib_plant::rt::recorder::{self, Event, Record};
+use surfvib_shared::wire::{
+    Command, GroundTruth, PlantSample, FLAG_FINAL, FLAG_WATCHDOG, PROTOCOL_VERSION,
+};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("surfvib-rec-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn meta() -> RunMeta {
+    let mut m = RunMeta {
+        version: "9.9.9-test".into(),
+        config_toml: Some("[operation]\namplitude_kn = 20.0\n".into()),
+        ..RunMeta::default()
+    };
+    m.metadata.insert("program".into(), "test".into());
+    m
+}
+
+/// A run of `ticks` 1 ms ticks: a sample and a ground truth per tick, a
+/// command every 100 ticks, the watchdog tripped for the first 300 ticks,
+/// a rejection at tick 1500, a lockstep timeout event at 2000.
+fn synthetic(ticks: u64) -> Vec<Record> {
+    let mut out = Vec::new();
+    let mut seq = 0;
+    for k in 0..=ticks {
+        let t = k as f64 * 1e-3;
+        let mut flags = 0;
+        if k < 300 {
+            flags |= FLAG_WATCHDOG;
+        }
+        if k == ticks {
+            flags |= FLAG_FINAL;
+        }
+        out.push(Record::Sample(PlantSample {
+            protocol_version: PROTOCOL_VERSION,
+            flags,
+            tick: k,
+            sim_time_s: t,
+            send_time_ns: 1_000_000_000_000 + k * 1_000_123,
+            hook_load_n: 180e3 + 5e3 * (t * 62.8).sin(),
+            surface_accel_m_s2: (t * 62.8).cos() / 3.0,
+            surface_rms_m_s2: 0.1 + t / 7.0,
+            wob_n: 60e3 - t,
+            wob_age_s: 0.25,
+            downhole_rms_m_s2: if k % 2 == 0 { f64::NAN } else { 0.5 },
+            downhole_rms_age_s: 1.0 / 3.0,
+            applied_amplitude_n: 20e3,
+            applied_frequency_hz: 10.0,
+            applied_phase_rad: (t * 62.8) % std::f64::consts::TAU,
+            last_command_seq: seq,
+            rejected_commands: u64::from(k >= 1500),
+        }));
+        out.push(Record::Truth(GroundTruth {
+            protocol_version: PROTOCOL_VERSION,
+            grade: (k % 8) as u32,
+            tick: k,
+            sim_time_s: t,
+            wob_n: 61e3 + t.sin(),
+            rop_m_s: 1e-3 / 3.0,
+            bit_depth_m: 4200.0 + t * 1e-3,
+            rms_max_m_s2: 2.0 + t,
+            rms_max_md_m: 1234.5,
+            section_rms_max_m_s2: [0.1, 0.2 + t, 1.0 / 7.0],
+        }));
+        if k % 100 == 0 {
+            seq += 1;
+            out.push(Record::Command(Command {
+                protocol_version: PROTOCOL_VERSION,
+                enable: 1,
+                seq,
+                answers_tick: k,
+                amplitude_n: 20e3,
+                frequency_hz: 10.0 + seq as f64 / 3.0,
+                send_time_ns: 1_000_000_000_000 + k * 1_000_123 + 55_555,
+                sample_send_time_ns: 1_000_000_000_000 + k * 1_000_123,
+            }));
+        }
+        if k == 2000 {
+            out.push(Record::Event(Event {
+                tick: k,
+                sim_time_s: t,
+                kind: EventKind::LockstepTimeout,
+                value: 1.0,
+            }));
+        }
+    }
+    out
+}
+
+/// Records `records` through the recorder thread into `dir`.
+fn record(dir: &Path, records: &[Record], report: Option<String>) -> recorder::RecorderReport {
+    let (mut sink, mut rec) = recorder::start_with(Some(dir), &meta()).unwrap();
+    for r in records {
+        sink.push(*r);
+    }
+    assert_eq!(sink.dropped, 0);
+    drop(sink);
+    let drained = rec.drained();
+    assert_eq!(
+        drained.samples,
+        records
+            .iter()
+            .filter(|r| matches!(r, Record::Sample(_)))
+            .count() as u64
+    );
+    rec.finish(report)
+}
+
+/// Same value, NaN equal to NaN.
+fn same(a: &Record, b: &Record) -> bool {
+    format!("{a:?}") == format!("{b:?}")
+}
+
+#[test]
+fn records_read_back_exactly_with_config_version_report_and_events() {
+    let dir = temp_dir("roundtrip");
+    let records = synthetic(3000);
+    let report = record(&dir, &records, Some(r#"{"ticks": 3001}"#.into()));
+    assert_eq!(report.error, None);
+    assert_eq!(report.files, vec![dir.join(FILE_NAME)]);
+    assert_eq!(report.truths, 3001);
+    assert_eq!(report.commands, 31);
+
+    let rec = read_recording(&dir.join(FILE_NAME)).unwrap();
+    assert!(rec.complete, "{:?}", rec.incomplete);
+    assert_eq!(rec.incomplete, None);
+    assert_eq!(rec.version(), Some("9.9.9-test"));
+    assert_eq!(rec.meta("program"), Some("test"));
+    assert_eq!(
+        rec.config_toml(),
+        Some("[operation]\namplitude_kn = 20.0\n")
+    );
+    assert_eq!(rec.plant_report().unwrap()["ticks"], 3001);
+
+    // Every record, in order, bit for bit (the events the recorder derived
+    // come in between).
+    let got: Vec<&Record> = rec
+        .messages
+        .iter()
+        .map(|m| &m.record)
+        .filter(|r| !matches!(r, Record::Event(e) if e.kind.is_derived()))
+        .collect();
+    assert_eq!(got.len(), records.len());
+    for (i, (a, b)) in got.iter().zip(&records).enumerate() {
+        assert!(same(a, b), "message {i}: {a:?} != {b:?}");
+    }
+    let events: Vec<(EventKind, u64)> = rec.events().map(|e| (e.kind, e.tick)).collect();
+    assert_eq!(
+        events,
+        [
+            (EventKind::WatchdogTripped, 0),
+            (EventKind::ControllerSeen, 0),
+            (EventKind::WatchdogCleared, 300),
+            (EventKind::CommandRejected, 1500),
+            (EventKind::LockstepTimeout, 2000),
+            (EventKind::RunFinished, 3000),
+        ]
+    );
+    assert_eq!(report.events, 6);
+
+    // Log time: simulated time; a command at the time of the latest sample.
+    let mut last_sample_ns = 0;
+    for m in &rec.messages {
+        match &m.record {
+            Record::Sample(s) => {
+                assert_eq!(m.log_time_ns, s.tick * 1_000_000);
+                last_sample_ns = m.log_time_ns;
+            }
+            Record::Truth(g) => assert_eq!(m.log_time_ns, g.tick * 1_000_000),
+            Record::Command(_) => assert_eq!(m.log_time_ns, last_sample_ns),
+            Record::Event(e) => assert_eq!(m.log_time_ns, e.tick * 1_000_000),
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_same_records_make_byte_identical_files() {
+    let (a, b) = (temp_dir("det-a"), temp_dir("det-b"));
+    let records = synthetic(1200);
+    record(&a, &records, Some("{}".into()));
+    record(&b, &records, Some("{}".into()));
+    let (fa, fb) = (
+        std::fs::read(a.join(FILE_NAME)).unwrap(),
+        std::fs::read(b.join(FILE_NAME)).unwrap(),
+    );
+    assert!(fa == fb, "two recordings of the same records differ");
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
+
+#[test]
+fn an_open_recording_is_a_valid_mcap_up_to_its_last_chunk() {
+    // What a SIGKILL between two chunks leaves: chunks close at every half
+    // second of simulated time, each followed by a provisional end.
+    let dir = temp_dir("open");
+    let path = dir.join(FILE_NAME);
+    let mut w = McapRecorder::create(&path, &meta()).unwrap();
+    let records = synthetic(1200);
+    for r in &records {
+        w.write(r).unwrap();
+    }
+    // The 1.0-1.2 s records are still in memory.
+    let rec = read_recording(&path).unwrap();
+    assert!(!rec.complete);
+    assert!(
+        rec.incomplete.as_deref().unwrap().contains("no summary"),
+        "{:?}",
+        rec.incomplete
+    );
+    assert_eq!(rec.samples().count(), 1000);
+    assert_eq!(rec.samples().last().unwrap().tick, 999);
+    assert_eq!(
+        rec.config_toml(),
+        Some("[operation]\namplitude_kn = 20.0\n")
+    );
+    assert!(rec.plant_report().is_none());
+    python_reads(&path, 1000);
+    w.flush().unwrap();
+    assert_eq!(read_recording(&path).unwrap().samples().count(), 1201);
+    w.finish(None).unwrap();
+    let rec = read_recording(&path).unwrap();
+    assert!(rec.complete);
+    assert_eq!(rec.samples().count(), 1201);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_file_cut_anywhere_yields_every_whole_chunk() {
+    let dir = temp_dir("cut");
+    let records = synthetic(3000);
+    record(&dir, &records, Some("{}".into()));
+    let bytes = std::fs::read(dir.join(FILE_NAME)).unwrap();
+    let full = read_recording(&dir.join(FILE_NAME)).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    // (end offset, messages) of each chunk.
+    let chunks: Vec<(u64, usize)> = summary
+        .chunk_indexes
+        .iter()
+        .map(|c| {
+            let n = summary.stream_chunk(&bytes, c).unwrap().count();
+            (c.chunk_start_offset + c.chunk_length, n)
+        })
+        .collect();
+    assert!(chunks.len() >= 6, "{} chunks", chunks.len());
+    assert_eq!(
+        chunks.iter().map(|c| c.1).sum::<usize>(),
+        full.messages.len()
+    );
+
+    let mut cuts: Vec<u64> = (1..40).map(|i| bytes.len() as u64 * i / 40).collect();
+    cuts.extend([0, 5, 8, 9, 30, 100]);
+    for &(end, _) in &chunks {
+        cuts.extend([end - 1, end, end + 1]);
+    }
+    let cut_path = dir.join("cut.mcap");
+    for cut in cuts {
+        std::fs::write(&cut_path, &bytes[..cut as usize]).unwrap();
+        let expected: usize = chunks.iter().filter(|c| c.0 <= cut).map(|c| c.1).sum();
+        match read_recording(&cut_path) {
+            Ok(rec) => {
+                assert!(!rec.complete, "cut at {cut}");
+                assert!(rec.incomplete.is_some());
+                assert_eq!(
+                    rec.messages.len(),
+                    expected,
+                    "cut at {cut} of {}",
+                    bytes.len()
+                );
+                assert_eq!(
+                    format!("{:?}", rec.messages),
+                    format!("{:?}", &full.messages[..expected]),
+                    "cut at {cut}"
+                );
+            }
+            // Too short to be recognised as MCAP at all.
+            Err(e) => assert!(cut < 8, "cut at {cut}: {e}"),
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn export_writes_one_csv_per_channel() {
+    let dir = temp_dir("export");
+    record(&dir, &synthetic(1000), None);
+    let out = dir.join("csv");
+    let files = export_csv(&dir.join(FILE_NAME), &out).unwrap();
+    let names: Vec<String> = files
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "samples.csv",
+            "commands.csv",
+            "ground_truth.csv",
+            "events.csv"
+        ]
+    );
+    let read = |n: &str| std::fs::read_to_string(out.join(n)).unwrap();
+    let samples = read("samples.csv");
+    let mut lines = samples.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "log_time_ns,protocol_version,flags,tick,sim_time_s,send_time_ns,hook_load_n,surface_accel_m_s2,\
+         surface_rms_m_s2,wob_n,wob_age_s,downhole_rms_m_s2,downhole_rms_age_s,applied_amplitude_n,\
+         applied_frequency_hz,applied_phase_rad,last_command_seq,rejected_commands"
+    );
+    let row1: Vec<&str> = lines.nth(1).unwrap().split(',').collect();
+    assert_eq!(row1[0], "1000000");
+    assert_eq!(row1[3], "1");
+    assert_eq!(row1[4], "0.001");
+    assert_eq!(row1[11], "0.5");
+    assert_eq!(samples.lines().count(), 1 + 1001);
+    let truth = read("ground_truth.csv");
+    assert!(truth
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with("section_rms_max_m_s2_0,section_rms_max_m_s2_1,section_rms_max_m_s2_2"));
+    assert_eq!(truth.lines().count(), 1 + 1001);
+    assert_eq!(read("commands.csv").lines().count(), 1 + 11);
+    let events = read("events.csv");
+    assert_eq!(
+        events.lines().next().unwrap(),
+        "log_time_ns,tick,sim_time_s,kind,value"
+    );
+    assert!(events.contains(",watchdog_cleared,"), "{events}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_full_queue_drops_and_counts_instead_of_blocking() {
+    let (mut sink, handle) = recorder::start(None).unwrap();
+    let n = 4 * recorder::QUEUE_CAPACITY as u64;
+    let t0 = Instant::now();
+    let sample = Record::Sample(PlantSample::default());
+    for _ in 0..n {
+        sink.push(sample);
+    }
+    let pushing = t0.elapsed();
+    let dropped = sink.dropped;
+    drop(sink);
+    let report = handle.join().unwrap();
+    assert_eq!(report.samples + dropped, n);
+    assert!(pushing < Duration::from_secs(2), "pushing took {pushing:?}");
+}
+
+#[test]
+fn an_unwritable_recording_is_an_error_at_start() {
+    let dir = temp_dir("unwritable");
+    std::fs::create_dir_all(dir.join(FILE_NAME)).unwrap(); // a directory in the way
+    assert!(recorder::start_with(Some(&dir), &meta()).is_err());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+// ---- Python `mcap` (skipped when not installed) ----
+
+fn python_has_mcap() -> bool {
+    Process::new("python3")
+        .args(["-c", "import mcap.reader"])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+/// Python's `make_reader(...).iter_messages()` reads at least `min_samples`
+/// samples (and no exception) from `path`.
+fn python_reads(path: &Path, min_samples: usize) {
+    if !python_has_mcap() {
+        eprintln!(
+            "python3 mcap not installed: skipping the Python check of {}",
+            path.display()
+        );
+        return;
+    }
+    let script = r#"
+import sys, collections
+from mcap.reader import make_reader
+r = make_reader(open(sys.argv[1], 'rb'))
+c = collections.Counter()
+for schema, channel, message in r.iter_messages():
+    assert schema.encoding == 'jsonschema' and channel.message_encoding == 'json'
+    c[channel.topic] += 1
+print(c['/plant/sample'])
+"#;
+    let out = Process::new("python3")
+        .args(["-c", script])
+        .arg(path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "python mcap on {}: {}",
+        path.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let n: usize = String::from_utf8_lossy(&out.stdout).trim().parse().unwrap();
+    assert!(
+        n >= min_samples,
+        "python read {n} samples from {}",
+        path.display()
+    );
+}
+
+#[test]
+fn python_mcap_reads_a_recording() {
+    let dir = temp_dir("python");
+    record(&dir, &synthetic(2000), Some("{}".into()));
+    python_reads(&dir.join(FILE_NAME), 2001);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+// ---- The real plant binary (real time, no controller) ----
+
+/// One real-time plant at a time (they pin to the same CPU).
+static PLANT: Mutex<()> = Mutex::new(());
+
+struct Plant {
+    instance: String,
+    dir: PathBuf,
+}
+
+impl Plant {
+    fn spawn(name: &str, duration_s: u32) -> (Plant, std::process::Child) {
+        let instance = format!("rectest{}{name}", std::process::id());
+        let dir = temp_dir(&instance);
+        let child = Process::new(env!("CARGO_BIN_EXE_surfvib-plant"))
+            .args([
+                "--instance",
+                &instance,
+                "--wait-for-controller-s",
+                "0",
+                "--duration",
+            ])
+            .arg(duration_s.to_string())
+            .arg("--out")
+            .arg(&dir)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        (Plant { instance, dir }, child)
+    }
+}
+
+impl Drop for Plant {
+    fn drop(&mut self) {
+        let prefix = format!("surfvib_{}_", self.instance);
+        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+            for e in entries.flatten() {
+                if e.file_name().to_string_lossy().starts_with(&prefix) {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// Samples are ticks 0, 1, 2, ... without a gap.
+fn assert_contiguous(rec: &recording::Recording) {
+    for (i, s) in rec.samples().enumerate() {
+        assert_eq!(s.tick, i as u64);
+    }
+    for (i, g) in rec.truths().enumerate() {
+        assert_eq!(g.tick, i as u64);
+    }
+}
+
+#[test]
+fn the_plant_records_a_run() {
+    let _one = PLANT.lock().unwrap_or_else(|e| e.into_inner());
+    let (plant, child) = Plant::spawn("run", 2);
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rec = read_recording(&plant.dir.join(FILE_NAME)).unwrap();
+    assert!(rec.complete, "{:?}", rec.incomplete);
+    assert_eq!(rec.samples().count(), 2001);
+    assert_eq!(rec.truths().count(), 2001);
+    assert_contiguous(&rec);
+    assert!(rec.events().any(|e| e.kind == EventKind::RunFinished));
+    assert_eq!(rec.version(), Some(env!("CARGO_PKG_VERSION")));
+    assert!(rec.config_toml().unwrap().contains("kickoff_md_m"));
+    let report = rec.plant_report().expect("plant-report.json attached");
+    assert_eq!(report["ticks"], 2000);
+    assert_eq!(report["recorded"]["samples"], 2001);
+    let on_disk: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(plant.dir.join("plant-report.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(report, on_disk);
+    python_reads(&plant.dir.join(FILE_NAME), 2001);
+}
+
+#[test]
+fn a_plant_killed_by_sigkill_leaves_a_readable_recording() {
+    let _one = PLANT.lock().unwrap_or_else(|e| e.into_inner());
+    let (plant, mut child) = Plant::spawn("kill", 30);
+    std::thread::sleep(Duration::from_secs(3));
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let path = plant.dir.join(FILE_NAME);
+    let rec = read_recording(&path).unwrap();
+    assert!(!rec.complete);
+    let n = rec.samples().count();
+    eprintln!(
+        "killed after 3 s: {n} samples, {} messages recovered ({:?})",
+        rec.messages.len(),
+        rec.incomplete
+    );
+    // About 3 s of ticks less start-up and at most the last half second.
+    let min = if cfg!(debug_assertions) { 500 } else { 1500 };
+    assert!(n >= min, "only {n} samples recovered");
+    assert_contiguous(&rec);
+    assert!(rec.config_toml().is_some());
+    assert!(rec.plant_report().is_none());
+    python_reads(&path, min);
+}
+
+#[test]
+fn a_plant_stopped_by_sigterm_leaves_a_complete_recording() {
+    let _one = PLANT.lock().unwrap_or_else(|e| e.into_inner());
+    let (plant, child) = Plant::spawn("term", 30);
+    std::thread::sleep(Duration::from_secs(2));
+    // SAFETY: kill(2) on our own child's pid.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rec = read_recording(&plant.dir.join(FILE_NAME)).unwrap();
+    assert!(rec.complete, "{:?}", rec.incomplete);
+    assert_contiguous(&rec);
+    let report = rec.plant_report().expect("plant-report.json attached");
+    assert_eq!(report["stopped_early"], true);
+    assert_eq!(
+        report["recorded"]["samples"].as_u64(),
+        Some(rec.samples().count() as u64)
+    );
+}

@@ -1,0 +1,465 @@
+//! `surfvib run`: the plant and a controller as two processes over iceoryx2,
+//! supervised; then the run report against the same well without vibration.
+//!
+//! With no argument: the paper's well, the adaptive law, 30 s in real time.
+//! The resolved config is written to `DIR/config.toml` (and a survey to
+//! `DIR/survey.csv`) and that file is what the plant reads, so a run
+//! directory says exactly what ran.
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use surfvib_controller::laws::LAW_NAMES;
+use surfvib_plant::offline::{self, RunOptions};
+use surfvib_shared::ipc::{Instance, Service};
+use surfvib_shared::units::{m_per_s_to_m_per_h, n_to_kn};
+
+use crate::error::{CliError, CliResult};
+use crate::input::{non_negative, positive, Loaded, Source};
+use crate::output::{prepare_dir, print_json, write_text};
+use crate::run::logging;
+use crate::run::report::{self, Baseline, RunInfo};
+use crate::run::supervise::{self, Plan, Proc};
+
+/// How long the plant waits for an external controller before tick 0, s.
+const EXTERNAL_WAIT_S: f64 = 300.0;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A scenario: config TOML (default: the paper's well, embedded).
+    #[arg(value_name = "SCENARIO")]
+    pub scenario: Option<PathBuf>,
+    /// Use this survey CSV (md_m,inc_deg,azi_deg) instead of the config's trajectory.
+    #[arg(long, value_name = "CSV")]
+    pub survey: Option<PathBuf>,
+    /// Lockstep: the plant waits for each command; deterministic, as fast as it goes.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Simulated time, s (in real time, also the wall time).
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 30.0,
+        allow_negative_numbers = true
+    )]
+    pub duration: f64,
+    /// Control law (fixed, scan, adaptive), or `external` to start only the
+    /// plant and let another iceoryx2 client (e.g. controller/python) connect.
+    #[arg(long, value_name = "LAW|external", default_value = "adaptive")]
+    pub controller: String,
+    /// Amplitude of the fixed law, kN (default 20).
+    #[arg(long, value_name = "KN", allow_negative_numbers = true)]
+    pub amplitude: Option<f64>,
+    /// Frequency of the fixed law, Hz (default 10).
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    pub frequency: Option<f64>,
+    /// How the controller waits for samples: busy (spin), event (WaitSet on
+    /// the plant's sample events) or listener (blocking wait on them,
+    /// allocation-free). Default: busy in real time, event in lockstep.
+    #[arg(long, value_enum)]
+    pub wait: Option<WaitArg>,
+    /// Control period, ms.
+    #[arg(
+        long,
+        value_name = "MS",
+        default_value_t = 100.0,
+        allow_negative_numbers = true
+    )]
+    pub period_ms: f64,
+    /// Plant tick, ms (a whole number of solver steps).
+    #[arg(
+        long,
+        value_name = "MS",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
+    pub tick_ms: f64,
+    /// Instance id (default: a fresh unique one); an external controller needs it.
+    #[arg(long, value_name = "ID")]
+    pub instance: Option<String>,
+    /// Run directory (default: runs/<instance>).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print the run report as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WaitArg {
+    Busy,
+    Event,
+    Listener,
+}
+
+impl WaitArg {
+    fn name(self) -> &'static str {
+        match self {
+            WaitArg::Busy => "busy",
+            WaitArg::Event => "event",
+            WaitArg::Listener => "listener",
+        }
+    }
+}
+
+pub fn run(args: Args) -> CliResult {
+    let started = Instant::now();
+    let duration = positive("--duration", args.duration, "s")?;
+    let period_ms = positive("--period-ms", args.period_ms, "ms")?;
+    let tick_ms = positive("--tick-ms", args.tick_ms, "ms")?;
+    let law = match args.controller.as_str() {
+        "external" => None,
+        l if LAW_NAMES.contains(&l) => Some(l.to_string()),
+        other => {
+            return Err(CliError::usage(format!(
+                "--controller {other:?} is not allowed: use one of {} or external",
+                LAW_NAMES.join(", ")
+            )))
+        }
+    };
+    if (args.amplitude.is_some() || args.frequency.is_some()) && law.as_deref() != Some("fixed") {
+        return Err(CliError::usage(
+            "--amplitude and --frequency set the fixed law: add --controller fixed",
+        ));
+    }
+    let amplitude = args
+        .amplitude
+        .map(|a| non_negative("--amplitude", a, "kN"))
+        .transpose()?;
+    let frequency = args
+        .frequency
+        .map(|f| positive("--frequency", f, "Hz"))
+        .transpose()?;
+    if period_ms < tick_ms {
+        return Err(CliError::usage(format!(
+            "--period-ms {period_ms} must be at least --tick-ms {tick_ms} (one command per control period)"
+        )));
+    }
+    let wait = args.wait.unwrap_or(if args.lockstep {
+        WaitArg::Event
+    } else {
+        WaitArg::Busy
+    });
+    let instance = match &args.instance {
+        Some(id) => Instance::new(id).map_err(|e| CliError::usage(format!("--instance: {e}")))?,
+        None => Instance::unique(),
+    };
+
+    let source = Source {
+        config: args.scenario.clone(),
+        survey: args.survey.clone(),
+    };
+    let loaded = source.load()?;
+    let (_, model) = loaded.model()?;
+    let steps = tick_ms * 1e-3 / model.dt();
+    if (steps - steps.round()).abs() > 1e-6 || steps.round() < 1.0 {
+        return Err(CliError::usage(format!(
+            "--tick-ms {tick_ms} is not a whole number of solver steps of dt = {:.3e} s: use a multiple of {} ms or set numerics.dt_s",
+            model.dt(),
+            model.dt() * 1e3
+        )));
+    }
+    drop(model);
+    let out = prepare_dir(
+        &args
+            .out
+            .clone()
+            .unwrap_or_else(|| Path::new("runs").join(instance.id())),
+    )?;
+    let (config_path, survey_path) = write_config(&out, &source, &loaded)?;
+
+    let plant_exe = sibling("surfvib-plant")?;
+    let controller_exe = match law {
+        Some(_) => Some(sibling("surfvib-controller")?),
+        None => None,
+    };
+
+    logging::init();
+    let mut plant_args: Vec<OsString> = vec![
+        "--instance".into(),
+        instance.id().into(),
+        "--config".into(),
+        config_path.clone().into(),
+        "--duration".into(),
+        duration.to_string().into(),
+        "--tick-ms".into(),
+        tick_ms.to_string().into(),
+        "--control-period-ms".into(),
+        period_ms.to_string().into(),
+        "--out".into(),
+        out.clone().into(),
+    ];
+    if let Some(s) = &survey_path {
+        plant_args.extend(["--survey".into(), s.clone().into()]);
+    }
+    if args.lockstep {
+        plant_args.push("--lockstep".into());
+    }
+    if law.is_none() {
+        plant_args.extend([
+            "--wait-for-controller-s".into(),
+            EXTERNAL_WAIT_S.to_string().into(),
+        ]);
+    }
+    let controller = law.as_ref().zip(controller_exe).map(|(law, exe)| {
+        let mut a: Vec<OsString> = vec![
+            "--instance".into(),
+            instance.id().into(),
+            "--law".into(),
+            law.into(),
+            "--period-ms".into(),
+            period_ms.to_string().into(),
+            "--wait".into(),
+            wait.name().into(),
+            "--out".into(),
+            out.clone().into(),
+        ];
+        // In real time the plant pins its tick thread to the last CPU; a
+        // busy-polling controller there would wait behind every tick.
+        let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+        if !args.lockstep && cpus >= 2 {
+            a.extend(["--cpu".into(), (cpus - 2).to_string().into()]);
+        }
+        if let Some(x) = amplitude {
+            a.extend(["--amplitude-kn".into(), x.to_string().into()]);
+        }
+        if let Some(x) = frequency {
+            a.extend(["--frequency-hz".into(), x.to_string().into()]);
+        }
+        Proc {
+            name: "controller",
+            exe,
+            args: a,
+            ready_marker: "surfvib-controller: ready",
+        }
+    });
+    tracing::info!(
+        "run {}: {} {}, controller {}, {} s simulated, output in {}",
+        instance.id(),
+        if args.lockstep {
+            "lockstep"
+        } else {
+            "real-time"
+        },
+        loaded.origin,
+        law.as_deref().unwrap_or("external"),
+        duration,
+        out.display()
+    );
+    if law.is_none() {
+        announce_external(&instance, args.lockstep, period_ms);
+    }
+    // Reports from an earlier run in the same directory must not pass for ours.
+    for f in ["plant-report.json", "controller-report.json"] {
+        let _ = std::fs::remove_file(out.join(f));
+    }
+    let outcome = supervise::supervise(Plan {
+        instance: instance.clone(),
+        plant: Proc {
+            name: "plant",
+            exe: plant_exe,
+            args: plant_args,
+            ready_marker: "surfvib-plant: ready",
+        },
+        controller,
+        duration_s: duration,
+    });
+    let removed = crate::run::release_shared_memory(&instance);
+    tracing::debug!(
+        "removed {removed} shared-memory file(s) of instance {}",
+        instance.id()
+    );
+
+    let plant_report = read_json(&out.join("plant-report.json"));
+    if !outcome.problems.is_empty() {
+        let mut msg = outcome.problems.join("; ");
+        if plant_report.is_none() {
+            msg.push_str(" (no plant report was written)");
+        }
+        msg.push_str(&format!("; logs above, files in {}", out.display()));
+        return Err(CliError::failed(msg));
+    }
+    let Some(plant_report) = plant_report else {
+        if outcome.interrupted {
+            tracing::warn!("interrupted before the plant wrote its report");
+            return Ok(ExitCode::from(130));
+        }
+        return Err(CliError::failed(format!(
+            "the plant ended without writing {}",
+            out.join("plant-report.json").display()
+        )));
+    };
+    let controller_report = read_json(&out.join("controller-report.json"));
+
+    let sim_time = plant_report["sim_time_s"].as_f64().unwrap_or(duration);
+    let settle = plant_report["settle_s"]
+        .as_f64()
+        .unwrap_or_else(|| (duration / 3.0).min(10.0));
+    // A run stopped before the settle time has no statistics to compare.
+    let baseline = if sim_time > settle {
+        Some(baseline(&loaded, sim_time, settle)?)
+    } else {
+        tracing::warn!(
+            "the run ended at {sim_time:.1} s, before the statistics start ({settle:.1} s): no WOB/ROP statistics"
+        );
+        None
+    };
+    let info = RunInfo {
+        instance: instance.id().to_string(),
+        controller: law.clone().unwrap_or_else(|| "external".into()),
+        wait: law.as_ref().map(|_| wait.name().to_string()),
+        config: loaded.origin.clone(),
+        out: out.display().to_string(),
+        duration_s: duration,
+        settle_s: settle,
+        period_ms,
+        interrupted: outcome.interrupted,
+        launcher_wall_time_s: started.elapsed().as_secs_f64(),
+        warnings: outcome.warnings.clone(),
+    };
+    let report = report::build(
+        &info,
+        &plant_report,
+        controller_report.as_ref(),
+        baseline.as_ref(),
+    );
+    let text = report::text(&report);
+    write_text(
+        &out.join("run-report.json"),
+        &(serde_json::to_string_pretty(&report).expect("JSON values serialize") + "\n"),
+    )?;
+    write_text(&out.join("run-report.txt"), &text)?;
+    if args.json {
+        print_json(&report);
+    } else {
+        print!("{text}");
+    }
+    if outcome.interrupted {
+        return Ok(ExitCode::from(130));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `DIR/config.toml` (and `DIR/survey.csv` when a survey is in use).
+fn write_config(
+    out: &Path,
+    source: &Source,
+    loaded: &Loaded,
+) -> Result<(PathBuf, Option<PathBuf>), CliError> {
+    let mut config = loaded.config.clone();
+    let survey_src = match (&source.survey, &config.well.survey, &source.config) {
+        (Some(p), _, _) => Some(p.clone()),
+        (None, Some(rel), Some(cfg)) => Some(cfg.parent().unwrap_or(Path::new("")).join(rel)),
+        (None, Some(rel), None) => Some(PathBuf::from(rel)),
+        (None, None, _) => None,
+    };
+    let survey = match survey_src {
+        Some(src) => {
+            let dst = out.join("survey.csv");
+            let same = std::fs::canonicalize(&src).ok() == std::fs::canonicalize(&dst).ok();
+            if !same {
+                std::fs::copy(&src, &dst).map_err(|e| {
+                    CliError::failed(format!(
+                        "copying the survey {} to {}: {e}",
+                        src.display(),
+                        dst.display()
+                    ))
+                })?;
+            }
+            config.well.survey = Some("survey.csv".into());
+            Some(dst)
+        }
+        None => None,
+    };
+    let path = out.join("config.toml");
+    let header = format!(
+        "# The resolved config of this run (from {}), as the plant read it.\n",
+        loaded.origin
+    );
+    write_text(&path, &(header + &config.to_toml()))?;
+    Ok((path, survey))
+}
+
+/// A binary installed next to this one (`target/release/` in a build).
+fn sibling(name: &str) -> Result<PathBuf, CliError> {
+    let exe = std::env::current_exe()
+        .map_err(|e| CliError::failed(format!("cannot locate the surfvib executable: {e}")))?;
+    let dir = exe.parent().unwrap_or(Path::new("."));
+    let path = dir.join(name);
+    if path.is_file() {
+        Ok(path)
+    } else {
+        Err(CliError::failed(format!(
+            "{} not found next to {}: build it with `cargo build --release` (it is part of the workspace)",
+            name,
+            exe.display()
+        )))
+    }
+}
+
+fn read_json(path: &Path) -> Option<serde_json::Value> {
+    let text = std::fs::read_to_string(path).ok()?;
+    match serde_json::from_str(&text) {
+        Ok(v) => Some(v),
+        Err(e) => {
+            tracing::warn!("{}: not valid JSON: {e}", path.display());
+            None
+        }
+    }
+}
+
+/// The same config without vibration, run offline for the same time.
+fn baseline(loaded: &Loaded, duration: f64, settle: f64) -> Result<Baseline, CliError> {
+    let mut config = loaded.config.clone();
+    config.operation.amplitude_kn = 0.0;
+    config.operation.displacement_amplitude_m = 0.0;
+    let still = Loaded {
+        config,
+        origin: loaded.origin.clone(),
+        survey: loaded.survey.clone(),
+    };
+    let (_, mut model) = still.model()?;
+    let r = offline::run(
+        &mut model,
+        &RunOptions {
+            duration,
+            settle: settle.max(0.0),
+            sample_interval: 0.0,
+        },
+        &mut |_| {},
+    );
+    Ok(Baseline {
+        wob_mean_kn: n_to_kn(r.stats.wob_mean),
+        wob_std_kn: n_to_kn(r.stats.wob_std),
+        rop_mean_m_per_h: m_per_s_to_m_per_h(r.stats.rop_mean),
+        rms_max_g: r.profile.rms_max_g(),
+    })
+}
+
+/// What an external controller needs to connect.
+fn announce_external(instance: &Instance, lockstep: bool, period_ms: f64) {
+    let names = [
+        ("samples (PlantSample, every tick)", Service::Samples),
+        (
+            "sample events (event after each sample)",
+            Service::SampleEvents,
+        ),
+        ("commands (Command, yours to publish)", Service::Commands),
+        ("ground truth (GroundTruth)", Service::GroundTruth),
+    ];
+    tracing::info!(
+        "external controller: instance {} (iceoryx2 global.prefix \"surfvib_{}_\"; choose it with --instance); the plant waits up to {EXTERNAL_WAIT_S} s for a command publisher{}",
+        instance.id(),
+        instance.id(),
+        if lockstep {
+            format!(", then for the command answering each {period_ms} ms boundary")
+        } else {
+            String::new()
+        }
+    );
+    for (what, s) in names {
+        tracing::info!("  {what}: {}", instance.service_name(s).as_str());
+    }
+}

@@ -1,0 +1,367 @@
+//! The run report: the plant's and the controller's reports merged with a
+//! baseline (the same well without vibration, run offline), as JSON
+//! (`run-report.json`) and as text (`run-report.txt`, also printed).
+//!
+//! JSON keys carry their units (`wob_mean_kn`, `time_in_grade_s`,
+//! `latency_us`). A value a process did not report is `null`, never a
+//! made-up zero.
+
+use serde_json::{json, Map, Value};
+
+/// The latency paths of a run, in report order: (key, what it measures).
+pub const LATENCY_PATHS: [(&str, &str); 5] = [
+    ("sample", "plant -> controller sample (one way)"),
+    ("command", "controller -> plant command (one way)"),
+    ("round_trip", "sample sent -> its command received"),
+    ("tick_lateness", "plant tick start after its deadline"),
+    ("tick_compute", "plant tick compute time"),
+];
+
+/// The offline no-vibration run the vibrated run is compared with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Baseline {
+    pub wob_mean_kn: f64,
+    pub wob_std_kn: f64,
+    pub rop_mean_m_per_h: f64,
+    pub rms_max_g: f64,
+}
+
+/// What the launcher itself knows about the run.
+#[derive(Debug, Clone)]
+pub struct RunInfo {
+    pub instance: String,
+    /// Law name, or "external".
+    pub controller: String,
+    /// "busy" / "event" (None for an external controller).
+    pub wait: Option<String>,
+    pub config: String,
+    pub out: String,
+    pub duration_s: f64,
+    pub settle_s: f64,
+    pub period_ms: f64,
+    pub interrupted: bool,
+    pub launcher_wall_time_s: f64,
+    pub warnings: Vec<String>,
+}
+
+fn num(v: &Value, key: &str) -> Value {
+    v.get(key).cloned().unwrap_or(Value::Null)
+}
+
+fn gain_percent(with: Option<f64>, without: f64) -> Value {
+    match with {
+        Some(w) if without.abs() > 1e-12 => json!(100.0 * (w - without) / without),
+        _ => Value::Null,
+    }
+}
+
+/// The run report as JSON.
+/// `baseline` is None when the run ended before the settle time: then the
+/// WOB/ROP statistics are null (the plant counted nothing).
+pub fn build(
+    info: &RunInfo,
+    plant: &Value,
+    controller: Option<&Value>,
+    baseline: Option<&Baseline>,
+) -> Value {
+    let mut latency = Map::new();
+    let plant_latency = plant.get("latency_us");
+    for (path, _) in LATENCY_PATHS {
+        let v = if path == "sample" {
+            controller
+                .and_then(|c| c.pointer("/latency_us/sample"))
+                .cloned()
+        } else {
+            plant_latency.and_then(|l| l.get(path)).cloned()
+        };
+        latency.insert(path.to_string(), v.unwrap_or(Value::Null));
+    }
+    let grades = plant
+        .get("time_in_grade_s")
+        .cloned()
+        .unwrap_or_else(|| json!({}));
+    let max_grade = grades.as_object().and_then(|g| {
+        g.iter()
+            .filter(|(_, t)| t.as_f64().is_some_and(|t| t > 0.0))
+            .filter_map(|(k, _)| k.parse::<u32>().ok())
+            .max()
+    });
+    let c = |key: &str| controller.map_or(Value::Null, |c| num(c, key));
+    let stat = |key: &str| match baseline {
+        Some(_) => num(plant, key),
+        None => Value::Null,
+    };
+    let wob = stat("wob_mean_kn").as_f64();
+    let rop = stat("rop_mean_m_per_h").as_f64();
+    let baseline_json = match baseline {
+        Some(b) => json!({
+            "what": "the same config offline without vibration (amplitude 0), same duration and settle",
+            "wob_mean_kn": b.wob_mean_kn,
+            "wob_std_kn": b.wob_std_kn,
+            "rop_mean_m_per_h": b.rop_mean_m_per_h,
+            "rms_max_g": b.rms_max_g,
+        }),
+        None => Value::Null,
+    };
+    let gain = |with: Option<f64>, f: fn(&Baseline) -> f64| match baseline {
+        Some(b) => gain_percent(with, f(b)),
+        None => Value::Null,
+    };
+    json!({
+        "instance": info.instance,
+        "mode": num(plant, "mode"),
+        "controller": info.controller,
+        "wait": info.wait,
+        "config": info.config,
+        "out": info.out,
+        "interrupted": info.interrupted,
+        "duration_s": info.duration_s,
+        "settle_s": info.settle_s,
+        "control_period_ms": info.period_ms,
+        "ticks": num(plant, "ticks"),
+        "sim_time_s": num(plant, "sim_time_s"),
+        "wall_time_s": num(plant, "wall_time_s"),
+        "realtime_factor": num(plant, "realtime_factor"),
+        "launcher_wall_time_s": info.launcher_wall_time_s,
+        "wob_mean_kn": stat("wob_mean_kn"),
+        "wob_std_kn": stat("wob_std_kn"),
+        "rop_mean_m_per_h": stat("rop_mean_m_per_h"),
+        "rms_max_g": num(plant, "rms_max_g"),
+        "baseline": baseline_json,
+        "wob_gain_percent": gain(wob, |b| b.wob_mean_kn),
+        "rop_gain_percent": gain(rop, |b| b.rop_mean_m_per_h),
+        "time_in_grade_s": grades,
+        "max_grade": max_grade,
+        "overruns": num(plant, "overruns"),
+        "slipped_ticks": num(plant, "slipped_ticks"),
+        "watchdog_trips": num(plant, "watchdog_trips"),
+        "watchdog_time_s": num(plant, "watchdog_time_s"),
+        "lockstep_timeouts": num(plant, "lockstep_timeouts"),
+        "dropped_records": num(plant, "dropped_records"),
+        "commands_sent": c("commands_sent"),
+        "commands_applied": num(plant, "commands_applied"),
+        "commands_rejected": num(plant, "commands_rejected"),
+        "commands_stale": num(plant, "commands_stale"),
+        "samples_seen": c("samples_seen"),
+        "samples_missed": c("samples_missed"),
+        "controller_ending": c("ending"),
+        "latency_us": latency,
+        "warnings": info.warnings,
+    })
+}
+
+fn f(v: &Value, key: &str) -> f64 {
+    v.get(key).and_then(Value::as_f64).unwrap_or(f64::NAN)
+}
+
+fn opt(v: &Value, key: &str) -> String {
+    match v.get(key) {
+        Some(Value::Null) | None => "-".into(),
+        Some(Value::Number(n)) => n.to_string(),
+        Some(Value::String(s)) => s.clone(),
+        Some(other) => other.to_string(),
+    }
+}
+
+fn gain(v: &Value, key: &str) -> String {
+    v.get(key)
+        .and_then(Value::as_f64)
+        .map_or_else(|| "-".into(), |g| format!("{g:+.1}%"))
+}
+
+/// The report as the text a user reads.
+pub fn text(r: &Value) -> String {
+    let mut s = String::new();
+    let mut line = |l: String| {
+        s.push_str(&l);
+        s.push('\n');
+    };
+    let b = &r["baseline"];
+    line(format!(
+        "surfvib run {}: {}, controller {}{}; {:.1} s simulated in {:.2} s wall ({:.1}x real time){}",
+        opt(r, "instance"),
+        opt(r, "mode"),
+        opt(r, "controller"),
+        r["wait"]
+            .as_str()
+            .map_or(String::new(), |w| format!(" (wait {w})")),
+        f(r, "sim_time_s"),
+        f(r, "wall_time_s"),
+        f(r, "realtime_factor"),
+        if r["interrupted"].as_bool() == Some(true) {
+            " [interrupted]"
+        } else {
+            ""
+        }
+    ));
+    if b.is_null() {
+        line(format!(
+            "  no WOB/ROP statistics: the run ended before they start at {:.1} s",
+            f(r, "settle_s")
+        ));
+        line(format!(
+            "  RMS   max {:.3} g along the string (whole run)",
+            f(r, "rms_max_g")
+        ));
+    } else {
+        line(format!(
+            "  statistics after {:.1} s; without vibration = the same config offline with amplitude 0",
+            f(r, "settle_s")
+        ));
+        line(format!(
+            "  WOB   mean {:7.2} kN  std {:5.2} kN    without vibration {:7.2} kN  std {:5.2} kN   {}",
+            f(r, "wob_mean_kn"),
+            f(r, "wob_std_kn"),
+            f(b, "wob_mean_kn"),
+            f(b, "wob_std_kn"),
+            gain(r, "wob_gain_percent")
+        ));
+        line(format!(
+            "  ROP   mean {:7.2} m/h                 without vibration {:7.2} m/h              {}",
+            f(r, "rop_mean_m_per_h"),
+            f(b, "rop_mean_m_per_h"),
+            gain(r, "rop_gain_percent")
+        ));
+        line(format!(
+            "  RMS   max {:.3} g along the string (whole run)   without vibration {:.3} g",
+            f(r, "rms_max_g"),
+            f(b, "rms_max_g")
+        ));
+    }
+    let grades = (0..8)
+        .map(|g| {
+            let t = r["time_in_grade_s"][g.to_string()].as_f64().unwrap_or(0.0);
+            format!("g{g} {t:.1}")
+        })
+        .collect::<Vec<_>>()
+        .join("  ");
+    line(format!("  time in grade, s: {grades}"));
+    line(format!(
+        "  {:<15} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9}   latency, us",
+        "path", "p50", "p90", "p99", "p99.9", "max", "count"
+    ));
+    for (path, what) in LATENCY_PATHS {
+        let l = &r["latency_us"][path];
+        if l.is_null() || l["count"].as_u64() == Some(0) {
+            let why = if path == "tick_lateness" && r["mode"] == "lockstep" {
+                "no deadlines in lockstep"
+            } else {
+                "not measured"
+            };
+            line(format!("  {path:<15} {:>10}   ({what}: {why})", "-"));
+            continue;
+        }
+        line(format!(
+            "  {:<15} {:>10.2} {:>10.2} {:>10.2} {:>10.2} {:>10.2} {:>9}   {what}",
+            path,
+            f(l, "p50"),
+            f(l, "p90"),
+            f(l, "p99"),
+            f(l, "p999"),
+            f(l, "max"),
+            opt(l, "count")
+        ));
+    }
+    line(format!(
+        "  ticks {}, overruns {}, slipped ticks {}, watchdog trips {} ({:.2} s), lockstep timeouts {}, dropped records {}",
+        opt(r, "ticks"),
+        opt(r, "overruns"),
+        opt(r, "slipped_ticks"),
+        opt(r, "watchdog_trips"),
+        f(r, "watchdog_time_s"),
+        opt(r, "lockstep_timeouts"),
+        opt(r, "dropped_records")
+    ));
+    line(format!(
+        "  commands sent {}, applied {}, rejected {}, stale {}; samples seen {}, missed {}",
+        opt(r, "commands_sent"),
+        opt(r, "commands_applied"),
+        opt(r, "commands_rejected"),
+        opt(r, "commands_stale"),
+        opt(r, "samples_seen"),
+        opt(r, "samples_missed")
+    ));
+    if let Some(ws) = r["warnings"].as_array() {
+        for w in ws.iter().filter_map(Value::as_str) {
+            line(format!("  warning: {w}"));
+        }
+    }
+    line(format!(
+        "  wrote {}/run-report.json, run-report.txt (beside plant-report.json{}, config.toml)",
+        opt(r, "out"),
+        if r["controller"] == "external" {
+            ""
+        } else {
+            ", controller-report.json"
+        }
+    ));
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn info() -> RunInfo {
+        RunInfo {
+            instance: "t1".into(),
+            controller: "adaptive".into(),
+            wait: Some("event".into()),
+            config: "paper".into(),
+            out: "/tmp/x".into(),
+            duration_s: 30.0,
+            settle_s: 10.0,
+            period_ms: 100.0,
+            interrupted: false,
+            launcher_wall_time_s: 2.0,
+            warnings: vec![],
+        }
+    }
+
+    const BASE: Baseline = Baseline {
+        wob_mean_kn: 100.0,
+        wob_std_kn: 1.0,
+        rop_mean_m_per_h: 10.0,
+        rms_max_g: 0.0,
+    };
+
+    #[test]
+    fn merges_latency_paths_and_grades() {
+        let plant = json!({
+            "mode": "lockstep", "wob_mean_kn": 110.0, "rop_mean_m_per_h": 12.0,
+            "time_in_grade_s": {"0": 20.0, "1": 10.0, "2": 0.0},
+            "overruns": 0, "dropped_records": 0,
+            "latency_us": {"command": {"p50": 3.0}, "round_trip": {"p50": 9.0},
+                           "tick_lateness": {"p50": 1.0}, "tick_compute": {"p50": 2.0}},
+        });
+        let ctl = json!({"commands_sent": 300, "latency_us": {"sample": {"p50": 1.5}}});
+        let r = build(&info(), &plant, Some(&ctl), Some(&BASE));
+        assert_eq!(r["latency_us"]["sample"]["p50"], 1.5);
+        assert_eq!(r["latency_us"]["command"]["p50"], 3.0);
+        assert_eq!(r["max_grade"], 1);
+        assert!((r["wob_gain_percent"].as_f64().unwrap() - 10.0).abs() < 1e-9);
+        assert!((r["rop_gain_percent"].as_f64().unwrap() - 20.0).abs() < 1e-9);
+        assert_eq!(r["commands_sent"], 300);
+        let t = text(&r);
+        assert!(t.contains("+10.0%") && t.contains("g1 10.0"), "{t}");
+    }
+
+    #[test]
+    fn an_external_controller_leaves_its_numbers_null() {
+        let r = build(&info(), &json!({}), None, Some(&BASE));
+        assert!(r["latency_us"]["sample"].is_null());
+        assert!(r["commands_sent"].is_null());
+        assert!(r["wob_gain_percent"].is_null());
+        assert!(text(&r).contains("not measured"));
+    }
+
+    #[test]
+    fn a_run_shorter_than_the_settle_time_has_no_statistics() {
+        let plant = json!({"wob_mean_kn": 0.0, "rop_mean_m_per_h": 0.0, "rms_max_g": 0.2});
+        let r = build(&info(), &plant, None, None);
+        assert!(r["wob_mean_kn"].is_null() && r["wob_gain_percent"].is_null());
+        assert!(r["baseline"].is_null());
+        assert_eq!(r["rms_max_g"], 0.2);
+        assert!(text(&r).contains("before they start"));
+    }
+}

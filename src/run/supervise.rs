@@ -1,0 +1,425 @@
+//! Supervision of the plant and controller processes on a single-threaded
+//! tokio runtime.
+//!
+//! The order of a run: start the plant; when it says it is ready (its
+//! services exist), start the controller and the status monitor; then wait
+//! for both to exit. The plant ends the run (its last sample tells the
+//! controller to stop too). Every line a child writes goes through `tracing`
+//! with the child's name as prefix.
+//!
+//! Why the children are always reaped: each `Child` is waited on in the
+//! loop until it has exited, and if the loop is left early (a panic, an
+//! error) `kill_on_drop` SIGKILLs whatever is still running and tokio reaps
+//! it. Stopping is graceful first: SIGINT (the processes finish the tick,
+//! flush and write their report), then SIGKILL after [`STOP_GRACE`].
+
+use std::ffi::OsString;
+use std::os::unix::process::ExitStatusExt;
+use std::path::PathBuf;
+use std::process::{ExitStatus, Stdio};
+use std::time::Duration;
+
+use surfvib_shared::ipc::Instance;
+use tokio::io::{AsyncBufReadExt, AsyncRead, BufReader};
+use tokio::process::{Child, Command};
+use tokio::signal::unix::{signal, SignalKind};
+use tokio::sync::{oneshot, watch};
+use tokio::task::JoinHandle;
+use tokio::time::{sleep_until, Instant};
+
+use super::logging::StatusLine;
+use super::monitor::{Monitor, Status};
+
+/// SIGINT -> SIGKILL.
+pub const STOP_GRACE: Duration = Duration::from_secs(10);
+/// How long the controller may outlive the plant before it is asked to stop
+/// (it normally exits on the plant's last sample, at once).
+pub const CONTROLLER_AFTER_PLANT: Duration = Duration::from_secs(3);
+/// How long the plant may take to build its model and open its services.
+pub const READY_TIMEOUT: Duration = Duration::from_secs(120);
+/// Least time between two redraws of the status line.
+const STATUS_EVERY: Duration = Duration::from_millis(200);
+
+/// A process to start.
+#[derive(Debug, Clone)]
+pub struct Proc {
+    /// Log prefix and name in messages: "plant", "controller".
+    pub name: &'static str,
+    pub exe: PathBuf,
+    pub args: Vec<OsString>,
+    /// A stderr line containing this means the process is up.
+    pub ready_marker: &'static str,
+}
+
+/// What to supervise.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub instance: Instance,
+    pub plant: Proc,
+    /// None: an external controller connects by itself.
+    pub controller: Option<Proc>,
+    /// Simulated duration, for the status line.
+    pub duration_s: f64,
+}
+
+/// How the processes ended.
+#[derive(Debug, Default)]
+pub struct Outcome {
+    pub plant: Option<ExitStatus>,
+    pub controller: Option<ExitStatus>,
+    /// Ctrl-C / SIGTERM stopped the run.
+    pub interrupted: bool,
+    /// What went wrong, one sentence each (empty: nothing).
+    pub problems: Vec<String>,
+    /// Remarks that do not fail the run.
+    pub warnings: Vec<String>,
+}
+
+/// "exited with code 3", "was killed by signal 9 (SIGKILL)".
+pub fn describe(status: &ExitStatus) -> String {
+    match (status.code(), status.signal()) {
+        (Some(c), _) => format!("exited with code {c}"),
+        (None, Some(s)) => format!("was killed by signal {s} ({})", signal_name(s)),
+        _ => format!("ended ({status})"),
+    }
+}
+
+fn signal_name(s: i32) -> &'static str {
+    match s {
+        libc::SIGINT => "SIGINT",
+        libc::SIGTERM => "SIGTERM",
+        libc::SIGKILL => "SIGKILL",
+        libc::SIGSEGV => "SIGSEGV",
+        libc::SIGABRT => "SIGABRT",
+        libc::SIGBUS => "SIGBUS",
+        libc::SIGFPE => "SIGFPE",
+        libc::SIGILL => "SIGILL",
+        libc::SIGPIPE => "SIGPIPE",
+        libc::SIGHUP => "SIGHUP",
+        _ => "signal",
+    }
+}
+
+/// Runs the plan to its end on a fresh current-thread runtime.
+pub fn supervise(plan: Plan) -> Outcome {
+    let rt = match tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(rt) => rt,
+        Err(e) => {
+            return Outcome {
+                problems: vec![format!("cannot start the tokio runtime: {e}")],
+                ..Outcome::default()
+            }
+        }
+    };
+    rt.block_on(run(plan))
+}
+
+/// A started child with its output forwarders.
+struct Running {
+    name: &'static str,
+    child: Child,
+    forwarders: Vec<JoinHandle<()>>,
+    ready: Option<oneshot::Receiver<()>>,
+    status: Option<ExitStatus>,
+}
+
+impl Running {
+    fn start(p: &Proc) -> Result<Running, String> {
+        let mut child = Command::new(&p.exe)
+            .args(&p.args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .kill_on_drop(true)
+            .spawn()
+            .map_err(|e| format!("cannot start the {} ({}): {e}", p.name, p.exe.display()))?;
+        tracing::debug!("[{}] started pid {:?}: {:?}", p.name, child.id(), p.args);
+        let (tx, rx) = oneshot::channel();
+        let mut forwarders = Vec::new();
+        if let Some(out) = child.stdout.take() {
+            forwarders.push(tokio::spawn(forward(p.name, out, None, None)));
+        }
+        if let Some(err) = child.stderr.take() {
+            forwarders.push(tokio::spawn(forward(
+                p.name,
+                err,
+                Some(p.ready_marker),
+                Some(tx),
+            )));
+        }
+        Ok(Running {
+            name: p.name,
+            child,
+            forwarders,
+            ready: Some(rx),
+            status: None,
+        })
+    }
+
+    fn running(&self) -> bool {
+        self.status.is_none()
+    }
+
+    /// Sends `sig` if the process has not been reaped yet.
+    fn signal(&self, sig: i32) {
+        if let (true, Some(pid)) = (self.running(), self.child.id()) {
+            // SAFETY: kill(2) on our own unreaped child: the pid cannot have
+            // been reused, since we have not waited on it yet.
+            unsafe { libc::kill(pid as libc::pid_t, sig) };
+        }
+    }
+
+    async fn finish_output(&mut self) {
+        for f in self.forwarders.drain(..) {
+            let _ = f.await;
+        }
+    }
+}
+
+/// Forwards a child's output lines to tracing; fires `ready` on the first
+/// line containing `marker`.
+async fn forward(
+    name: &'static str,
+    pipe: impl AsyncRead + Unpin,
+    marker: Option<&'static str>,
+    mut ready: Option<oneshot::Sender<()>>,
+) {
+    let mut lines = BufReader::new(pipe).lines();
+    while let Ok(Some(line)) = lines.next_line().await {
+        if let (Some(m), true) = (marker, ready.is_some()) {
+            if line.contains(m) {
+                if let Some(tx) = ready.take() {
+                    let _ = tx.send(());
+                }
+            }
+        }
+        tracing::info!("[{name}] {line}");
+    }
+}
+
+/// Waits on a child that may not exist (pending forever then).
+async fn wait_opt(r: &mut Option<Running>) -> std::io::Result<ExitStatus> {
+    match r {
+        Some(r) if r.running() => r.child.wait().await,
+        _ => std::future::pending().await,
+    }
+}
+
+/// Resolves when a child's ready line arrives; pending forever otherwise.
+async fn ready_opt(rx: &mut Option<oneshot::Receiver<()>>) {
+    match rx {
+        Some(rx) => {
+            if rx.await.is_err() {
+                // The pipe closed without the marker: the exit branch reports it.
+                std::future::pending::<()>().await;
+            }
+        }
+        None => std::future::pending().await,
+    }
+}
+
+async fn sleep_opt(at: Option<Instant>) {
+    match at {
+        Some(at) => sleep_until(at).await,
+        None => std::future::pending().await,
+    }
+}
+
+async fn run(plan: Plan) -> Outcome {
+    let mut out = Outcome::default();
+    let status_line = StatusLine::new();
+    let (mut sigint, mut sigterm) = match (
+        signal(SignalKind::interrupt()),
+        signal(SignalKind::terminate()),
+    ) {
+        (Ok(a), Ok(b)) => (a, b),
+        _ => {
+            out.problems
+                .push("cannot install the SIGINT/SIGTERM handlers".into());
+            return out;
+        }
+    };
+
+    let mut plant_ready = false;
+    let (mut plant, mut plant_ready_rx) = match Running::start(&plan.plant) {
+        Ok(mut r) => {
+            let rx = r.ready.take();
+            (Some(r), rx)
+        }
+        Err(e) => {
+            out.problems.push(e);
+            return out;
+        }
+    };
+    let mut controller: Option<Running> = None;
+    let mut monitor: Option<Monitor> = None;
+    let (status_tx, mut status_rx) = watch::channel::<Option<Status>>(None);
+    let mut status_tx = Some(status_tx);
+    let mut last_draw = Instant::now();
+
+    let mut ready_deadline = Some(Instant::now() + READY_TIMEOUT);
+    let mut kill_at: Option<Instant> = None;
+    let mut controller_deadline: Option<Instant> = None;
+    let mut stopping = false;
+
+    // Asks every running child to stop; SIGKILL follows after the grace.
+    let stop_all =
+        |plant: &Option<Running>, controller: &Option<Running>, kill_at: &mut Option<Instant>| {
+            for r in [plant, controller].into_iter().flatten() {
+                r.signal(libc::SIGINT);
+            }
+            kill_at.get_or_insert(Instant::now() + STOP_GRACE);
+        };
+
+    loop {
+        let plant_running = plant.as_ref().is_some_and(Running::running);
+        let controller_running = controller.as_ref().is_some_and(Running::running);
+        if !plant_running && !controller_running {
+            break;
+        }
+        tokio::select! {
+            () = ready_opt(&mut plant_ready_rx), if !plant_ready => {
+                plant_ready = true;
+                ready_deadline = None;
+                plant_ready_rx = None;
+                if let Some(c) = &plan.controller {
+                    match Running::start(c) {
+                        Ok(r) => controller = Some(r),
+                        Err(e) => {
+                            out.problems.push(e);
+                            stopping = true;
+                            stop_all(&plant, &controller, &mut kill_at);
+                        }
+                    }
+                }
+                if status_line.enabled() {
+                    if let Some(tx) = status_tx.take() {
+                        monitor = Some(Monitor::start(plan.instance.clone(), tx));
+                    }
+                }
+            }
+            st = wait_opt(&mut plant) => {
+                let st = reap(&mut plant, st, &mut out);
+                if let Some(st) = st {
+                    if !st.success() && !out.interrupted {
+                        out.problems.push(format!("the plant {}", describe(&st)));
+                    }
+                    if !plant_ready && !out.interrupted && st.success() {
+                        out.problems.push("the plant exited before it was ready".into());
+                    }
+                }
+                if controller.as_ref().is_some_and(Running::running) {
+                    if out.problems.is_empty() && !stopping {
+                        controller_deadline = Some(Instant::now() + CONTROLLER_AFTER_PLANT);
+                    } else {
+                        stop_all(&plant, &controller, &mut kill_at);
+                    }
+                }
+            }
+            st = wait_opt(&mut controller) => {
+                let st = reap(&mut controller, st, &mut out);
+                if let Some(st) = st {
+                    let plant_done = plant.as_ref().is_some_and(|p| p.status.is_some_and(|s| s.success()));
+                    if st.code() == Some(3) && plant_done {
+                        out.warnings.push("the controller missed the plant's last sample and noticed the plant was gone".into());
+                    } else if !st.success() && !out.interrupted {
+                        out.problems.push(format!("the controller {}", describe(&st)));
+                    }
+                }
+                if plant.as_ref().is_some_and(Running::running) && !out.problems.is_empty() {
+                    // Nobody is controlling any more: end the plant cleanly.
+                    stopping = true;
+                    stop_all(&plant, &controller, &mut kill_at);
+                }
+            }
+            _ = sigint.recv() => {
+                interrupt(&mut out, &mut stopping);
+                stop_all(&plant, &controller, &mut kill_at);
+            }
+            _ = sigterm.recv() => {
+                interrupt(&mut out, &mut stopping);
+                stop_all(&plant, &controller, &mut kill_at);
+            }
+            () = sleep_opt(ready_deadline) => {
+                ready_deadline = None;
+                out.problems.push(format!("the plant was not ready within {} s", READY_TIMEOUT.as_secs()));
+                stopping = true;
+                stop_all(&plant, &controller, &mut kill_at);
+            }
+            () = sleep_opt(controller_deadline) => {
+                controller_deadline = None;
+                out.warnings.push(format!(
+                    "the controller was still running {} s after the plant ended; stopped it",
+                    CONTROLLER_AFTER_PLANT.as_secs()
+                ));
+                stop_all(&plant, &controller, &mut kill_at);
+            }
+            () = sleep_opt(kill_at) => {
+                kill_at = None;
+                for r in [&mut plant, &mut controller].into_iter().flatten() {
+                    if r.running() {
+                        tracing::warn!("[{}] did not stop within {} s of SIGINT: SIGKILL", r.name, STOP_GRACE.as_secs());
+                        let _ = r.child.start_kill();
+                    }
+                }
+            }
+            Ok(()) = status_rx.changed() => {
+                if last_draw.elapsed() >= STATUS_EVERY {
+                    last_draw = Instant::now();
+                    if let Some(s) = *status_rx.borrow_and_update() {
+                        status_line.draw(&s.line(plan.duration_s));
+                    }
+                }
+            }
+        }
+    }
+    if let Some(mut m) = monitor.take() {
+        m.stop();
+    }
+    for r in [&mut plant, &mut controller].into_iter().flatten() {
+        r.finish_output().await;
+    }
+    status_line.clear();
+    out.plant = plant.and_then(|p| p.status);
+    out.controller = controller.and_then(|c| c.status);
+    out
+}
+
+fn interrupt(out: &mut Outcome, stopping: &mut bool) {
+    if !out.interrupted {
+        tracing::info!(
+            "interrupted: asking the processes to stop (they flush and write their reports)"
+        );
+    }
+    out.interrupted = true;
+    *stopping = true;
+}
+
+/// Records a child's exit (or the failure to wait on it).
+fn reap(
+    r: &mut Option<Running>,
+    st: std::io::Result<ExitStatus>,
+    out: &mut Outcome,
+) -> Option<ExitStatus> {
+    let r = r.as_mut()?;
+    match st {
+        Ok(st) => {
+            r.status = Some(st);
+            if !st.success() {
+                tracing::warn!("[{}] {}", r.name, describe(&st));
+            }
+            Some(st)
+        }
+        Err(e) => {
+            out.problems
+                .push(format!("cannot wait on the {}: {e}", r.name));
+            // Mark it ended so the loop finishes; kill_on_drop SIGKILLs it
+            // if it is in fact still there.
+            r.status = Some(ExitStatus::from_raw(1 << 8));
+            None
+        }
+    }
+}

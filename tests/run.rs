@@ -1,0 +1,833 @@
+//! End-to-end tests of `surfvib run` and of the two processes it starts:
+//! real processes, real iceoryx2 shared memory, no timing assertions.
+//!
+//! The plant and controller binaries must sit next to `surfvib` (as
+//! `cargo test --workspace --release` builds them). Every test uses its own
+//! instance id and removes that instance's files from /dev/shm at the end.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+use surfvib_shared::ipc::{Instance, Service};
+use surfvib_shared::wire::{Command as WireCommand, PlantSample, PROTOCOL_VERSION};
+
+// ---- harness ----
+
+/// `surfvib` itself.
+fn surfvib() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_surfvib"))
+}
+
+/// A workspace binary next to `surfvib`.
+fn sibling(name: &str) -> PathBuf {
+    let p = surfvib().parent().unwrap().join(name);
+    assert!(
+        p.is_file(),
+        "{} is missing: build the workspace first (cargo build --release, or cargo test --workspace --release)",
+        p.display()
+    );
+    p
+}
+
+/// A scratch directory and an instance id unique to one test; on drop the
+/// instance's shared-memory files go, and the directory too if the test passed.
+struct Scratch {
+    dir: PathBuf,
+    instance: String,
+}
+
+impl Scratch {
+    fn new(test: &str) -> Scratch {
+        let pid = std::process::id();
+        let dir = std::env::temp_dir().join(format!("surfvib-run-{test}-{pid}"));
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+        std::fs::create_dir_all(&dir).unwrap();
+        let instance: String = format!("t{pid}-{test}").chars().take(40).collect();
+        Scratch { dir, instance }
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.join(name)
+    }
+
+    /// An extra instance id for tests with several runs.
+    fn instance_n(&self, n: u32) -> String {
+        let mut id: String = self.instance.chars().take(37).collect();
+        id.push_str(&format!("-{n}"));
+        id
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        for n in 0..6 {
+            remove_shm(&self.instance_n(n));
+        }
+        remove_shm(&self.instance);
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+    }
+}
+
+/// Removes /dev/shm/surfvib_<instance>_<40 hex>_... files.
+fn remove_shm(instance: &str) {
+    let prefix = format!("surfvib_{instance}_");
+    let Ok(dir) = std::fs::read_dir("/dev/shm") else {
+        return;
+    };
+    for e in dir.flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        if let Some(rest) = name.strip_prefix(&prefix) {
+            if rest.len() > 41 && rest[..40].bytes().all(|b| b.is_ascii_hexdigit()) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
+fn run_surfvib(args: &[&str]) -> Output {
+    Command::new(surfvib())
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("surfvib runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn json_file(path: &Path) -> Value {
+    let t =
+        std::fs::read_to_string(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
+    serde_json::from_str(&t).unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()))
+}
+
+/// `surfvib run ... --json`: the printed report (asserting success).
+fn run_ok(args: &[&str]) -> Value {
+    let out = run_surfvib(args);
+    assert!(
+        out.status.success(),
+        "surfvib {args:?} -> {:?}\nstderr:\n{}",
+        out.status,
+        text(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "stdout is not JSON ({e}):\n{}\nstderr:\n{}",
+            text(&out.stdout),
+            text(&out.stderr)
+        )
+    })
+}
+
+fn f(v: &Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} is not a number in {v}"))
+}
+
+/// A child whose stderr lines are collected on a thread.
+struct Watched {
+    child: Child,
+    lines: mpsc::Receiver<String>,
+    seen: Vec<String>,
+}
+
+impl Watched {
+    fn spawn(cmd: &mut Command) -> Watched {
+        let mut child = cmd
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("the process starts");
+        let err = child.stderr.take().unwrap();
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(err).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        Watched {
+            child,
+            lines: rx,
+            seen: Vec::new(),
+        }
+    }
+
+    /// Waits for a stderr line containing `needle`.
+    fn wait_for(&mut self, needle: &str, timeout: Duration) {
+        let until = Instant::now() + timeout;
+        while Instant::now() < until {
+            match self.lines.recv_timeout(Duration::from_millis(50)) {
+                Ok(l) => {
+                    let hit = l.contains(needle);
+                    self.seen.push(l);
+                    if hit {
+                        return;
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            }
+        }
+        panic!(
+            "no stderr line with {needle:?}; saw:\n{}",
+            self.seen.join("\n")
+        );
+    }
+
+    /// Waits for the exit (killing the process after `timeout`) and
+    /// returns the status with all of stderr.
+    fn finish(mut self, timeout: Duration) -> (ExitStatus, String) {
+        let until = Instant::now() + timeout;
+        let status = loop {
+            if let Some(st) = self.child.try_wait().unwrap() {
+                break st;
+            }
+            if Instant::now() > until {
+                let _ = self.child.kill();
+                let _ = self.child.wait();
+                panic!(
+                    "still running after {timeout:?}; stderr so far:\n{}",
+                    self.seen.join("\n")
+                );
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        // The reader thread ends with the pipe.
+        while let Ok(l) = self.lines.recv_timeout(Duration::from_secs(5)) {
+            self.seen.push(l);
+        }
+        (status, self.seen.join("\n"))
+    }
+
+    fn pid(&self) -> i32 {
+        self.child.id() as i32
+    }
+}
+
+/// Pids of running processes whose command line contains all of `parts`.
+fn pids_with(parts: &[&str]) -> Vec<i32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
+        let zombie = std::fs::read_to_string(e.path().join("stat"))
+            .map(|s| s.contains(") Z "))
+            .unwrap_or(false);
+        if !zombie && parts.iter().all(|p| cmd.contains(p)) {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+fn grade_time_at_or_above(report: &Value, g: u32) -> f64 {
+    (g..8)
+        .map(|k| {
+            report["time_in_grade_s"][k.to_string()]
+                .as_f64()
+                .unwrap_or(0.0)
+        })
+        .sum()
+}
+
+// ---- lockstep ----
+
+#[test]
+fn lockstep_adaptive_beats_no_vibration_and_stays_below_grade_3() {
+    let s = Scratch::new("adaptive");
+    let out = s.path("run");
+    let r = run_ok(&[
+        "run",
+        "--lockstep",
+        "--duration",
+        "30",
+        "--instance",
+        &s.instance,
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(r["controller"], "adaptive");
+    assert_eq!(r["mode"], "lockstep");
+    assert!(
+        f(&r, "wob_mean_kn") > f(&r["baseline"], "wob_mean_kn"),
+        "adaptive WOB {} kN not above the no-vibration {} kN",
+        r["wob_mean_kn"],
+        r["baseline"]["wob_mean_kn"]
+    );
+    assert!(f(&r, "wob_gain_percent") > 0.0);
+    assert_eq!(
+        grade_time_at_or_above(&r, 3),
+        0.0,
+        "time at grade >= 3: {}",
+        r["time_in_grade_s"]
+    );
+    assert_eq!(r["dropped_records"], 0);
+    assert_eq!(r["commands_applied"], 300, "one command per 100 ms period");
+    assert_eq!(r["commands_sent"], 300);
+    assert_eq!(r["lockstep_timeouts"], 0);
+    for path in ["sample", "command", "round_trip", "tick_compute"] {
+        let l = &r["latency_us"][path];
+        for k in ["p50", "p99", "p999", "max"] {
+            assert!(l[k].is_number(), "latency_us.{path}.{k} missing: {l}");
+        }
+    }
+    // The run directory holds what ran and what each process said.
+    for file in [
+        "config.toml",
+        "plant-report.json",
+        "controller-report.json",
+        "run-report.json",
+        "run-report.txt",
+    ] {
+        assert!(out.join(file).is_file(), "{file} not written");
+    }
+    assert_eq!(json_file(&out.join("run-report.json")), r);
+    let txt = std::fs::read_to_string(out.join("run-report.txt")).unwrap();
+    assert!(
+        txt.contains("without vibration") && txt.contains("round_trip"),
+        "{txt}"
+    );
+}
+
+#[test]
+fn two_lockstep_runs_in_parallel_do_not_interfere() {
+    let s = Scratch::new("parallel");
+    let runs: Vec<_> = (1..=2)
+        .map(|n| {
+            let id = s.instance_n(n);
+            let out = s.path(&format!("run{n}"));
+            std::thread::spawn(move || {
+                run_ok(&[
+                    "run",
+                    "--lockstep",
+                    "--duration",
+                    "10",
+                    "--instance",
+                    &id,
+                    "--out",
+                    out.to_str().unwrap(),
+                    "--json",
+                ])
+            })
+        })
+        .collect();
+    let reports: Vec<Value> = runs.into_iter().map(|t| t.join().unwrap()).collect();
+    for r in &reports {
+        assert_eq!(r["commands_applied"], 100, "10 s / 100 ms periods: {r}");
+        assert_eq!(r["commands_rejected"], 0);
+        assert_eq!(r["commands_stale"], 0);
+    }
+    assert_ne!(reports[0]["instance"], reports[1]["instance"]);
+    // Lockstep is deterministic: without timeouts the two runs are the same run.
+    if reports.iter().all(|r| r["lockstep_timeouts"] == 0) {
+        assert_eq!(reports[0]["wob_mean_kn"], reports[1]["wob_mean_kn"]);
+        assert_eq!(reports[0]["time_in_grade_s"], reports[1]["time_in_grade_s"]);
+    }
+}
+
+#[test]
+fn fixed_law_in_lockstep_reproduces_offline_simulate() {
+    // The plant and the fixed law ramp the amplitude up from 0 (a soft start
+    // of about 2 s at the default slew rates) where `simulate` applies 20 kN
+    // from t = 0; the statistics start at 10 s, when the ramp is long over,
+    // so the means agree closely but not to the last digit.
+    let s = Scratch::new("fixed");
+    let offline = run_ok(&[
+        "simulate",
+        "--amplitude",
+        "20",
+        "--frequency",
+        "10",
+        "--json",
+    ]);
+    let r = run_ok(&[
+        "run",
+        "--lockstep",
+        "--duration",
+        "30",
+        "--controller",
+        "fixed",
+        "--amplitude",
+        "20",
+        "--frequency",
+        "10",
+        "--instance",
+        &s.instance,
+        "--out",
+        s.path("run").to_str().unwrap(),
+        "--json",
+    ]);
+    let (a, b) = (f(&r, "wob_mean_kn"), f(&offline, "wob_mean_kn"));
+    assert!(
+        (a - b).abs() <= 0.01 * b,
+        "lockstep fixed 20 kN / 10 Hz: WOB {a:.2} kN, offline simulate {b:.2} kN (more than 1% apart)"
+    );
+    // The baseline is the same offline model without vibration.
+    let still = run_ok(&["simulate", "--amplitude", "0", "--json"]);
+    let base = f(&r["baseline"], "wob_mean_kn");
+    assert!((base - f(&still, "wob_mean_kn")).abs() < 1e-9 * base.abs().max(1.0));
+}
+
+#[test]
+fn an_external_controller_connects_by_instance() {
+    let s = Scratch::new("external");
+    let out = s.path("run");
+    let mut launcher = Watched::spawn(Command::new(surfvib()).args([
+        "run",
+        "--controller",
+        "external",
+        "--lockstep",
+        "--duration",
+        "2",
+        "--instance",
+        &s.instance,
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]));
+    launcher.wait_for("external controller", Duration::from_secs(30));
+    launcher.wait_for(
+        &format!("surfvib/{}/controller/commands", s.instance),
+        Duration::from_secs(5),
+    );
+    // Any client speaking the contract will do; here: our own controller binary.
+    let ctl = Watched::spawn(Command::new(sibling("surfvib-controller")).args([
+        "--instance",
+        &s.instance,
+        "--law",
+        "fixed",
+        "--wait",
+        "busy",
+    ]));
+    let (st, err) = ctl.finish(Duration::from_secs(60));
+    assert!(st.success(), "controller: {st:?}\n{err}");
+    let (st, err) = launcher.finish(Duration::from_secs(60));
+    assert!(st.success(), "launcher: {st:?}\n{err}");
+    let r = json_file(&out.join("run-report.json"));
+    assert_eq!(r["controller"], "external");
+    assert_eq!(r["commands_applied"], 20);
+    assert!(
+        r["latency_us"]["sample"].is_null(),
+        "no controller report to take it from"
+    );
+}
+
+// ---- real time ----
+
+#[test]
+fn a_short_real_time_run_with_the_event_driven_controller() {
+    let s = Scratch::new("realtime");
+    let r = run_ok(&[
+        "run",
+        "--duration",
+        "2",
+        "--controller",
+        "fixed",
+        "--wait",
+        "event",
+        "--instance",
+        &s.instance,
+        "--out",
+        s.path("run").to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(r["mode"], "real-time");
+    assert_eq!(r["wait"], "event");
+    assert!(r["latency_us"]["sample"]["count"].as_u64().unwrap() > 0);
+    assert!(r["latency_us"]["tick_lateness"]["count"].as_u64().unwrap() > 0);
+    assert!(r["overruns"].is_u64() && r["dropped_records"].is_u64());
+    assert!(r["commands_applied"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn ctrl_c_stops_both_processes_which_flush_their_reports() {
+    let s = Scratch::new("ctrlc");
+    let out = s.path("run");
+    let mut launcher = Watched::spawn(Command::new(surfvib()).args([
+        "run",
+        "--duration",
+        "60",
+        "--controller",
+        "fixed",
+        "--instance",
+        &s.instance,
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    launcher.wait_for("surfvib-controller: ready", Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(700));
+    // SAFETY: kill(2) on our own child, not yet reaped.
+    unsafe { libc::kill(launcher.pid(), libc::SIGINT) };
+    let (st, err) = launcher.finish(Duration::from_secs(30));
+    assert_eq!(st.code(), Some(130), "{err}");
+    let r = json_file(&out.join("run-report.json"));
+    assert_eq!(r["interrupted"], true);
+    assert!(f(&r, "sim_time_s") < 60.0);
+    let plant = json_file(&out.join("plant-report.json"));
+    assert_eq!(plant["stopped_early"], true);
+    let ctl = json_file(&out.join("controller-report.json"));
+    assert!(
+        ctl["ending"] == "stopped" || ctl["ending"] == "final",
+        "{ctl}"
+    );
+    assert!(
+        pids_with(&["--instance", &s.instance]).is_empty(),
+        "a child outlived the launcher"
+    );
+}
+
+// ---- failures ----
+
+#[test]
+fn the_controller_says_the_plant_is_gone_when_it_is_killed() {
+    let s = Scratch::new("gone");
+    for (n, wait) in [(1, "busy"), (2, "event"), (3, "listener")] {
+        let id = s.instance_n(n);
+        let dir = s.path(wait);
+        let mut plant = Watched::spawn(Command::new(sibling("surfvib-plant")).args([
+            "--instance",
+            &id,
+            "--duration",
+            "120",
+            "--out",
+            dir.to_str().unwrap(),
+        ]));
+        plant.wait_for("surfvib-plant: ready", Duration::from_secs(30));
+        let mut ctl = Watched::spawn(Command::new(sibling("surfvib-controller")).args([
+            "--instance",
+            &id,
+            "--law",
+            "fixed",
+            "--wait",
+            wait,
+            "--out",
+            dir.to_str().unwrap(),
+        ]));
+        ctl.wait_for("surfvib-controller: ready", Duration::from_secs(30));
+        std::thread::sleep(Duration::from_millis(500));
+        plant.child.kill().unwrap(); // SIGKILL: no report, no last sample
+        let (st, _) = plant.finish(Duration::from_secs(10));
+        assert_eq!(std::os::unix::process::ExitStatusExt::signal(&st), Some(9));
+        let (st, err) = ctl.finish(Duration::from_secs(30));
+        assert_eq!(st.code(), Some(3), "{wait}: {err}");
+        assert!(err.contains("plant is gone"), "{wait}: {err}");
+        let r = json_file(&dir.join("controller-report.json"));
+        assert_eq!(r["ending"], "plant_gone");
+        assert!(r["samples_seen"].as_u64().unwrap() > 0);
+    }
+}
+
+#[test]
+fn the_launcher_reports_a_plant_that_dies_and_reaps_the_controller() {
+    let s = Scratch::new("dies");
+    let out = s.path("run");
+    let mut launcher = Watched::spawn(Command::new(surfvib()).args([
+        "run",
+        "--duration",
+        "120",
+        "--controller",
+        "fixed",
+        "--instance",
+        &s.instance,
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    launcher.wait_for("surfvib-controller: ready", Duration::from_secs(30));
+    let plants = pids_with(&["surfvib-plant", "--instance", &s.instance]);
+    assert_eq!(plants.len(), 1, "one plant process: {plants:?}");
+    // SAFETY: kill(2) on a pid we just found running with our instance id.
+    unsafe { libc::kill(plants[0], libc::SIGKILL) };
+    let (st, err) = launcher.finish(Duration::from_secs(60));
+    assert_eq!(st.code(), Some(1), "{err}");
+    assert!(
+        err.contains("the plant was killed by signal 9 (SIGKILL)"),
+        "{err}"
+    );
+    assert!(
+        pids_with(&["--instance", &s.instance]).is_empty(),
+        "the controller outlived the launcher"
+    );
+}
+
+#[test]
+fn the_controller_refuses_a_plant_with_another_protocol_version() {
+    let s = Scratch::new("protocol");
+    let instance = Instance::new(&s.instance).unwrap();
+    // A fake plant: just enough of the contract to send one bad sample.
+    let node = instance.node("plant").unwrap();
+    let samples = node
+        .service_builder(&instance.service_name(Service::Samples))
+        .publish_subscribe::<PlantSample>()
+        .open_or_create()
+        .unwrap();
+    let _commands = node
+        .service_builder(&instance.service_name(Service::Commands))
+        .publish_subscribe::<WireCommand>()
+        .open_or_create()
+        .unwrap();
+    let publisher = samples.publisher_builder().create().unwrap();
+    let mut ctl = Watched::spawn(Command::new(sibling("surfvib-controller")).args([
+        "--instance",
+        &s.instance,
+        "--law",
+        "fixed",
+    ]));
+    ctl.wait_for("surfvib-controller: ready", Duration::from_secs(30));
+    let bad = PlantSample {
+        protocol_version: PROTOCOL_VERSION + 1,
+        ..PlantSample::default()
+    };
+    let until = Instant::now() + Duration::from_secs(20);
+    while ctl.child.try_wait().unwrap().is_none() && Instant::now() < until {
+        publisher.send_copy(bad).unwrap();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let (st, err) = ctl.finish(Duration::from_secs(10));
+    assert_eq!(st.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("version {}", PROTOCOL_VERSION + 1))
+            && err.contains(&format!("version {PROTOCOL_VERSION}")),
+        "the message names both versions: {err}"
+    );
+}
+
+#[test]
+fn bad_run_flags_exit_2_naming_the_flag() {
+    for (args, needle) in [
+        (vec!["run", "--controller", "pid"], "--controller"),
+        (vec!["run", "--amplitude", "20"], "--controller fixed"),
+        (vec!["run", "--duration", "-1"], "--duration"),
+        (vec!["run", "--instance", "a/b"], "--instance"),
+        (vec!["run", "--tick-ms", "0.3"], "--tick-ms"),
+        (vec!["run", "no-such-config.toml"], "no-such-config.toml"),
+    ] {
+        let out = run_surfvib(&args);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
+
+// ---- the controller loop allocates nothing per sample ----
+
+mod counting {
+    use std::alloc::{GlobalAlloc, Layout, System};
+    use std::cell::Cell;
+
+    /// Counts allocations per thread (only the measuring thread looks).
+    pub struct Counting;
+
+    thread_local! {
+        static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+    }
+
+    fn bump() {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+    }
+
+    pub fn allocations() -> u64 {
+        ALLOCATIONS.with(Cell::get)
+    }
+
+    // SAFETY: forwards to the system allocator unchanged.
+    unsafe impl GlobalAlloc for Counting {
+        unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+            bump();
+            System.alloc(layout)
+        }
+        unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+            bump();
+            System.alloc_zeroed(layout)
+        }
+        unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+            bump();
+            System.realloc(ptr, layout, new_size)
+        }
+        unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+            System.dealloc(ptr, layout)
+        }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: counting::Counting = counting::Counting;
+
+/// Runs the controller loop in this thread against a fake plant thread
+/// sending `samples` samples (the last one FLAG_FINAL); returns the
+/// allocations made by the loop itself (not by opening the ports) and the
+/// number of commands it sent.
+fn loop_allocations(
+    instance: &str,
+    wait: surfvib_controller::ipc::Wait,
+    samples: u64,
+) -> (u64, u64) {
+    use std::sync::atomic::AtomicBool;
+    use surfvib_controller::ipc::{Ending, Hooks, Ports};
+    use surfvib_controller::laws::{by_name, LawArgs};
+    use surfvib_controller::runner::Runner;
+    use surfvib_shared::wire::{FLAG_FINAL, FLAG_WOB_VALID};
+
+    struct Quiet;
+    impl Hooks for Quiet {
+        fn plant_restarted(&mut self, _: u64, _: u64) {}
+    }
+
+    let inst = Instance::new(instance).unwrap();
+    let (up_tx, up_rx) = mpsc::channel();
+    let (go_tx, go_rx) = mpsc::channel::<()>();
+    let plant_inst = inst.clone();
+    let plant = std::thread::spawn(move || {
+        let node = plant_inst.node("plant").unwrap();
+        let samples_svc = node
+            .service_builder(&plant_inst.service_name(Service::Samples))
+            .publish_subscribe::<PlantSample>()
+            .open_or_create()
+            .unwrap();
+        let commands = node
+            .service_builder(&plant_inst.service_name(Service::Commands))
+            .publish_subscribe::<WireCommand>()
+            .open_or_create()
+            .unwrap();
+        let events = node
+            .service_builder(&plant_inst.service_name(Service::SampleEvents))
+            .event()
+            .open_or_create()
+            .unwrap();
+        let publisher = samples_svc.publisher_builder().create().unwrap();
+        let notifier = events.notifier_builder().create().unwrap();
+        let command_sub = commands.subscriber_builder().create().unwrap();
+        up_tx.send(()).unwrap();
+        go_rx.recv().unwrap();
+        let mut answered = 0;
+        for tick in 0..=samples {
+            let mut flags = FLAG_WOB_VALID;
+            if tick == samples {
+                flags |= FLAG_FINAL;
+            }
+            let s = PlantSample {
+                protocol_version: PROTOCOL_VERSION,
+                flags,
+                tick,
+                sim_time_s: tick as f64 * 1e-3,
+                send_time_ns: surfvib_controller::ipc::monotonic_ns(),
+                wob_n: 150e3,
+                ..PlantSample::default()
+            };
+            publisher.send_copy(s).unwrap();
+            notifier.notify().unwrap();
+            while let Ok(Some(_)) = command_sub.receive() {
+                answered += 1;
+            }
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        answered
+    });
+    up_rx.recv().unwrap();
+    let stop = AtomicBool::new(false);
+    let ports = Ports::open(&inst, wait, Duration::from_secs(10), &stop).unwrap();
+    let law = by_name("adaptive", &LawArgs::default()).unwrap();
+    let mut runner = Runner::new(law, 0.1);
+    go_tx.send(()).unwrap();
+    let before = counting::allocations();
+    let ending = ports.run(&mut runner, wait, Duration::from_secs(5), &stop, &mut Quiet);
+    let made = counting::allocations() - before;
+    assert_eq!(ending, Ending::Final);
+    drop(ports);
+    let answered = plant.join().unwrap();
+    assert!(answered > 0, "the fake plant received no command");
+    (made, runner.counts().commands_sent)
+}
+
+#[test]
+fn the_controller_loop_allocates_nothing_per_sample() {
+    // What remains is iceoryx2's: Publisher::send_copy (any loan) allocates
+    // one small Rc per sample sent (SampleMutUninit's shared state in 0.10),
+    // so the loop makes one allocation per command and none per received
+    // sample, in the law or in the bookkeeping; opening the WaitSet costs a
+    // few, once. The WaitSet (`event`) also allocates on every wake-up,
+    // which is why `listener` exists.
+    use surfvib_controller::ipc::Wait;
+    let s = Scratch::new("noalloc");
+    for (wait, base) in [(Wait::Busy, 1), (Wait::Listener, 3)] {
+        let mut per_run = Vec::new();
+        for (k, samples) in [(0, 300), (1, 3000)] {
+            let id = s.instance_n(base + k);
+            let (made, commands) = loop_allocations(&id, wait, samples);
+            assert_eq!(
+                commands,
+                samples / 100,
+                "one command per 100 ms of sim time"
+            );
+            per_run.push(made - commands);
+        }
+        assert_eq!(
+            per_run[0], per_run[1],
+            "{wait:?}: allocations besides one per command grow with the samples ({per_run:?})"
+        );
+        assert!(per_run[1] <= 16, "{wait:?}: {per_run:?} set-up allocations");
+    }
+    let (made, commands) = loop_allocations(&s.instance_n(0), Wait::Event, 300);
+    println!("event (WaitSet): {made} allocations for 300 samples and {commands} commands");
+}
+
+#[test]
+fn the_controller_reports_a_restarted_plant_and_follows_it() {
+    let s = Scratch::new("restart");
+    let dir = s.path("ctl");
+    let plant = |duration: &str| {
+        let mut p = Watched::spawn(Command::new(sibling("surfvib-plant")).args([
+            "--instance",
+            &s.instance,
+            "--duration",
+            duration,
+        ]));
+        p.wait_for("surfvib-plant: ready", Duration::from_secs(30));
+        p
+    };
+    let first = plant("120");
+    let mut ctl = Watched::spawn(Command::new(sibling("surfvib-controller")).args([
+        "--instance",
+        &s.instance,
+        "--law",
+        "fixed",
+        "--plant-timeout-s",
+        "30",
+        "--out",
+        dir.to_str().unwrap(),
+    ]));
+    ctl.wait_for("surfvib-controller: ready", Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(800));
+    let mut first = first;
+    first.child.kill().unwrap();
+    let _ = first.finish(Duration::from_secs(10));
+    // A new plant under the same instance starts again at tick 0.
+    let second = plant("1");
+    let (st, err) = second.finish(Duration::from_secs(60));
+    assert!(st.success(), "second plant: {err}");
+    let (st, err) = ctl.finish(Duration::from_secs(30));
+    assert!(st.success(), "{err}");
+    assert!(err.contains("the plant restarted"), "{err}");
+    let r = json_file(&dir.join("controller-report.json"));
+    assert_eq!(r["plant_restarts"], 1);
+    assert_eq!(r["ending"], "final");
+}
