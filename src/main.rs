@@ -45,6 +45,8 @@ enum Command {
     Check(commands::check::Args),
     /// Run the plant and a controller as processes over iceoryx2 (real time or lockstep) and report.
     Run(commands::run::Args),
+    /// Write a recording's channels as CSV files.
+    Export(commands::export::Args),
 }
 
 fn main() -> ExitCode {
@@ -56,6 +58,7 @@ fn main() -> ExitCode {
         Command::Validate(a) => commands::validate::run(a),
         Command::Check(a) => commands::check::run(a),
         Command::Run(a) => commands::run::run(a),
+        Command::Export(a) => commands::export::run(a),
     };
     match result {
         Ok(code) => code,

@@ -672,3 +672,51 @@ fn validate_quick_passes_every_hard_check_and_writes_markdown() {
     );
     assert!(page.contains("Natural frequencies"), "page sections");
 }
+
+#[test]
+fn export_writes_the_recording_of_a_lockstep_run_as_csv() {
+    let s = Scratch::new("export_writes_the_recording_of_a_lockstep_run_as_csv");
+    let run = s.path("run");
+    surfvib([
+        "run",
+        "--lockstep",
+        "--duration",
+        "2",
+        "--controller",
+        "fixed",
+        "--out",
+        arg(&run),
+    ])
+    .success();
+    let csv = s.path("csv");
+    surfvib([
+        "export",
+        arg(&run.join("recording.mcap")),
+        "--csv",
+        arg(&csv),
+    ])
+    .success();
+    let samples = fs::read_to_string(csv.join("samples.csv")).expect("samples.csv");
+    // Ticks 0..=2000 at 1 ms, one row each, after the header.
+    assert_eq!(samples.lines().count(), 1 + 2001, "one row per tick");
+    let commands = fs::read_to_string(csv.join("commands.csv")).expect("commands.csv");
+    assert_eq!(
+        commands.lines().count(),
+        1 + 20,
+        "one command per 100 ms control period"
+    );
+    assert!(csv.join("ground_truth.csv").exists() && csv.join("events.csv").exists());
+}
+
+#[test]
+fn export_of_a_missing_recording_is_a_usage_error() {
+    let s = Scratch::new("export_of_a_missing_recording_is_a_usage_error");
+    let r = surfvib([
+        "export",
+        arg(&s.path("nope.mcap")),
+        "--csv",
+        arg(&s.path("csv")),
+    ]);
+    assert_eq!(r.code, Some(2), "exit code: {}", r.stderr);
+    assert!(r.stderr.contains("nope.mcap"), "{}", r.stderr);
+}

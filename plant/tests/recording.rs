@@ -374,7 +374,7 @@ fn an_unwritable_recording_is_an_error_at_start() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-// ---- Python `mcap` (skipped when not installed) ----
+// ---- Python `mcap` (required: `python3 -m pip install mcap`; .ci/run installs it) ----
 
 fn python_has_mcap() -> bool {
     Process::new("python3")
@@ -387,13 +387,11 @@ fn python_has_mcap() -> bool {
 /// Python's `make_reader(...).iter_messages()` reads at least `min_samples`
 /// samples (and no exception) from `path`.
 fn python_reads(path: &Path, min_samples: usize) {
-    if !python_has_mcap() {
-        eprintln!(
-            "python3 mcap not installed: skipping the Python check of {}",
-            path.display()
-        );
-        return;
-    }
+    assert!(
+        python_has_mcap(),
+        "the Python MCAP reader is needed to check {}: python3 -m pip install mcap",
+        path.display()
+    );
     let script = r#"
 import sys, collections
 from mcap.reader import make_reader

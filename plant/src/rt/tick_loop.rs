@@ -8,9 +8,13 @@
 //! In lockstep the loop, at every control boundary, also waits for the
 //! command answering that tick (a timeout leaves the watchdog to act).
 //!
-//! Nothing on this path allocates, blocks on I/O or logs: ports, buffers and
-//! histograms are made before the first tick, the recorder queue is
-//! `try_send`, and everything worth saying is counted and reported at the end.
+//! Nothing on this path blocks on I/O or logs: ports, buffers and histograms
+//! are made before the first tick, the recorder queue is `try_send`, and
+//! everything worth saying is counted (and queued as an event) and reported
+//! at the end. The plant's own code allocates nothing per tick; iceoryx2
+//! 0.10's `send_copy` makes one small allocation per published sample inside
+//! the library (two per tick: sample and ground truth), measured by the
+//! controller's allocation test for the same call.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -32,6 +36,7 @@ use super::watchdog::Watchdog;
 use crate::model::telemetry::Telemetry;
 use crate::model::Model;
 use crate::offline::NEAR_BIT_SPAN;
+use crate::recording::{Event, EventKind};
 
 /// How the loop runs (SI and ns).
 #[derive(Debug, Clone, Copy)]
@@ -279,9 +284,14 @@ pub fn run(
         plant.report.tick_compute.record(t1 - t0);
         if !settings.lockstep && t1 > deadline + settings.tick_ns {
             plant.report.overruns += 1;
+            let late_s = (t1 - deadline) as f64 * 1e-9;
+            plant.event(k, EventKind::Overrun, late_s);
         }
         if last {
             plant.report.stopped_early = k < settings.ticks;
+            if plant.report.stopped_early {
+                plant.event(k, EventKind::StopRequested, 0.0);
+            }
             break;
         }
         if settings.lockstep && k % settings.control_ticks == 0 {
@@ -333,6 +343,7 @@ impl Plant<'_> {
             let repeat = c.seq <= self.last_seq && c.send_time_ns <= self.last_send_ns;
             if too_old || repeat {
                 self.report.commands_stale += 1;
+                self.event(tick, EventKind::CommandStale, c.seq as f64);
                 continue;
             }
             self.report
@@ -372,6 +383,8 @@ impl Plant<'_> {
             }
             if now_ns() - from > self.s.lockstep_timeout_ns || stop.load(Ordering::Relaxed) {
                 self.report.lockstep_timeouts += 1;
+                let n = self.report.lockstep_timeouts as f64;
+                self.event(k, EventKind::LockstepTimeout, n);
                 return;
             }
             // Leave the core to the controller: on two cores it may share ours.
@@ -380,6 +393,17 @@ impl Plant<'_> {
             }
             nap(20_000);
         }
+    }
+
+    /// Queues an event the recorder cannot derive from the stream itself.
+    #[inline]
+    fn event(&mut self, tick: u64, kind: EventKind, value: f64) {
+        self.sink.push(Record::Event(Event {
+            tick,
+            sim_time_s: tick as f64 * self.tick_s,
+            kind,
+            value,
+        }));
     }
 
     /// Rescans the per-node running RMS when the sensors have recomputed it.

@@ -1,0 +1,37 @@
+//! `surfvib export RECORDING --csv DIR`: a recording's channels as CSV files
+//! (samples, commands, ground truth, events), one row per message.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use surfvib_plant::recording::{export_recording_csv, read_recording};
+
+use crate::error::{CliError, CliResult};
+use crate::output::prepare_dir;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// An MCAP recording written by `surfvib run` (or the plant).
+    pub recording: PathBuf,
+    /// Write one CSV file per channel into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub csv: PathBuf,
+}
+
+pub fn run(args: Args) -> CliResult {
+    let rec = read_recording(&args.recording)
+        .map_err(|e| CliError::usage(format!("{}: {e}", args.recording.display())))?;
+    if let Some(why) = &rec.incomplete {
+        eprintln!(
+            "surfvib export: warning: {} is incomplete ({why}); exporting the {} messages of its whole chunks",
+            args.recording.display(),
+            rec.messages.len()
+        );
+    }
+    let dir = prepare_dir(&args.csv)?;
+    let files = export_recording_csv(&rec, &dir).map_err(CliError::failed)?;
+    for f in files {
+        println!("{}", f.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
