@@ -47,6 +47,8 @@ enum Command {
     Run(commands::run::Args),
     /// Write a recording's channels as CSV files.
     Export(commands::export::Args),
+    /// Re-run a recording's plant with its commands and check it is bit-identical.
+    Replay(commands::replay::Args),
 }
 
 fn main() -> ExitCode {
@@ -59,6 +61,7 @@ fn main() -> ExitCode {
         Command::Check(a) => commands::check::run(a),
         Command::Run(a) => commands::run::run(a),
         Command::Export(a) => commands::export::run(a),
+        Command::Replay(a) => commands::replay::run(a),
     };
     match result {
         Ok(code) => code,

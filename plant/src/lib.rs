@@ -18,5 +18,6 @@
 pub mod model;
 pub mod offline;
 pub mod recording;
+pub mod replay;
 pub mod rt;
 pub mod validation;

@@ -3,6 +3,7 @@
 pub mod check;
 pub mod export;
 pub mod friction;
+pub mod replay;
 pub mod run;
 pub mod simulate;
 pub mod sweep;

@@ -15,6 +15,7 @@ use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
 use surfvib_plant::model::trajectory::Trajectory;
 use surfvib_plant::model::{Model, ModelSpec};
 use surfvib_plant::recording::RunMeta;
+use surfvib_plant::replay::{RecordedSettings, PLANT_SETTINGS_KEY};
 use surfvib_plant::rt::actuator::{Actuator, Limits};
 use surfvib_plant::rt::tick_loop::{self, LoopReport, Settings};
 use surfvib_plant::rt::{os, recorder};
@@ -344,10 +345,16 @@ fn run_meta(a: &Args, p: &Prepared) -> RunMeta {
         config_toml: Some(p.config_toml.clone()),
         ..RunMeta::default()
     };
+    let recorded = RecordedSettings {
+        core: p.settings.core(),
+        limits: p.limits,
+        idle_frequency_hz: p.idle_frequency,
+    };
     for (k, v) in [
         ("program", "surfvib-plant"),
-        ("config_origin", &p.config_origin),
+        ("config_origin", p.config_origin.as_str()),
         ("mode", mode),
+        (PLANT_SETTINGS_KEY, recorded.to_json().as_str()),
     ] {
         meta.metadata.insert(k.into(), v.into());
     }

@@ -8,10 +8,12 @@
 //! - [`surface`]: running RMS of the surface accelerometer;
 //! - [`metrics`]: HdrHistograms of lateness, compute and latency;
 //! - [`recorder`]: the bounded queue and the I/O thread behind it;
+//! - [`core`]: the per-tick logic without I/O (shared with replay);
 //! - [`tick_loop`]: read -> update -> write, once per tick.
 
 pub mod actuator;
 pub mod clock;
+pub mod core;
 pub mod metrics;
 pub mod os;
 pub mod recorder;

@@ -22,20 +22,17 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use surfvib_shared::grade::{self, Grade};
+use surfvib_shared::grade;
 use surfvib_shared::ipc::{Instance, Service as SvService};
-use surfvib_shared::units::STANDARD_GRAVITY;
-use surfvib_shared::wire::{self, Command, GroundTruth, PlantSample, PROTOCOL_VERSION};
+use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
 
 use super::actuator::Actuator;
 use super::clock::{nap, now_ns, sleep_until};
+use super::core::{CommandOutcome, CoreSettings, PlantCore};
 use super::metrics::{Latency, Running};
 use super::recorder::{Record, RecordSink};
-use super::surface::RunningRms;
-use super::watchdog::Watchdog;
 use crate::model::telemetry::Telemetry;
 use crate::model::Model;
-use crate::offline::NEAR_BIT_SPAN;
 use crate::recording::{Event, EventKind};
 
 /// How the loop runs (SI and ns).
@@ -51,8 +48,8 @@ pub struct Settings {
     pub lockstep: bool,
     /// Lockstep: how long to wait for the answering command, ns.
     pub lockstep_timeout_ns: u64,
-    /// No fresh command for this long -> safe state, ns (sim time in
-    /// lockstep, wall time in real time).
+    /// No fresh command for this long -> safe state, ns of simulated time
+    /// (which follows the wall clock tick by tick in real time).
     pub watchdog_ns: u64,
     /// Spin this long before each deadline instead of sleeping, ns.
     pub spin_guard_ns: u64,
@@ -156,61 +153,13 @@ fn open_ports(node: &Node<ipc::Service>, instance: &Instance) -> Result<Ports, L
     Ok(ports)
 }
 
-/// The near-bit nodes (within [`NEAR_BIT_SPAN`] of the bit) and the section
-/// boundaries for the ground truth.
-struct Layout {
-    near_bit_from: usize,
-    upper_end: usize,
-    middle_end: usize,
-}
-
-impl Layout {
-    fn new(model: &Model, sections: Option<(f64, f64)>) -> Layout {
-        let md = &model.grid().md;
-        let n = md.len();
-        let bit = md[n - 1];
-        let near_bit_from = md
-            .iter()
-            .position(|&m| m >= bit - NEAR_BIT_SPAN)
-            .unwrap_or(n - 1);
-        let (a, b) = sections.unwrap_or((bit / 3.0, 2.0 * bit / 3.0));
-        let upper_end = md.iter().position(|&m| m > a).unwrap_or(n);
-        let middle_end = md.iter().position(|&m| m > b).unwrap_or(n).max(upper_end);
-        Layout {
-            near_bit_from,
-            upper_end,
-            middle_end,
-        }
-    }
-}
-
-/// The loop's state between ticks.
+/// The loop's state between ticks: the I/O-free core plus what only the
+/// live loop has (the recorder, wall-clock metrics).
 struct Plant<'a> {
-    model: Model,
-    telemetry: Telemetry,
+    core: PlantCore,
     s: Settings,
-    actuator: Actuator,
-    watchdog: Watchdog,
-    surface_rms: RunningRms,
-    layout: Layout,
     sink: &'a mut RecordSink,
     report: LoopReport,
-    last_seq: u64,
-    last_send_ns: u64,
-    tick_s: f64,
-    steps_per_tick: u64,
-    /// The RMS readings derived from the model's sensors, refreshed only when
-    /// the sensors recompute their window (every window/20).
-    rms: RmsReadings,
-}
-
-#[derive(Debug, Clone, Copy, Default)]
-struct RmsReadings {
-    seen_update: u64,
-    near_bit: f64,
-    max: f64,
-    max_at: usize,
-    sections: [f64; 3],
 }
 
 /// Runs the plant until `settings.ticks` or until `stop` is set.
@@ -230,26 +179,12 @@ pub fn run(
     on_ready();
 
     let tick_s = settings.tick_ns as f64 * 1e-9;
-    let steps_per_tick = (tick_s / model.dt()).round() as u64;
-    let layout = Layout::new(&model, settings.sections);
+    let core = PlantCore::new(model, telemetry, actuator, settings.core());
     let mut plant = Plant {
-        surface_rms: RunningRms::new((1e9 / settings.tick_ns as f64).round() as usize),
-        watchdog: Watchdog::new(settings.watchdog_ns),
-        layout,
-        model,
-        telemetry,
+        core,
         s: settings,
-        actuator,
         sink,
         report: LoopReport::default(),
-        last_seq: 0,
-        last_send_ns: 0,
-        tick_s,
-        steps_per_tick,
-        rms: RmsReadings {
-            seen_update: u64::MAX,
-            ..RmsReadings::default()
-        },
     };
 
     // Give a controller the chance to connect before time starts.
@@ -279,7 +214,7 @@ pub fn run(
             }
         }
         let t0 = now_ns();
-        plant.tick(k, &ports, t0, last);
+        plant.tick(k, &ports, last);
         let t1 = now_ns();
         plant.report.tick_compute.record(t1 - t0);
         if !settings.lockstep && t1 > deadline + settings.tick_ns {
@@ -300,51 +235,55 @@ pub fn run(
         k += 1;
     }
     let mut report = plant.report;
+    let stats = *plant.core.stats();
     report.ticks = k;
     report.sim_time_s = k as f64 * tick_s;
     report.wall_time_s = (now_ns() - start) as f64 * 1e-9;
-    report.watchdog_trips = plant.watchdog.trips;
-    report.watchdog_time_s = plant.watchdog.tripped_ns as f64 * 1e-9;
+    report.watchdog_trips = plant.core.watchdog().trips;
+    report.watchdog_time_s = plant.core.watchdog().tripped_ns as f64 * 1e-9;
     report.dropped_records = plant.sink.dropped;
+    report.commands_applied = stats.commands_applied;
+    report.commands_rejected = stats.commands_rejected;
+    report.commands_stale = stats.commands_stale;
+    report.commands_wrong_version = stats.commands_wrong_version;
+    report.wob = stats.wob;
+    report.rop = stats.rop;
+    report.rms_max_m_s2 = stats.rms_max_m_s2;
+    report.time_in_grade_s = stats.time_in_grade_s;
     Ok(report)
 }
 
-impl Plant<'_> {
-    /// The watchdog's clock: simulated time in lockstep, wall time otherwise.
-    fn clock(&self, tick: u64, wall: u64) -> u64 {
-        if self.s.lockstep {
-            tick * self.s.tick_ns
-        } else {
-            wall
+impl Settings {
+    /// The part of the settings the per-tick logic depends on.
+    pub fn core(&self) -> CoreSettings {
+        CoreSettings {
+            tick_ns: self.tick_ns,
+            watchdog_ns: self.watchdog_ns,
+            lockstep: self.lockstep,
+            settle_ticks: self.settle_ticks,
+            sections: self.sections,
         }
     }
+}
 
+impl Plant<'_> {
     /// Drains the command queue; returns true if a command answering
     /// `answering` arrived.
     fn drain_commands(&mut self, ports: &Ports, tick: u64, answering: Option<u64>) -> bool {
         let mut answered = false;
         while let Ok(Some(sample)) = ports.commands.receive() {
-            let c = *sample;
+            let c: Command = *sample;
             drop(sample);
             let now = now_ns();
             self.sink.push(Record::Command(c));
             self.report.controller_seen = true;
-            if c.protocol_version != PROTOCOL_VERSION {
-                self.report.commands_wrong_version += 1;
-                self.report.commands_rejected += 1;
-                continue;
-            }
-            // Stale: an answer to a sample older than the watchdog time (a
-            // controller that hung and woke up sends what it meant long
-            // ago), or a repeat of a command already seen. A lower sequence
-            // number sent later than the last command is a restarted
-            // controller, not a stale one.
-            let too_old = tick.saturating_sub(c.answers_tick) * self.s.tick_ns > self.s.watchdog_ns;
-            let repeat = c.seq <= self.last_seq && c.send_time_ns <= self.last_send_ns;
-            if too_old || repeat {
-                self.report.commands_stale += 1;
-                self.event(tick, EventKind::CommandStale, c.seq as f64);
-                continue;
+            match self.core.command(&c) {
+                CommandOutcome::Stale => {
+                    self.event(tick, EventKind::CommandStale, c.seq as f64);
+                    continue;
+                }
+                CommandOutcome::WrongVersion => continue,
+                CommandOutcome::Applied | CommandOutcome::Rejected => {}
             }
             self.report
                 .command_latency
@@ -356,19 +295,6 @@ impl Plant<'_> {
             }
             if answering == Some(c.answers_tick) {
                 answered = true;
-            }
-            match self
-                .actuator
-                .command(c.enable != 0, c.amplitude_n, c.frequency_hz)
-            {
-                Ok(()) => {
-                    self.report.commands_applied += 1;
-                    self.last_seq = c.seq;
-                    self.last_send_ns = c.send_time_ns;
-                    let clock = self.clock(tick, now);
-                    self.watchdog.feed(clock);
-                }
-                Err(_) => self.report.commands_rejected += 1,
             }
         }
         answered
@@ -400,149 +326,20 @@ impl Plant<'_> {
     fn event(&mut self, tick: u64, kind: EventKind, value: f64) {
         self.sink.push(Record::Event(Event {
             tick,
-            sim_time_s: tick as f64 * self.tick_s,
+            sim_time_s: tick as f64 * self.core.tick_s(),
             kind,
             value,
         }));
     }
 
-    /// Rescans the per-node running RMS when the sensors have recomputed it.
-    fn refresh_rms(&mut self) {
-        let sensors = self.model.sensors();
-        if sensors.updates() == self.rms.seen_update {
-            return;
-        }
-        let rms = sensors.window_rms();
-        let near_bit = rms[self.layout.near_bit_from..]
-            .iter()
-            .copied()
-            .fold(0.0, f64::max);
-        let (mut max, mut max_at) = (0.0, 0);
-        for (i, &r) in rms.iter().enumerate() {
-            if r > max {
-                max = r;
-                max_at = i;
-            }
-        }
-        let section = |a: usize, b: usize| rms[a..b].iter().copied().fold(0.0, f64::max);
-        let n = rms.len();
-        self.rms = RmsReadings {
-            seen_update: sensors.updates(),
-            near_bit,
-            max,
-            max_at,
-            sections: [
-                section(0, self.layout.upper_end),
-                section(self.layout.upper_end, self.layout.middle_end),
-                section(self.layout.middle_end, n),
-            ],
-        };
-    }
-
-    fn tick(&mut self, k: u64, ports: &Ports, now: u64, last: bool) {
+    fn tick(&mut self, k: u64, ports: &Ports, last: bool) {
         self.drain_commands(ports, k, None);
-        let tripped = self.watchdog.check(self.clock(k, now), self.s.tick_ns);
-        if tripped {
-            self.actuator.safe();
-        }
-        let (amplitude, frequency) = self.actuator.advance(self.tick_s);
-        self.model.set_excitation(amplitude, frequency);
-        if k > 0 {
-            self.model.run_steps(self.steps_per_tick);
-        }
-        let out = self.model.outputs();
-        let surface_rms = self.surface_rms.push(out.surface_acceleration);
-
-        self.refresh_rms();
-        let RmsReadings {
-            near_bit,
-            max,
-            max_at,
-            sections,
-            ..
-        } = self.rms;
-        let grade = Grade::from_rms_g(max / STANDARD_GRAVITY);
-
-        // Downhole values reach the surface through the telemetry channel.
-        let sim_time_s = k as f64 * self.tick_s;
-        self.telemetry.tick(sim_time_s, out.wob, near_bit);
-        let wob = self.telemetry.wob(sim_time_s);
-        let downhole_rms = self.telemetry.downhole_rms(sim_time_s);
-        let mut flags = 0;
-        if wob.valid {
-            flags |= wire::FLAG_WOB_VALID;
-        }
-        if downhole_rms.valid {
-            flags |= wire::FLAG_DOWNHOLE_RMS_VALID;
-        }
-        if tripped {
-            flags |= wire::FLAG_WATCHDOG;
-        }
-        if self.s.lockstep {
-            flags |= wire::FLAG_LOCKSTEP;
-        }
-        if last {
-            flags |= wire::FLAG_FINAL;
-        }
-        let sample = PlantSample {
-            protocol_version: PROTOCOL_VERSION,
-            flags,
-            tick: k,
-            sim_time_s,
-            send_time_ns: now_ns(),
-            hook_load_n: out.hook_load,
-            surface_accel_m_s2: out.surface_acceleration,
-            surface_rms_m_s2: surface_rms,
-            wob_n: if wob.valid { wob.value } else { 0.0 },
-            wob_age_s: finite_age(wob.age_s),
-            downhole_rms_m_s2: if downhole_rms.valid {
-                downhole_rms.value
-            } else {
-                0.0
-            },
-            downhole_rms_age_s: finite_age(downhole_rms.age_s),
-            applied_amplitude_n: amplitude,
-            applied_frequency_hz: frequency,
-            applied_phase_rad: out.phase,
-            last_command_seq: self.last_seq,
-            rejected_commands: self.report.commands_rejected,
-        };
-        let truth = GroundTruth {
-            protocol_version: PROTOCOL_VERSION,
-            grade: u32::from(grade.number()),
-            tick: k,
-            sim_time_s,
-            wob_n: out.wob,
-            rop_m_s: out.rop,
-            bit_depth_m: out.bit_depth,
-            rms_max_m_s2: max,
-            rms_max_md_m: self.model.grid().md[max_at],
-            section_rms_max_m_s2: sections,
-        };
+        let (mut sample, truth): (PlantSample, GroundTruth) = self.core.tick(k, last);
+        sample.send_time_ns = now_ns();
         let _ = ports.samples.send_copy(sample);
         let _ = ports.events.notify();
         let _ = ports.truth.send_copy(truth);
         self.sink.push(Record::Sample(sample));
         self.sink.push(Record::Truth(truth));
-
-        if k > 0 {
-            self.report.time_in_grade_s[grade.index()] += self.tick_s;
-        }
-        self.report.rms_max_m_s2 = self.report.rms_max_m_s2.max(max);
-        if k > self.s.settle_ticks {
-            self.report.wob.add(out.wob);
-            self.report.rop.add(out.rop);
-        }
-    }
-}
-
-/// Ages travel as finite numbers: "never delivered" is sent as a huge age
-/// (the validity flag says the rest).
-#[inline]
-fn finite_age(age: f64) -> f64 {
-    if age.is_finite() {
-        age
-    } else {
-        f64::MAX
     }
 }

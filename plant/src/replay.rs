@@ -1,0 +1,314 @@
+//! Replay: re-run the plant on a recording's config, feed it the recorded
+//! commands after the ticks they arrived after, and check that every sample
+//! and ground-truth message comes out bit-identical.
+//!
+//! The plant's per-tick logic ([`crate::rt::core::PlantCore`]) depends only
+//! on the commands and simulated time, so this holds for real-time runs as
+//! much as for lockstep ones: the recording fixes what arrived when (in tick
+//! terms), and the wall clock enters nothing but the `send_time_ns` fields,
+//! which replay and the digest leave out.
+//!
+//! The digest (FNV-1a, 64 bit, over every sample and ground-truth field but
+//! the send times, in order) is the same for two lockstep runs of the same
+//! scenario: the determinism check.
+
+use surfvib_shared::config::Config;
+use surfvib_shared::wire::{GroundTruth, PlantSample, FLAG_FINAL};
+
+use crate::model::telemetry::{Telemetry, TelemetryConfig};
+use crate::model::trajectory::Trajectory;
+use crate::model::{Model, ModelSpec};
+use crate::recording::Recording;
+use crate::rt::actuator::{Actuator, Limits};
+use crate::rt::core::{CoreSettings, PlantCore};
+use crate::rt::recorder::Record;
+
+/// Metadata key holding the plant's settings (JSON), written by the plant.
+pub const PLANT_SETTINGS_KEY: &str = "plant_settings";
+
+/// The plant settings replay needs, as the plant records them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecordedSettings {
+    pub core: CoreSettings,
+    pub limits: Limits,
+    pub idle_frequency_hz: f64,
+}
+
+impl RecordedSettings {
+    /// As JSON for the recording's metadata.
+    pub fn to_json(&self) -> String {
+        serde_json::json!({
+            "tick_ns": self.core.tick_ns,
+            "watchdog_ns": self.core.watchdog_ns,
+            "lockstep": self.core.lockstep,
+            "settle_ticks": self.core.settle_ticks,
+            "max_amplitude_n": self.limits.max_amplitude,
+            "min_frequency_hz": self.limits.min_frequency,
+            "max_frequency_hz": self.limits.max_frequency,
+            "amplitude_rate_n_per_s": self.limits.amplitude_rate,
+            "frequency_rate_hz_per_s": self.limits.frequency_rate,
+            "idle_frequency_hz": self.idle_frequency_hz,
+        })
+        .to_string()
+    }
+
+    fn from_json(
+        text: &str,
+        sections: Option<(f64, f64)>,
+    ) -> Result<RecordedSettings, ReplayError> {
+        let v: serde_json::Value = serde_json::from_str(text)
+            .map_err(|e| ReplayError::Setup(format!("{PLANT_SETTINGS_KEY}: {e}")))?;
+        let num = |k: &str| {
+            v[k].as_f64()
+                .ok_or_else(|| ReplayError::Setup(format!("{PLANT_SETTINGS_KEY}: no number `{k}`")))
+        };
+        let int = |k: &str| {
+            v[k].as_u64().ok_or_else(|| {
+                ReplayError::Setup(format!("{PLANT_SETTINGS_KEY}: no integer `{k}`"))
+            })
+        };
+        Ok(RecordedSettings {
+            core: CoreSettings {
+                tick_ns: int("tick_ns")?,
+                watchdog_ns: int("watchdog_ns")?,
+                lockstep: v["lockstep"].as_bool().unwrap_or(false),
+                settle_ticks: int("settle_ticks")?,
+                sections,
+            },
+            limits: Limits {
+                max_amplitude: num("max_amplitude_n")?,
+                min_frequency: num("min_frequency_hz")?,
+                max_frequency: num("max_frequency_hz")?,
+                amplitude_rate: num("amplitude_rate_n_per_s")?,
+                frequency_rate: num("frequency_rate_hz_per_s")?,
+            },
+            idle_frequency_hz: num("idle_frequency_hz")?,
+        })
+    }
+}
+
+/// Why a recording cannot be replayed.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// The recording lacks what replay needs, or it does not build a plant.
+    #[error("cannot replay: {0}")]
+    Setup(String),
+    /// Records are missing (the recorder dropped some, or the file was cut).
+    #[error("cannot replay: the recording has no sample for tick {0} (records were dropped or the file ends early)")]
+    Gap(u64),
+}
+
+/// The outcome of a replay.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Verdict {
+    /// Every sample and ground-truth message matched.
+    Identical { samples: u64, digest: u64 },
+    /// The first mismatch.
+    Differs {
+        tick: u64,
+        message: &'static str,
+        field: &'static str,
+        recorded: String,
+        replayed: String,
+    },
+}
+
+/// The digest of a recording's samples and ground truth (no replay).
+pub fn digest(rec: &Recording) -> u64 {
+    let mut h = Fnv::new();
+    for m in &rec.messages {
+        match &m.record {
+            Record::Sample(s) => sample_fields(s).iter().for_each(|(_, v)| h.add(*v)),
+            Record::Truth(g) => truth_fields(g).iter().for_each(|(_, v)| h.add(*v)),
+            _ => {}
+        }
+    }
+    h.0
+}
+
+/// Re-runs the plant of `rec` and compares.
+pub fn replay(rec: &Recording) -> Result<Verdict, ReplayError> {
+    let mut core = build_core(rec)?;
+    let mut hash = Fnv::new();
+    let mut expected_tick = 0u64;
+    let mut samples = 0u64;
+    let mut pending_truth: Option<GroundTruth> = None;
+    for m in &rec.messages {
+        match &m.record {
+            Record::Command(c) => {
+                core.command(c);
+            }
+            Record::Sample(recorded) => {
+                if recorded.tick != expected_tick {
+                    return Err(ReplayError::Gap(expected_tick));
+                }
+                let last = recorded.flags & FLAG_FINAL != 0;
+                let (mine, truth) = core.tick(recorded.tick, last);
+                if let Some(d) = compare(
+                    "sample",
+                    &sample_fields(recorded),
+                    &sample_fields(&mine),
+                    recorded.tick,
+                ) {
+                    return Ok(d);
+                }
+                sample_fields(recorded)
+                    .iter()
+                    .for_each(|(_, v)| hash.add(*v));
+                pending_truth = Some(truth);
+                expected_tick += 1;
+                samples += 1;
+            }
+            Record::Truth(recorded) => {
+                let Some(mine) = pending_truth.take() else {
+                    return Err(ReplayError::Gap(recorded.tick));
+                };
+                if let Some(d) = compare(
+                    "ground truth",
+                    &truth_fields(recorded),
+                    &truth_fields(&mine),
+                    recorded.tick,
+                ) {
+                    return Ok(d);
+                }
+                truth_fields(recorded)
+                    .iter()
+                    .for_each(|(_, v)| hash.add(*v));
+            }
+            Record::Event(_) => {}
+        }
+    }
+    Ok(Verdict::Identical {
+        samples,
+        digest: hash.0,
+    })
+}
+
+fn build_core(rec: &Recording) -> Result<PlantCore, ReplayError> {
+    let setup = |m: String| ReplayError::Setup(m);
+    let toml = rec
+        .config_toml()
+        .ok_or_else(|| setup("the recording holds no config.toml".into()))?;
+    let config =
+        Config::from_toml_str(toml, "recording config.toml").map_err(|e| setup(e.to_string()))?;
+    let survey = match rec.attachment("survey.csv") {
+        Some(a) => {
+            let text =
+                std::str::from_utf8(&a.data).map_err(|e| setup(format!("survey.csv: {e}")))?;
+            Some(Trajectory::from_survey_csv(text).map_err(|e| setup(format!("survey.csv: {e}")))?)
+        }
+        None => None,
+    };
+    let spec = ModelSpec::from_config(&config, survey).map_err(|e| setup(e.to_string()))?;
+    let settings_json = rec.meta(PLANT_SETTINGS_KEY).ok_or_else(|| {
+        setup(format!(
+            "the recording holds no `{PLANT_SETTINGS_KEY}` metadata (written by an older plant?)"
+        ))
+    })?;
+    let s = RecordedSettings::from_json(settings_json, spec.kickoff_landing)?;
+    let model = Model::new(&spec).map_err(|e| setup(e.to_string()))?;
+    let telemetry = Telemetry::new(TelemetryConfig::from_config(&config.telemetry))
+        .map_err(|e| setup(format!("telemetry: {e}")))?;
+    let actuator = Actuator::new(s.limits, s.idle_frequency_hz);
+    Ok(PlantCore::new(model, telemetry, actuator, s.core))
+}
+
+fn compare(
+    message: &'static str,
+    recorded: &[(&'static str, u64)],
+    replayed: &[(&'static str, u64)],
+    tick: u64,
+) -> Option<Verdict> {
+    recorded
+        .iter()
+        .zip(replayed)
+        .find(|(a, b)| a.1 != b.1)
+        .map(|(a, b)| Verdict::Differs {
+            tick,
+            message,
+            field: a.0,
+            recorded: show(a.1, a.0),
+            replayed: show(b.1, b.0),
+        })
+}
+
+/// A field's bits shown as the number it is (floats as f64, the rest as integers).
+fn show(bits: u64, field: &str) -> String {
+    const INTEGERS: &[&str] = &[
+        "protocol_version",
+        "flags",
+        "tick",
+        "last_command_seq",
+        "rejected_commands",
+        "grade",
+    ];
+    if INTEGERS.contains(&field) {
+        bits.to_string()
+    } else {
+        format!("{:e}", f64::from_bits(bits))
+    }
+}
+
+/// Every field of a sample but `send_time_ns` (wall clock), as bits.
+fn sample_fields(s: &PlantSample) -> [(&'static str, u64); 16] {
+    [
+        ("protocol_version", u64::from(s.protocol_version)),
+        ("flags", u64::from(s.flags)),
+        ("tick", s.tick),
+        ("sim_time_s", s.sim_time_s.to_bits()),
+        ("hook_load_n", s.hook_load_n.to_bits()),
+        ("surface_accel_m_s2", s.surface_accel_m_s2.to_bits()),
+        ("surface_rms_m_s2", s.surface_rms_m_s2.to_bits()),
+        ("wob_n", s.wob_n.to_bits()),
+        ("wob_age_s", s.wob_age_s.to_bits()),
+        ("downhole_rms_m_s2", s.downhole_rms_m_s2.to_bits()),
+        ("downhole_rms_age_s", s.downhole_rms_age_s.to_bits()),
+        ("applied_amplitude_n", s.applied_amplitude_n.to_bits()),
+        ("applied_frequency_hz", s.applied_frequency_hz.to_bits()),
+        ("applied_phase_rad", s.applied_phase_rad.to_bits()),
+        ("last_command_seq", s.last_command_seq),
+        ("rejected_commands", s.rejected_commands),
+    ]
+}
+
+fn truth_fields(g: &GroundTruth) -> [(&'static str, u64); 13] {
+    [
+        ("protocol_version", u64::from(g.protocol_version)),
+        ("grade", u64::from(g.grade)),
+        ("tick", g.tick),
+        ("sim_time_s", g.sim_time_s.to_bits()),
+        ("wob_n", g.wob_n.to_bits()),
+        ("rop_m_s", g.rop_m_s.to_bits()),
+        ("bit_depth_m", g.bit_depth_m.to_bits()),
+        ("rms_max_m_s2", g.rms_max_m_s2.to_bits()),
+        ("rms_max_md_m", g.rms_max_md_m.to_bits()),
+        (
+            "section_rms_upper_m_s2",
+            g.section_rms_max_m_s2[0].to_bits(),
+        ),
+        (
+            "section_rms_middle_m_s2",
+            g.section_rms_max_m_s2[1].to_bits(),
+        ),
+        (
+            "section_rms_lower_m_s2",
+            g.section_rms_max_m_s2[2].to_bits(),
+        ),
+        ("section_count", 3),
+    ]
+}
+
+/// FNV-1a over 64-bit words, byte by byte (stable across machines).
+struct Fnv(u64);
+
+impl Fnv {
+    fn new() -> Fnv {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+    fn add(&mut self, word: u64) {
+        for b in word.to_le_bytes() {
+            self.0 ^= u64::from(b);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+}
