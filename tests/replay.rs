@@ -132,3 +132,33 @@ fn a_changed_command_is_found_where_it_takes_effect() {
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn replaying_samples_into_a_law_finds_where_its_commands_differ() {
+    let d = scratch("law");
+    let rec = record(&d, &["--lockstep", "--duration", "5"]);
+    let run = |law: &str| {
+        let o = Command::new(bin())
+            .args(["replay"])
+            .arg(&rec)
+            .args(["--controller", law])
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+        )
+    };
+    // The law that drove the run answers exactly as recorded...
+    let (code, out) = run("adaptive");
+    assert_eq!(code, Some(0), "{out}");
+    assert!(
+        out.starts_with("same: law adaptive answers all 50"),
+        "{out}"
+    );
+    // ...another law does not, and the first difference is named.
+    let (code, out) = run("fixed");
+    assert_eq!(code, Some(1), "{out}");
+    assert!(out.starts_with("differs at command"), "{out}");
+    let _ = std::fs::remove_dir_all(&d);
+}
