@@ -34,11 +34,23 @@
 //!
 //! A relation is only checked once both of its operands passed their own
 //! checks, so the first error is always the field that is actually wrong.
+//!
+//! # Scenarios
+//!
+//! An optional `[scenario]` section ([`crate::scenario`]) makes a config a
+//! scenario: run mode, duration, controller, a timeline of events and the
+//! expected outcome. It is validated with the rest (its depths against the
+//! well's TD), and its `base = "file.toml"` lets the file give only the
+//! sections that differ from another config: the loaders read the base
+//! (relative to `origin`'s directory) and take from it every section the
+//! scenario leaves out, whole.
 
 use std::fmt;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
+
+use crate::scenario::{KnownTd, Scenario};
 
 /// The embedded default configuration: the paper's well.
 pub const PAPER_TOML: &str = include_str!("../../configs/paper.toml");
@@ -149,7 +161,7 @@ fn origin_prefix(origin: Option<&str>) -> String {
 /// A number as a user would write it in TOML: `nan`/`inf` are TOML's
 /// spellings, and very large or small magnitudes use an exponent so that
 /// 2.1e11 Pa does not print as twelve digits.
-fn num(x: f64) -> String {
+pub(crate) fn num(x: f64) -> String {
     if x.is_nan() {
         "nan".to_owned()
     } else if x.is_infinite() {
@@ -188,7 +200,30 @@ pub struct Config {
     /// (`[telemetry]`). Optional: defaults to an ideal channel.
     #[serde(default)]
     pub telemetry: Telemetry,
+    /// How to run it, its timeline of events and the expected outcome
+    /// (`[scenario]`, see [`crate::scenario`]). Optional: a plain config has none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario: Option<Scenario>,
 }
+
+/// A scenario file that names a `base`: every section but `[scenario]` may
+/// be left to the base.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PartialConfig {
+    scenario: Scenario,
+    well: Option<Well>,
+    fluid: Option<Fluid>,
+    string: Option<DrillString>,
+    friction: Option<Friction>,
+    bit: Option<Bit>,
+    operation: Option<Operation>,
+    numerics: Option<Numerics>,
+    telemetry: Option<Telemetry>,
+}
+
+/// How many files a chain of `scenario.base` may have (this one included).
+const MAX_BASE_CHAIN: usize = 8;
 
 /// The well path: either a planar profile or a survey file.
 ///
@@ -611,19 +646,40 @@ impl Config {
     /// [`ConfigError::Parse`] with line and column; a parsed but impossible
     /// value gives the first [`ConfigError::Invalid`] of [`Config::validate`],
     /// attributed to `origin`.
+    ///
+    /// A `scenario.base` is resolved against the directory of `origin`, so
+    /// pass the path the text was read from (as [`Config::from_file`] does);
+    /// see [`crate::scenario`] for how its sections are inherited.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Config, ConfigError> {
-        // Editors on Windows like to prepend a BOM; it is not TOML but it is
-        // not the user's mistake either.
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let cfg: Config = toml::from_str(text).map_err(|e| parse_error(&e, text, origin))?;
-        cfg.validate().map_err(|e| e.with_origin(origin))?;
-        Ok(cfg)
+        Config::load_str(text, origin, &mut Vec::new())
     }
 
     /// Like [`Config::from_toml_str`] for raw bytes (a file's contents):
     /// bytes that are not UTF-8 give [`ConfigError::NotUtf8`] with the offset
     /// and line of the first bad byte.
     pub fn from_toml_bytes(bytes: &[u8], origin: &str) -> Result<Config, ConfigError> {
+        Config::load_bytes(bytes, origin, &mut Vec::new())
+    }
+
+    /// Reads, parses and validates a configuration file; messages name the
+    /// file by `path`. A survey named in it is relative to the file's
+    /// directory and is not read here; a `scenario.base` is read (relative
+    /// to the file's directory too).
+    pub fn from_file(path: &Path) -> Result<Config, ConfigError> {
+        let origin = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|source| ConfigError::Io {
+            origin: origin.clone(),
+            source,
+        })?;
+        Config::from_toml_bytes(&bytes, &origin)
+    }
+
+    /// `chain`: the files of the `scenario.base` chain being loaded, canonical.
+    fn load_bytes(
+        bytes: &[u8],
+        origin: &str,
+        chain: &mut Vec<PathBuf>,
+    ) -> Result<Config, ConfigError> {
         let text = std::str::from_utf8(bytes).map_err(|e| {
             let offset = e.valid_up_to();
             ConfigError::NotUtf8 {
@@ -632,19 +688,100 @@ impl Config {
                 line: 1 + bytes[..offset].iter().filter(|&&b| b == b'\n').count(),
             }
         })?;
-        Config::from_toml_str(text, origin)
+        Config::load_str(text, origin, chain)
     }
 
-    /// Reads, parses and validates a configuration file; messages name the
-    /// file by `path`. A survey named in it is relative to the file's
-    /// directory and is not read here.
-    pub fn from_file(path: &Path) -> Result<Config, ConfigError> {
-        let origin = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| ConfigError::Io {
-            origin: origin.clone(),
-            source,
+    fn load_str(text: &str, origin: &str, chain: &mut Vec<PathBuf>) -> Result<Config, ConfigError> {
+        // Editors on Windows like to prepend a BOM; it is not TOML but it is
+        // not the user's mistake either.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let cfg = if has_base(text) {
+            let partial: PartialConfig =
+                toml::from_str(text).map_err(|e| parse_error(&e, text, origin))?;
+            Config::inherit(partial, origin, chain)?
+        } else {
+            toml::from_str(text).map_err(|e| parse_error(&e, text, origin))?
+        };
+        cfg.validate().map_err(|e| e.with_origin(origin))?;
+        Ok(cfg)
+    }
+
+    /// Loads the base of `partial` (read from `origin`) and fills in the
+    /// sections `partial` does not give.
+    fn inherit(
+        partial: PartialConfig,
+        origin: &str,
+        chain: &mut Vec<PathBuf>,
+    ) -> Result<Config, ConfigError> {
+        let base = partial.scenario.base.clone().unwrap_or_default();
+        let refuse = |allowed: String| ConfigError::Invalid {
+            origin: Some(origin.to_owned()),
+            field: "scenario.base".to_owned(),
+            value: format!("{base:?}"),
+            allowed,
+        };
+        if base.trim().is_empty() {
+            return Err(refuse(
+                "must name a config file, relative to this one".to_owned(),
+            ));
+        }
+        let here = Path::new(origin);
+        let base_path = here.parent().unwrap_or(Path::new("")).join(&base);
+        let canonical = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+        let me = canonical(here);
+        if !chain.contains(&me) {
+            chain.push(me);
+        }
+        let key = canonical(&base_path);
+        if chain.contains(&key) {
+            let names: Vec<String> = chain
+                .iter()
+                .chain([&key])
+                .map(|p| p.display().to_string())
+                .collect();
+            return Err(refuse(format!(
+                "must not lead back to a file of its own chain: {}",
+                names.join(" -> ")
+            )));
+        }
+        if chain.len() >= MAX_BASE_CHAIN {
+            return Err(refuse(format!(
+                "makes a chain of more than {MAX_BASE_CHAIN} files; inherit from a complete config"
+            )));
+        }
+        let bytes = std::fs::read(&base_path).map_err(|e| {
+            refuse(format!(
+                "must name a readable config file, relative to this one: cannot read {}: {e}",
+                base_path.display()
+            ))
         })?;
-        Config::from_toml_bytes(&bytes, &origin)
+        chain.push(key);
+        let parent = Config::load_bytes(&bytes, &base_path.display().to_string(), chain)?;
+        chain.pop();
+        let well = partial.well.unwrap_or_else(|| {
+            // The base's survey is relative to the base file; make it
+            // relative to this one.
+            let mut w = parent.well;
+            if let Some(survey) = &w.survey {
+                let dir = Path::new(&base).parent().unwrap_or(Path::new(""));
+                w.survey = Some(dir.join(survey).to_string_lossy().into_owned());
+            }
+            w
+        });
+        Ok(Config {
+            well,
+            fluid: partial.fluid.unwrap_or(parent.fluid),
+            string: partial.string.unwrap_or(parent.string),
+            friction: partial.friction.unwrap_or(parent.friction),
+            bit: partial.bit.unwrap_or(parent.bit),
+            operation: partial.operation.unwrap_or(parent.operation),
+            numerics: partial.numerics.unwrap_or(parent.numerics),
+            telemetry: partial.telemetry.unwrap_or(parent.telemetry),
+            scenario: Some(Scenario {
+                base: None,
+                ..partial.scenario
+            }),
+        })
     }
 
     /// Checks every physical constraint (see the module docs) and returns the
@@ -668,7 +805,37 @@ impl Config {
         self.check_operation(&mut c);
         self.check_numerics(&mut c);
         self.check_telemetry(&mut c);
+        if let Some(scenario) = &self.scenario {
+            scenario.check(&mut c, self.known_td(profile_td).as_ref());
+        }
         c.errors
+    }
+
+    /// The TD the scenario's depths are checked against, when the config
+    /// alone fixes it: the profile's (without a survey), or with a survey
+    /// the sum of the section lengths when every section has one (the plant
+    /// requires it to match the survey's TD).
+    fn known_td(&self, profile_td: Option<f64>) -> Option<KnownTd> {
+        if let Some(td) = profile_td {
+            return Some(KnownTd {
+                td_m: td,
+                source: format!("well.profile.td_md_m = {}", num(td)),
+            });
+        }
+        self.well.survey.as_ref()?;
+        let lengths: Option<Vec<f64>> = self.string.sections.iter().map(|s| s.length_m).collect();
+        let lengths = lengths?;
+        if !lengths.iter().all(|l| l.is_finite() && *l > 0.0) {
+            return None;
+        }
+        let td: f64 = lengths.iter().sum();
+        Some(KnownTd {
+            td_m: td,
+            source: format!(
+                "the sum of string.sections[].length_m = {}, which the survey's TD must equal",
+                num(td)
+            ),
+        })
     }
 
     /// The configuration as TOML, for recording the resolved configuration
@@ -904,24 +1071,18 @@ impl Config {
         c.number(
             "bit.rop_coefficient_m_per_s_per_kn",
             b.rop_coefficient_m_per_s_per_kn,
-            Range::at_least(0.0),
+            ROP_COEFFICIENT,
             " m/s per kN^a",
             "",
         );
         c.number(
             "bit.wob_critical_kn",
             b.wob_critical_kn,
-            Range::at_least(0.0),
+            WOB_CRITICAL,
             " kN",
             "",
         );
-        c.number(
-            "bit.wob_exponent",
-            b.wob_exponent,
-            Range::new(Bound::Excl(0.0), Bound::Incl(5.0)),
-            "",
-            "",
-        );
+        c.number("bit.wob_exponent", b.wob_exponent, WOB_EXPONENT, "", "");
     }
 
     fn check_operation(&self, c: &mut Checks) {
@@ -1003,73 +1164,89 @@ impl Config {
     }
 
     fn check_telemetry(&self, c: &mut Checks) {
-        let t = &self.telemetry;
-        if let Some(latency) = t.latency_s {
-            c.number(
-                "telemetry.latency_s",
-                latency,
-                Range::closed(0.0, 60.0),
-                " s",
-                " (mud pulse ~3, wired drill pipe sub-second)",
-            );
-        }
+        check_telemetry(c, "telemetry", &self.telemetry);
+    }
+}
+
+/// Checks a telemetry table; `prefix` is its dotted path (`telemetry`, or
+/// `scenario.events[3]` for a telemetry event).
+pub(crate) fn check_telemetry(c: &mut Checks, prefix: &str, t: &Telemetry) {
+    if let Some(latency) = t.latency_s {
         c.number(
-            "telemetry.sample_interval_s",
-            t.sample_interval_s,
-            Range::closed(1e-3, 60.0),
-            " s",
-            "",
-        );
-        c.number(
-            "telemetry.bit_rate_bps",
-            t.bit_rate_bps,
-            Range::closed(0.5, 20.0),
-            " bit/s",
-            " (mud pulse runs 1-12 bit/s)",
-        );
-        c.count("telemetry.sync_bits", t.sync_bits, 1000);
-        c.count("telemetry.filler_bits", t.filler_bits, 10_000);
-        c.count("telemetry.wob_bits", t.wob_bits, 32);
-        c.number(
-            "telemetry.wob_range_kn",
-            t.wob_range_kn,
-            Range::new(Bound::Excl(0.0), Bound::Incl(10_000.0)),
-            " kN",
-            "",
-        );
-        c.count("telemetry.rms_bits", t.rms_bits, 32);
-        c.number(
-            "telemetry.rms_range_g",
-            t.rms_range_g,
-            Range::new(Bound::Excl(0.0), Bound::Incl(100.0)),
-            " g",
-            "",
-        );
-        if t.frame_bits() == 0 {
-            c.fail(
-                "telemetry.sync_bits",
-                "0",
-                "must be > 0 when wob_bits, rms_bits and filler_bits are all 0 \
-                 (a mud-pulse frame needs at least one bit)",
-            );
-        }
-        if let Some(stale) = t.stale_after_s {
-            c.number(
-                "telemetry.stale_after_s",
-                stale,
-                Range::new(Bound::Excl(0.0), Bound::Incl(3600.0)),
-                " s",
-                " (or omit it: 3 frame periods for mud_pulse, 1 s otherwise)",
-            );
-        }
-        c.number(
-            "telemetry.wob_average_s",
-            t.wob_average_s,
+            &format!("{prefix}.latency_s"),
+            latency,
             Range::closed(0.0, 60.0),
             " s",
-            " (0 sends the instantaneous WOB)",
+            " (mud pulse ~3, wired drill pipe sub-second)",
         );
     }
+    c.number(
+        &format!("{prefix}.sample_interval_s"),
+        t.sample_interval_s,
+        Range::closed(1e-3, 60.0),
+        " s",
+        "",
+    );
+    c.number(
+        &format!("{prefix}.bit_rate_bps"),
+        t.bit_rate_bps,
+        Range::closed(0.5, 20.0),
+        " bit/s",
+        " (mud pulse runs 1-12 bit/s)",
+    );
+    c.count(&format!("{prefix}.sync_bits"), t.sync_bits, 1000);
+    c.count(&format!("{prefix}.filler_bits"), t.filler_bits, 10_000);
+    c.count(&format!("{prefix}.wob_bits"), t.wob_bits, 32);
+    c.number(
+        &format!("{prefix}.wob_range_kn"),
+        t.wob_range_kn,
+        Range::new(Bound::Excl(0.0), Bound::Incl(10_000.0)),
+        " kN",
+        "",
+    );
+    c.count(&format!("{prefix}.rms_bits"), t.rms_bits, 32);
+    c.number(
+        &format!("{prefix}.rms_range_g"),
+        t.rms_range_g,
+        Range::new(Bound::Excl(0.0), Bound::Incl(100.0)),
+        " g",
+        "",
+    );
+    if t.frame_bits() == 0 {
+        c.fail(
+            format!("{prefix}.sync_bits"),
+            "0",
+            "must be > 0 when wob_bits, rms_bits and filler_bits are all 0 \
+             (a mud-pulse frame needs at least one bit)",
+        );
+    }
+    if let Some(stale) = t.stale_after_s {
+        c.number(
+            &format!("{prefix}.stale_after_s"),
+            stale,
+            Range::new(Bound::Excl(0.0), Bound::Incl(3600.0)),
+            " s",
+            " (or omit it: 3 frame periods for mud_pulse, 1 s otherwise)",
+        );
+    }
+    c.number(
+        &format!("{prefix}.wob_average_s"),
+        t.wob_average_s,
+        Range::closed(0.0, 60.0),
+        " s",
+        " (0 sends the instantaneous WOB)",
+    );
+}
+
+/// Whether the text names a `scenario.base` (a string). Text that does not
+/// parse has none: the full parse then reports the problem.
+fn has_base(text: &str) -> bool {
+    toml::from_str::<toml::Table>(text).is_ok_and(|t| {
+        t.get("scenario")
+            .and_then(toml::Value::as_table)
+            .and_then(|s| s.get("base"))
+            .is_some_and(toml::Value::is_str)
+    })
 }
 
 /// Returns `td_md_m` when it passed its own checks.
@@ -1140,10 +1317,13 @@ const SECTION_DENSITY: Range = Range::open(0.0, 25000.0);
 /// modulus written in GPa or MPa.
 const YOUNGS_MODULUS: Range = Range::closed(1e9, 1e12);
 const OD: Range = Range::new(Bound::Excl(0.0), Bound::Incl(1.0));
-const MU: Range = Range::closed(0.0, 2.0);
+pub(crate) const MU: Range = Range::closed(0.0, 2.0);
+pub(crate) const ROP_COEFFICIENT: Range = Range::at_least(0.0);
+pub(crate) const WOB_CRITICAL: Range = Range::at_least(0.0);
+pub(crate) const WOB_EXPONENT: Range = Range::new(Bound::Excl(0.0), Bound::Incl(5.0));
 
 #[derive(Debug, Clone, Copy)]
-enum Bound {
+pub(crate) enum Bound {
     Free,
     Incl(f64),
     Excl(f64),
@@ -1151,32 +1331,32 @@ enum Bound {
 
 /// An allowed interval of finite numbers.
 #[derive(Debug, Clone, Copy)]
-struct Range {
+pub(crate) struct Range {
     lo: Bound,
     hi: Bound,
 }
 
 impl Range {
-    const ANY: Range = Range::new(Bound::Free, Bound::Free);
+    pub(crate) const ANY: Range = Range::new(Bound::Free, Bound::Free);
 
-    const fn new(lo: Bound, hi: Bound) -> Range {
+    pub(crate) const fn new(lo: Bound, hi: Bound) -> Range {
         Range { lo, hi }
     }
-    const fn at_least(lo: f64) -> Range {
+    pub(crate) const fn at_least(lo: f64) -> Range {
         Range::new(Bound::Incl(lo), Bound::Free)
     }
-    const fn above(lo: f64) -> Range {
+    pub(crate) const fn above(lo: f64) -> Range {
         Range::new(Bound::Excl(lo), Bound::Free)
     }
-    const fn open(lo: f64, hi: f64) -> Range {
+    pub(crate) const fn open(lo: f64, hi: f64) -> Range {
         Range::new(Bound::Excl(lo), Bound::Excl(hi))
     }
-    const fn closed(lo: f64, hi: f64) -> Range {
+    pub(crate) const fn closed(lo: f64, hi: f64) -> Range {
         Range::new(Bound::Incl(lo), Bound::Incl(hi))
     }
 
     /// Written so that NaN fails every comparison and so is never contained.
-    fn contains(&self, x: f64) -> bool {
+    pub(crate) fn contains(&self, x: f64) -> bool {
         let lo_ok = match self.lo {
             Bound::Free => true,
             Bound::Incl(a) => x >= a,
@@ -1218,12 +1398,12 @@ impl fmt::Display for Range {
 
 /// Accumulates validation failures in the order the checks run.
 #[derive(Default)]
-struct Checks {
-    errors: Vec<ConfigError>,
+pub(crate) struct Checks {
+    pub(crate) errors: Vec<ConfigError>,
 }
 
 impl Checks {
-    fn fail(
+    pub(crate) fn fail(
         &mut self,
         field: impl Into<String>,
         value: impl Into<String>,
@@ -1238,7 +1418,7 @@ impl Checks {
     }
 
     /// Records a failure unless the whole number `n` is at most `max`; returns whether it is.
-    fn count(&mut self, field: &str, n: u32, max: u32) -> bool {
+    pub(crate) fn count(&mut self, field: &str, n: u32, max: u32) -> bool {
         let ok = n <= max;
         if !ok {
             self.fail(field, n.to_string(), format!("must be in [0, {max}] bits"));
@@ -1248,7 +1428,14 @@ impl Checks {
 
     /// Records a failure unless `x` is finite and in `range`; returns whether it is.
     /// `unit` and `note` follow the range in the message (" m", " (steel 7850)").
-    fn number(&mut self, field: &str, x: f64, range: Range, unit: &str, note: &str) -> bool {
+    pub(crate) fn number(
+        &mut self,
+        field: &str,
+        x: f64,
+        range: Range,
+        unit: &str,
+        note: &str,
+    ) -> bool {
         let ok = range.contains(x);
         if !ok {
             let allowed = if x.is_finite() {
@@ -1286,6 +1473,11 @@ fn parse_error(err: &toml::de::Error, text: &str, origin: &str) -> ConfigError {
         .filter(|s| !s.is_empty())
         .collect::<Vec<_>>()
         .join("; ");
+    // toml spans an error inside an array of tables by the whole array (its
+    // first header); an event's error names its index, so point at its header.
+    let (line, column) = event_index(&message)
+        .and_then(|i| event_header_line(text, i))
+        .map_or((line, column), |l| (Some(l), Some(1)));
     ConfigError::Parse {
         origin: origin.to_owned(),
         line,
@@ -1293,6 +1485,26 @@ fn parse_error(err: &toml::de::Error, text: &str, origin: &str) -> ConfigError {
         key,
         message,
     }
+}
+
+/// N of a message that starts `scenario.events[N]`.
+fn event_index(message: &str) -> Option<usize> {
+    let rest = message.strip_prefix("scenario.events[")?;
+    rest[..rest.find(']')?].parse().ok()
+}
+
+/// 1-based line of the header of the `i`-th `[[scenario.events]]` table,
+/// when the events are written as an array of tables.
+fn event_header_line(text: &str, i: usize) -> Option<usize> {
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| {
+            let code = l.split('#').next().unwrap_or("");
+            let compact: String = code.chars().filter(|c| !c.is_whitespace()).collect();
+            compact == "[[scenario.events]]"
+        })
+        .nth(i)
+        .map(|(n, _)| n + 1)
 }
 
 /// 1-based line and character column of byte `offset` in `text`.

@@ -9,6 +9,9 @@
 //!   Hughes INTEQ) used by the plant, the controller and every report;
 //! - [`wire`]: the iceoryx2 payloads between plant and controllers
 //!   (`#[repr(C)]`, `ZeroCopySend`, versioned type names);
+//! - [`scenario`]: the `[scenario]` section of a config: run mode and
+//!   duration, controller, a timeline of events triggered by sim time or bit
+//!   depth, the expected outcome; inheritance from a base config file;
 //! - [`ipc`]: iceoryx2 configuration in code, per-run isolation (instance
 //!   prefix), service names, stale-resource clean-up;
 //! - [`units`]: the few conversions between SI (used everywhere inside) and the
@@ -24,5 +27,6 @@
 pub mod config;
 pub mod grade;
 pub mod ipc;
+pub mod scenario;
 pub mod units;
 pub mod wire;

@@ -2,6 +2,9 @@
 //! supervised; then the run report against the same well without vibration.
 //!
 //! With no argument: the paper's well, the adaptive law, 30 s in real time.
+//! A scenario's `[scenario]` section sets the duration, the mode (lockstep
+//! or real time) and the controller (law, and the fixed law's amplitude and
+//! frequency) in place of those defaults; the flags override it.
 //! The resolved config is written to `DIR/config.toml` (and a survey to
 //! `DIR/survey.csv`) and that file is what the plant reads, so a run
 //! directory says exactly what ran.
@@ -14,6 +17,7 @@ use std::time::Instant;
 use surfvib_controller::laws::LAW_NAMES;
 use surfvib_plant::offline::{self, RunOptions};
 use surfvib_shared::ipc::{Instance, Service};
+use surfvib_shared::scenario::{ControllerLaw, RunMode};
 use surfvib_shared::units::{m_per_s_to_m_per_h, n_to_kn};
 
 use crate::error::{CliError, CliResult};
@@ -26,33 +30,39 @@ use crate::run::supervise::{self, Plan, Proc};
 /// How long the plant waits for an external controller before tick 0, s.
 const EXTERNAL_WAIT_S: f64 = 300.0;
 
+/// Sim time when neither `--duration` nor a scenario gives one, s.
+const DEFAULT_DURATION_S: f64 = 30.0;
+
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A scenario: config TOML (default: the paper's well, embedded).
+    /// A scenario or config TOML (default: the paper's well, embedded).
     #[arg(value_name = "SCENARIO")]
     pub scenario: Option<PathBuf>,
     /// Use this survey CSV (md_m,inc_deg,azi_deg) instead of the config's trajectory.
     #[arg(long, value_name = "CSV")]
     pub survey: Option<PathBuf>,
-    /// Lockstep: the plant waits for each command; deterministic, as fast as it goes.
+    /// Lockstep: the plant waits for each command; deterministic, as fast as
+    /// it goes (default: the scenario's mode, else real time).
     #[arg(long)]
     pub lockstep: bool,
-    /// Simulated time, s (in real time, also the wall time).
-    #[arg(
-        long,
-        value_name = "S",
-        default_value_t = 30.0,
-        allow_negative_numbers = true
-    )]
-    pub duration: f64,
+    /// Real time, whatever the scenario's mode says.
+    #[arg(long, conflicts_with = "lockstep")]
+    pub real_time: bool,
+    /// Simulated time, s (in real time, also the wall time). Default: the
+    /// scenario's duration_s, else 30.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub duration: Option<f64>,
     /// Control law (fixed, scan, adaptive), or `external` to start only the
-    /// plant and let another iceoryx2 client (e.g. controller/python) connect.
-    #[arg(long, value_name = "LAW|external", default_value = "adaptive")]
-    pub controller: String,
-    /// Amplitude of the fixed law, kN (default 20).
+    /// plant and let another iceoryx2 client (e.g. controller/python)
+    /// connect. Default: the scenario's controller, else adaptive.
+    #[arg(long, value_name = "LAW|external")]
+    pub controller: Option<String>,
+    /// Amplitude of the fixed law, kN (default: the scenario's
+    /// fixed_amplitude_kn, else 20).
     #[arg(long, value_name = "KN", allow_negative_numbers = true)]
     pub amplitude: Option<f64>,
-    /// Frequency of the fixed law, Hz (default 10).
+    /// Frequency of the fixed law, Hz (default: the scenario's
+    /// fixed_frequency_hz, else 10).
     #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub frequency: Option<f64>,
     /// How the controller waits for samples: busy (spin), event (WaitSet on
@@ -106,29 +116,29 @@ impl WaitArg {
 
 pub fn run(args: Args) -> CliResult {
     let started = Instant::now();
-    let duration = positive("--duration", args.duration, "s")?;
+    let duration_flag = args
+        .duration
+        .map(|d| positive("--duration", d, "s"))
+        .transpose()?;
     let period_ms = positive("--period-ms", args.period_ms, "ms")?;
     let tick_ms = positive("--tick-ms", args.tick_ms, "ms")?;
-    let law = match args.controller.as_str() {
-        "external" => None,
-        l if LAW_NAMES.contains(&l) => Some(l.to_string()),
-        other => {
+    // Some(None) is `--controller external`.
+    let law_flag = match args.controller.as_deref() {
+        None => None,
+        Some("external") => Some(None),
+        Some(l) if LAW_NAMES.contains(&l) => Some(Some(l.to_string())),
+        Some(other) => {
             return Err(CliError::usage(format!(
                 "--controller {other:?} is not allowed: use one of {} or external",
                 LAW_NAMES.join(", ")
             )))
         }
     };
-    if (args.amplitude.is_some() || args.frequency.is_some()) && law.as_deref() != Some("fixed") {
-        return Err(CliError::usage(
-            "--amplitude and --frequency set the fixed law: add --controller fixed",
-        ));
-    }
-    let amplitude = args
+    let amplitude_flag = args
         .amplitude
         .map(|a| non_negative("--amplitude", a, "kN"))
         .transpose()?;
-    let frequency = args
+    let frequency_flag = args
         .frequency
         .map(|f| positive("--frequency", f, "Hz"))
         .transpose()?;
@@ -137,11 +147,6 @@ pub fn run(args: Args) -> CliResult {
             "--period-ms {period_ms} must be at least --tick-ms {tick_ms} (one command per control period)"
         )));
     }
-    let wait = args.wait.unwrap_or(if args.lockstep {
-        WaitArg::Event
-    } else {
-        WaitArg::Busy
-    });
     let instance = match &args.instance {
         Some(id) => Instance::new(id).map_err(|e| CliError::usage(format!("--instance: {e}")))?,
         None => Instance::unique(),
@@ -152,6 +157,40 @@ pub fn run(args: Args) -> CliResult {
         survey: args.survey.clone(),
     };
     let loaded = source.load()?;
+
+    // The flags, else the scenario, else the defaults.
+    let scenario = loaded.config.scenario.as_ref();
+    let duration = duration_flag
+        .or(scenario.map(|s| s.duration_s))
+        .unwrap_or(DEFAULT_DURATION_S);
+    let lockstep = if args.lockstep || args.real_time {
+        args.lockstep
+    } else {
+        scenario.is_some_and(|s| s.mode == RunMode::Lockstep)
+    };
+    let law = law_flag.unwrap_or_else(|| match scenario.map(|s| s.controller) {
+        Some(ControllerLaw::External) => None,
+        Some(c) => Some(c.name().to_string()),
+        None => Some("adaptive".to_string()),
+    });
+    let fixed = law.as_deref() == Some("fixed");
+    if (amplitude_flag.is_some() || frequency_flag.is_some()) && !fixed {
+        return Err(CliError::usage(format!(
+            "--amplitude and --frequency set the fixed law, but the controller is {}: add --controller fixed",
+            law.as_deref().unwrap_or("external")
+        )));
+    }
+    let amplitude = amplitude_flag.or(scenario
+        .filter(|_| fixed)
+        .and_then(|s| s.fixed_amplitude_kn));
+    let frequency = frequency_flag.or(scenario
+        .filter(|_| fixed)
+        .and_then(|s| s.fixed_frequency_hz));
+    let wait = args.wait.unwrap_or(if lockstep {
+        WaitArg::Event
+    } else {
+        WaitArg::Busy
+    });
     let (_, model) = loaded.model()?;
     let steps = tick_ms * 1e-3 / model.dt();
     if (steps - steps.round()).abs() > 1e-6 || steps.round() < 1.0 {
@@ -194,7 +233,7 @@ pub fn run(args: Args) -> CliResult {
     if let Some(s) = &survey_path {
         plant_args.extend(["--survey".into(), s.clone().into()]);
     }
-    if args.lockstep {
+    if lockstep {
         plant_args.push("--lockstep".into());
     }
     if law.is_none() {
@@ -219,7 +258,7 @@ pub fn run(args: Args) -> CliResult {
         // In real time the plant pins its tick thread to the last CPU; a
         // busy-polling controller there would wait behind every tick.
         let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
-        if !args.lockstep && cpus >= 2 {
+        if !lockstep && cpus >= 2 {
             a.extend(["--cpu".into(), (cpus - 2).to_string().into()]);
         }
         if let Some(x) = amplitude {
@@ -238,18 +277,14 @@ pub fn run(args: Args) -> CliResult {
     tracing::info!(
         "run {}: {} {}, controller {}, {} s simulated, output in {}",
         instance.id(),
-        if args.lockstep {
-            "lockstep"
-        } else {
-            "real-time"
-        },
+        if lockstep { "lockstep" } else { "real-time" },
         loaded.origin,
         law.as_deref().unwrap_or("external"),
         duration,
         out.display()
     );
     if law.is_none() {
-        announce_external(&instance, args.lockstep, period_ms);
+        announce_external(&instance, lockstep, period_ms);
     }
     // Reports from an earlier run in the same directory must not pass for ours.
     for f in ["plant-report.json", "controller-report.json"] {
