@@ -82,8 +82,20 @@ impl Loaded {
         self.config
             .validate()
             .map_err(|e| CliError::usage(format!("{} (after command-line overrides)", e)))?;
-        ModelSpec::from_config(&self.config, self.survey.clone())
-            .map_err(|e| CliError::usage(format!("{}: {e}", self.origin)))
+        let spec = ModelSpec::from_config(&self.config, self.survey.clone())
+            .map_err(|e| CliError::usage(format!("{}: {e}", self.origin)))?;
+        // A survey (from the config or --survey) fixes the TD only now: check
+        // the scenario's depth triggers and friction intervals against it.
+        if let Some(scenario) = &self.config.scenario {
+            if let Some(e) = scenario
+                .validate_for_td(spec.trajectory.td())
+                .into_iter()
+                .next()
+            {
+                return Err(CliError::usage(format!("{}: {e}", self.origin)));
+            }
+        }
+        Ok(spec)
     }
 
     /// The model of the (possibly overridden) config; an unstable time step is a usage error.

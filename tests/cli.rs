@@ -720,3 +720,25 @@ fn export_of_a_missing_recording_is_a_usage_error() {
     assert_eq!(r.code, Some(2), "exit code: {}", r.stderr);
     assert!(r.stderr.contains("nope.mcap"), "{}", r.stderr);
 }
+
+#[test]
+fn a_depth_trigger_below_a_surveys_td_is_refused() {
+    // The survey's TD (4500 m) is only known once the survey is read.
+    let s = Scratch::new("a_depth_trigger_below_a_surveys_td_is_refused");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scenario = format!(
+        "[scenario]\nname = \"deep\"\nbase = \"{}\"\nmode = \"lockstep\"\nduration_s = 10.0\n\n\
+         [[scenario.events]]\nat_bit_depth_m = 9000.0\nkind = \"end\"\n\n[well]\nsurvey = \"{}\"\n",
+        root.join("configs/paper.toml").display(),
+        root.join("configs/surveys/3d-build-turn.csv").display()
+    );
+    let path = s.path("deep.toml");
+    fs::write(&path, scenario).unwrap();
+    let r = surfvib(["check", arg(&path)]);
+    assert_eq!(r.code, Some(2), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("9000") && r.stderr.contains("4500"),
+        "{}",
+        r.stderr
+    );
+}
