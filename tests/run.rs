@@ -831,3 +831,71 @@ fn the_controller_reports_a_restarted_plant_and_follows_it() {
     assert_eq!(r["plant_restarts"], 1);
     assert_eq!(r["ending"], "final");
 }
+
+// ---- controller events (scenario timeline, applied by the launcher) ----
+
+#[test]
+fn a_lockstep_controller_crash_trips_the_watchdog_and_the_run_succeeds() {
+    let s = Scratch::new("crash");
+    let scenario =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/scenarios/09-controller-crash.toml");
+    let r = run_ok(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--lockstep",
+        "--instance",
+        &s.instance,
+        "--out",
+        s.path("run").to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(r["mode"], "lockstep");
+    assert!(r["watchdog_trips"].as_u64().unwrap() >= 1, "{r:#}");
+    assert_eq!(r["controller_kills"], 1, "{r:#}");
+    assert_eq!(r["controller_restarts"], 0, "{r:#}");
+    // The launcher shortened the plant's wait for the dead controller.
+    assert_eq!(r["lockstep_timeout_ms"], 50.0, "{r:#}");
+    assert!(r["lockstep_timeouts"].as_u64().unwrap() > 0, "{r:#}");
+    assert_eq!(r["sim_time_s"], 60.0, "{r:#}");
+}
+
+#[test]
+fn a_real_time_controller_kill_with_restart_resumes_the_commands() {
+    let s = Scratch::new("restart");
+    let paper = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/paper.toml");
+    let file = s.path("kill.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "[scenario]\nname = \"rt-kill\"\nbase = {:?}\nmode = \"real_time\"\nduration_s = 8.0\n\
+             controller = \"adaptive\"\n\n[[scenario.events]]\nat_s = 3.0\nkind = \"controller_kill\"\n\
+             restart_after_s = 2.0\n",
+            paper.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    let r = run_ok(&[
+        "run",
+        file.to_str().unwrap(),
+        "--instance",
+        &s.instance,
+        "--out",
+        s.path("run").to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(r["mode"], "real-time");
+    assert!(r["watchdog_trips"].as_u64().unwrap() >= 1, "{r:#}");
+    assert_eq!(r["controller_kills"], 1, "{r:#}");
+    assert_eq!(r["controller_restarts"], 1, "{r:#}");
+    assert!(r["lockstep_timeout_ms"].is_null(), "{r:#}");
+    // The killed controller writes no report: the one read is the restarted
+    // controller's, which sent commands the plant applied, on top of those
+    // applied before the kill.
+    let sent_after = r["commands_sent"].as_u64().unwrap();
+    let applied = r["commands_applied"].as_u64().unwrap();
+    assert!(sent_after >= 5, "{r:#}");
+    assert!(applied > sent_after, "{r:#}");
+    assert_eq!(r["controller_ending"], "final", "{r:#}");
+    // The watchdog let go once commands came again (about 3.5..5.x s).
+    assert!(f(&r, "watchdog_time_s") < 4.0, "{r:#}");
+}

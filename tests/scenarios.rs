@@ -20,15 +20,13 @@ use surfvib_shared::scenario::{Action, Expect, Scenario, EVENT_KINDS};
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 /// Expectations (`scenario-name: expect-key`) that only hold once the
-/// timeline's events are applied to the running plant, which they are not
-/// yet (issue 4, next step): a killed or hung controller is what trips the
-/// watchdog. The test checks every other expectation, and checks that each
-/// of these still fails, so that wiring the events makes it fail with
-/// "remove it from PENDING_EVENT_EXPECTATIONS": then delete the entry.
-const PENDING_EVENT_EXPECTATIONS: &[&str] = &[
-    "controller-crash: min_watchdog_trips",
-    "faults: min_watchdog_trips",
-];
+/// timeline's events are applied, which they are not yet. The test checks
+/// every other expectation, and checks that each of these still fails, so
+/// that wiring the events makes it fail with "remove it from
+/// PENDING_EVENT_EXPECTATIONS": then delete the entry. (The launcher now
+/// kills and hangs the controller, so controller-crash and faults trip the
+/// watchdog: none is pending.)
+const PENDING_EVENT_EXPECTATIONS: &[&str] = &[];
 
 /// The library the issue asks for, by `[scenario] name`; the files may hold more.
 const REQUIRED: &[&str] = &[

@@ -210,7 +210,11 @@ fn build_core(rec: &Recording) -> Result<PlantCore, ReplayError> {
     let telemetry = Telemetry::new(TelemetryConfig::from_config(&config.telemetry))
         .map_err(|e| setup(format!("telemetry: {e}")))?;
     let actuator = Actuator::new(s.limits, s.idle_frequency_hz);
-    Ok(PlantCore::new(model, telemetry, actuator, s.core))
+    let mut core = PlantCore::new(model, telemetry, actuator, s.core);
+    if let Some(scenario) = &config.scenario {
+        core.set_scenario(&scenario.events).map_err(setup)?;
+    }
+    Ok(core)
 }
 
 fn compare(

@@ -15,20 +15,24 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use surfvib_controller::laws::LAW_NAMES;
-use surfvib_plant::offline::{self, RunOptions};
 use surfvib_shared::ipc::{Instance, Service};
-use surfvib_shared::scenario::{ControllerLaw, RunMode};
-use surfvib_shared::units::{m_per_s_to_m_per_h, n_to_kn};
+use surfvib_shared::scenario::{Action, ControllerLaw, RunMode};
 
 use crate::error::{CliError, CliResult};
 use crate::input::{non_negative, positive, Loaded, Source};
 use crate::output::{prepare_dir, print_json, write_text};
 use crate::run::logging;
-use crate::run::report::{self, Baseline, RunInfo};
-use crate::run::supervise::{self, Plan, Proc};
+use crate::run::report::{self, RunInfo};
+use crate::run::supervise::{self, ControllerAction, ControllerEvent, Plan, Proc};
 
 /// How long the plant waits for an external controller before tick 0, s.
 const EXTERNAL_WAIT_S: f64 = 300.0;
+
+/// The plant's lockstep timeout when the scenario kills or hangs the
+/// controller, ms: the plant then waits this long (not its default 1 s) at
+/// each control boundary nobody answers, so a dead controller does not
+/// stretch a lockstep run to many minutes.
+pub const EVENT_LOCKSTEP_TIMEOUT_MS: f64 = 50.0;
 
 /// Sim time when neither `--duration` nor a scenario gives one, s.
 const DEFAULT_DURATION_S: f64 = 30.0;
@@ -236,6 +240,35 @@ pub fn run(args: Args) -> CliResult {
     if lockstep {
         plant_args.push("--lockstep".into());
     }
+    // The scenario's controller events, for the launcher (not with an
+    // external controller: the config check refuses that).
+    let controller_events: Vec<ControllerEvent> = match (&law, scenario) {
+        (Some(_), Some(s)) => s
+            .events
+            .iter()
+            .filter_map(|e| {
+                let action = match e.action {
+                    Action::ControllerKill { restart_after_s } => {
+                        ControllerAction::Kill { restart_after_s }
+                    }
+                    Action::ControllerHang { duration_s } => ControllerAction::Hang { duration_s },
+                    _ => return None,
+                };
+                Some(ControllerEvent {
+                    trigger: e.trigger,
+                    action,
+                })
+            })
+            .collect(),
+        _ => Vec::new(),
+    };
+    let lockstep_timeout_ms = (lockstep && !controller_events.is_empty()).then(|| {
+        plant_args.extend([
+            "--lockstep-timeout-ms".into(),
+            EVENT_LOCKSTEP_TIMEOUT_MS.to_string().into(),
+        ]);
+        EVENT_LOCKSTEP_TIMEOUT_MS
+    });
     if law.is_none() {
         plant_args.extend([
             "--wait-for-controller-s".into(),
@@ -300,6 +333,7 @@ pub fn run(args: Args) -> CliResult {
         },
         controller,
         duration_s: duration,
+        controller_events,
     });
     let removed = crate::run::release_shared_memory(&instance);
     tracing::debug!(
@@ -333,8 +367,11 @@ pub fn run(args: Args) -> CliResult {
         .as_f64()
         .unwrap_or_else(|| (duration / 3.0).min(10.0));
     // A run stopped before the settle time has no statistics to compare.
+    let mut baseline_applied = Vec::new();
     let baseline = if sim_time > settle {
-        Some(baseline(&loaded, sim_time, settle)?)
+        let (b, applied) = report::baseline(&loaded, sim_time, settle)?;
+        baseline_applied = applied;
+        Some(b)
     } else {
         tracing::warn!(
             "the run ended at {sim_time:.1} s, before the statistics start ({settle:.1} s): no WOB/ROP statistics"
@@ -353,6 +390,11 @@ pub fn run(args: Args) -> CliResult {
         interrupted: outcome.interrupted,
         launcher_wall_time_s: started.elapsed().as_secs_f64(),
         warnings: outcome.warnings.clone(),
+        controller_kills: outcome.controller_kills,
+        controller_restarts: outcome.controller_restarts,
+        controller_hangs: outcome.controller_hangs,
+        lockstep_timeout_ms,
+        baseline_events_applied: baseline_applied,
     };
     let report = report::build(
         &info,
@@ -443,34 +485,6 @@ fn read_json(path: &Path) -> Option<serde_json::Value> {
             None
         }
     }
-}
-
-/// The same config without vibration, run offline for the same time.
-fn baseline(loaded: &Loaded, duration: f64, settle: f64) -> Result<Baseline, CliError> {
-    let mut config = loaded.config.clone();
-    config.operation.amplitude_kn = 0.0;
-    config.operation.displacement_amplitude_m = 0.0;
-    let still = Loaded {
-        config,
-        origin: loaded.origin.clone(),
-        survey: loaded.survey.clone(),
-    };
-    let (_, mut model) = still.model()?;
-    let r = offline::run(
-        &mut model,
-        &RunOptions {
-            duration,
-            settle: settle.max(0.0),
-            sample_interval: 0.0,
-        },
-        &mut |_| {},
-    );
-    Ok(Baseline {
-        wob_mean_kn: n_to_kn(r.stats.wob_mean),
-        wob_std_kn: n_to_kn(r.stats.wob_std),
-        rop_mean_m_per_h: m_per_s_to_m_per_h(r.stats.rop_mean),
-        rms_max_g: r.profile.rms_max_g(),
-    })
 }
 
 /// What an external controller needs to connect.

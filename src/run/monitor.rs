@@ -34,6 +34,8 @@ pub struct Status {
     pub amplitude_kn: f64,
     pub frequency_hz: f64,
     pub watchdog: bool,
+    /// True bit depth (ground truth), m MD; 0 until the first ground truth.
+    pub bit_depth_m: f64,
 }
 
 impl Status {
@@ -61,13 +63,15 @@ pub struct Monitor {
 }
 
 impl Monitor {
-    pub fn start(instance: Instance, tx: watch::Sender<Option<Status>>) -> Monitor {
+    /// Starts the thread, looking every `poll` ([`POLL`] for the status
+    /// line; the launcher's controller events need a finer sim clock).
+    pub fn start(instance: Instance, tx: watch::Sender<Option<Status>>, poll: Duration) -> Monitor {
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         let thread = std::thread::Builder::new()
             .name("surfvib-monitor".into())
             .spawn(move || {
-                if let Err(e) = watch_run(&instance, &tx, &flag) {
+                if let Err(e) = watch_run(&instance, &tx, &flag, poll) {
                     tracing::debug!("status monitor stopped: {e}");
                 }
             })
@@ -93,6 +97,7 @@ fn watch_run(
     instance: &Instance,
     tx: &watch::Sender<Option<Status>>,
     stop: &AtomicBool,
+    poll: Duration,
 ) -> Result<(), String> {
     let node = instance
         .node("monitor")
@@ -138,12 +143,13 @@ fn watch_run(
             status.wob_kn = n_to_kn(t.wob_n);
             status.rms_max_g = m_per_s2_to_g(t.rms_max_m_s2);
             status.grade = t.grade;
+            status.bit_depth_m = t.bit_depth_m;
             fresh = true;
         }
         if fresh {
             tx.send_replace(Some(status));
         }
-        std::thread::sleep(POLL);
+        std::thread::sleep(poll);
     }
     Ok(())
 }

@@ -7,6 +7,11 @@
 //! made-up zero.
 
 use serde_json::{json, Map, Value};
+use surfvib_shared::scenario::{Action, Trigger};
+use surfvib_shared::units::{kn_to_n, m_per_s2_to_g, m_per_s_to_m_per_h, n_to_kn};
+
+use crate::error::CliError;
+use crate::input::Loaded;
 
 /// The latency paths of a run, in report order: (key, what it measures).
 pub const LATENCY_PATHS: [(&str, &str); 5] = [
@@ -42,6 +47,17 @@ pub struct RunInfo {
     pub interrupted: bool,
     pub launcher_wall_time_s: f64,
     pub warnings: Vec<String>,
+    /// Controllers the scenario's `controller_kill` events killed.
+    pub controller_kills: u32,
+    /// Controllers started again after a kill (`restart_after_s`).
+    pub controller_restarts: u32,
+    /// `controller_hang` events applied (SIGSTOP, then SIGCONT).
+    pub controller_hangs: u32,
+    /// The plant's `--lockstep-timeout-ms` when the launcher shortened it
+    /// (lockstep with controller events), else None (the plant's default).
+    pub lockstep_timeout_ms: Option<f64>,
+    /// The scenario's event kinds the no-vibration baseline applied.
+    pub baseline_events_applied: Vec<String>,
 }
 
 fn num(v: &Value, key: &str) -> Value {
@@ -95,7 +111,7 @@ pub fn build(
     let rop = stat("rop_mean_m_per_h").as_f64();
     let baseline_json = match baseline {
         Some(b) => json!({
-            "what": "the same config offline without vibration (amplitude 0), same duration and settle",
+            "what": "the same config offline without vibration (amplitude 0), same duration and settle, with the scenario's physical events (baseline_events_applied)",
             "wob_mean_kn": b.wob_mean_kn,
             "wob_std_kn": b.wob_std_kn,
             "rop_mean_m_per_h": b.rop_mean_m_per_h,
@@ -107,7 +123,7 @@ pub fn build(
         Some(b) => gain_percent(with, f(b)),
         None => Value::Null,
     };
-    json!({
+    let mut report = json!({
         "instance": info.instance,
         "mode": num(plant, "mode"),
         "controller": info.controller,
@@ -147,7 +163,146 @@ pub fn build(
         "controller_ending": c("ending"),
         "latency_us": latency,
         "warnings": info.warnings,
-    })
+    });
+    let extra = json!({
+        "controller_kills": info.controller_kills,
+        "controller_restarts": info.controller_restarts,
+        "controller_hangs": info.controller_hangs,
+        "lockstep_timeout_ms": info.lockstep_timeout_ms,
+        "lockstep_timeout_note": info.lockstep_timeout_ms.map(|_| {
+            "shortened by the launcher because the scenario kills or hangs the controller: \
+             the plant waits this long at each control boundary nobody answers"
+        }),
+        "baseline_events_applied": info.baseline_events_applied,
+    });
+    if let (Some(r), Value::Object(extra)) = (report.as_object_mut(), extra) {
+        r.extend(extra);
+    }
+    report
+}
+
+/// The same config without vibration, offline, for the same time, with the
+/// scenario's physical events applied at their triggers, as the plant
+/// does them (`nominal_wob`: `Model::set_nominal_wob`; `friction`:
+/// `Model::set_friction_interval`; `rop_law`: `Model::set_bit_law`; `end`):
+/// at the start of the first step whose time (or bit depth) reaches the
+/// trigger, in file order. Statistics as `surfvib_plant::offline::run` computes them
+/// (after `settle`, sensors armed then). Returns the baseline and the event
+/// kinds applied, each once. Other kinds (telemetry, faults,
+/// actuator, commands, controller) do not change the physics without
+/// vibration and are ignored.
+pub fn baseline(
+    loaded: &Loaded,
+    duration: f64,
+    settle: f64,
+) -> Result<(Baseline, Vec<String>), CliError> {
+    let mut config = loaded.config.clone();
+    config.operation.amplitude_kn = 0.0;
+    config.operation.displacement_amplitude_m = 0.0;
+    let events = config
+        .scenario
+        .as_ref()
+        .map(|s| s.events.clone())
+        .unwrap_or_default();
+    let still = Loaded {
+        config,
+        origin: loaded.origin.clone(),
+        survey: loaded.survey.clone(),
+    };
+    let (_, mut model) = still.model()?;
+    let dt = model.dt();
+    let total_steps = (duration / dt).round() as u64;
+    let settle_steps = ((settle.max(0.0) / dt).round() as u64).min(total_steps);
+    let mut pending: Vec<(Trigger, Action)> =
+        events.into_iter().map(|e| (e.trigger, e.action)).collect();
+    let mut applied: Vec<String> = Vec::new();
+    let note = |list: &mut Vec<String>, kind: &str| {
+        if !list.iter().any(|k| k == kind) {
+            list.push(kind.to_string());
+        }
+    };
+    // Welford, as the offline runner.
+    let (mut n, mut mean, mut m2, mut rop_sum) = (0u64, 0.0f64, 0.0f64, 0.0f64);
+    if settle_steps == 0 {
+        model.arm_sensors();
+    }
+    'steps: for k in 1..=total_steps {
+        if !pending.is_empty() {
+            let o = model.outputs();
+            let mut i = 0;
+            while i < pending.len() {
+                let due = match pending[i].0 {
+                    Trigger::Time(at) => o.time >= at - 0.5 * dt,
+                    Trigger::BitDepth(d) => o.bit_depth >= d,
+                };
+                if !due {
+                    i += 1;
+                    continue;
+                }
+                let (_, action) = pending.remove(i);
+                match action {
+                    Action::NominalWob { nominal_wob_kn } => {
+                        model.set_nominal_wob(kn_to_n(nominal_wob_kn));
+                        note(&mut applied, "nominal_wob");
+                    }
+                    Action::Friction {
+                        from_md_m,
+                        to_md_m,
+                        mu_static,
+                        mu_dynamic,
+                    } => {
+                        model.set_friction_interval(from_md_m, to_md_m, mu_static, mu_dynamic);
+                        note(&mut applied, "friction");
+                    }
+                    Action::RopLaw {
+                        rop_coefficient_m_per_s_per_kn,
+                        wob_critical_kn,
+                        wob_exponent,
+                    } => {
+                        model.set_bit_law(
+                            rop_coefficient_m_per_s_per_kn,
+                            wob_critical_kn.map(kn_to_n),
+                            wob_exponent,
+                        );
+                        note(&mut applied, "rop_law");
+                    }
+                    Action::End {} => {
+                        note(&mut applied, "end");
+                        break 'steps;
+                    }
+                    _ => {}
+                }
+            }
+        }
+        model.step();
+        if k == settle_steps {
+            model.arm_sensors();
+        }
+        if k > settle_steps {
+            let o = model.outputs();
+            n += 1;
+            let d = o.wob - mean;
+            mean += d / n as f64;
+            m2 += d * (o.wob - mean);
+            rop_sum += o.rop;
+        }
+    }
+    let count = n.max(1) as f64;
+    let rms_peak = model
+        .sensors()
+        .peak_window_rms()
+        .iter()
+        .copied()
+        .fold(0.0, f64::max);
+    Ok((
+        Baseline {
+            wob_mean_kn: n_to_kn(mean),
+            wob_std_kn: n_to_kn((m2 / count).sqrt()),
+            rop_mean_m_per_h: m_per_s_to_m_per_h(rop_sum / count),
+            rms_max_g: m_per_s2_to_g(rms_peak),
+        },
+        applied,
+    ))
 }
 
 fn f(v: &Value, key: &str) -> f64 {
@@ -281,6 +436,19 @@ pub fn text(r: &Value) -> String {
         opt(r, "samples_seen"),
         opt(r, "samples_missed")
     ));
+    let kills = r["controller_kills"].as_u64().unwrap_or(0);
+    let hangs = r["controller_hangs"].as_u64().unwrap_or(0);
+    if kills > 0 || hangs > 0 {
+        line(format!(
+            "  scenario controller events: {kills} kill(s), {} restart(s), {hangs} hang(s){}",
+            opt(r, "controller_restarts"),
+            r["lockstep_timeout_ms"]
+                .as_f64()
+                .map_or(String::new(), |ms| format!(
+                    "; plant lockstep timeout shortened to {ms} ms"
+                ))
+        ));
+    }
     if let Some(ws) = r["warnings"].as_array() {
         for w in ws.iter().filter_map(Value::as_str) {
             line(format!("  warning: {w}"));
@@ -315,6 +483,11 @@ mod tests {
             interrupted: false,
             launcher_wall_time_s: 2.0,
             warnings: vec![],
+            controller_kills: 0,
+            controller_restarts: 0,
+            controller_hangs: 0,
+            lockstep_timeout_ms: None,
+            baseline_events_applied: vec![],
         }
     }
 
@@ -344,6 +517,22 @@ mod tests {
         assert_eq!(r["commands_sent"], 300);
         let t = text(&r);
         assert!(t.contains("+10.0%") && t.contains("g1 10.0"), "{t}");
+        assert_eq!(r["controller_kills"], 0);
+        assert!(r["lockstep_timeout_ms"].is_null());
+        assert!(!t.contains("controller events"), "{t}");
+        let mut i = info();
+        (
+            i.controller_kills,
+            i.controller_restarts,
+            i.lockstep_timeout_ms,
+        ) = (1, 1, Some(50.0));
+        let t = text(&build(&i, &plant, Some(&ctl), Some(&BASE)));
+        assert!(
+            t.contains(
+                "1 kill(s), 1 restart(s), 0 hang(s); plant lockstep timeout shortened to 50 ms"
+            ),
+            "{t}"
+        );
     }
 
     #[test]

@@ -20,6 +20,7 @@ use std::process::{ExitStatus, Stdio};
 use std::time::Duration;
 
 use surfvib_shared::ipc::Instance;
+use surfvib_shared::scenario::Trigger;
 use tokio::io::{AsyncBufReadExt, AsyncRead, BufReader};
 use tokio::process::{Child, Command};
 use tokio::signal::unix::{signal, SignalKind};
@@ -60,7 +61,34 @@ pub struct Plan {
     pub controller: Option<Proc>,
     /// Simulated duration, for the status line.
     pub duration_s: f64,
+    /// The scenario's controller events (kill, hang), in file order; the
+    /// launcher applies them on the sim clock the monitor sees. Empty for
+    /// an external controller.
+    pub controller_events: Vec<ControllerEvent>,
 }
+
+/// A scenario event the launcher applies to the controller process.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerEvent {
+    /// Sim time (the samples' clock) or true bit depth (the ground truth).
+    pub trigger: Trigger,
+    pub action: ControllerAction,
+}
+
+/// What happens to the controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ControllerAction {
+    /// SIGKILL; with `restart_after_s`, a new controller (same arguments)
+    /// starts that much sim time later.
+    Kill { restart_after_s: Option<f64> },
+    /// SIGSTOP, then SIGCONT `duration_s` of sim time later.
+    Hang { duration_s: f64 },
+}
+
+/// How often the monitor looks at the plant when controller events are due:
+/// the sim clock the events follow is this coarse (in lockstep, sim time
+/// may run many times faster than the wall clock).
+const EVENT_POLL: Duration = Duration::from_millis(5);
 
 /// How the processes ended.
 #[derive(Debug, Default)]
@@ -73,6 +101,12 @@ pub struct Outcome {
     pub problems: Vec<String>,
     /// Remarks that do not fail the run.
     pub warnings: Vec<String>,
+    /// Controllers killed by a `controller_kill` event.
+    pub controller_kills: u32,
+    /// Controllers started again after a kill.
+    pub controller_restarts: u32,
+    /// Controllers stopped (SIGSTOP) by a `controller_hang` event.
+    pub controller_hangs: u32,
 }
 
 /// "exited with code 3", "was killed by signal 9 (SIGKILL)".
@@ -264,11 +298,15 @@ async fn run(plan: Plan) -> Outcome {
     let mut kill_at: Option<Instant> = None;
     let mut controller_deadline: Option<Instant> = None;
     let mut stopping = false;
+    // Controller events: which have applied, what is due on the sim clock.
+    let mut events = EventState::new(&plan.controller_events);
 
     // Asks every running child to stop; SIGKILL follows after the grace.
     let stop_all =
         |plant: &Option<Running>, controller: &Option<Running>, kill_at: &mut Option<Instant>| {
             for r in [plant, controller].into_iter().flatten() {
+                // A hung (SIGSTOPped) child must run again to see SIGINT.
+                r.signal(libc::SIGCONT);
                 r.signal(libc::SIGINT);
             }
             kill_at.get_or_insert(Instant::now() + STOP_GRACE);
@@ -295,9 +333,14 @@ async fn run(plan: Plan) -> Outcome {
                         }
                     }
                 }
-                if status_line.enabled() {
+                if status_line.enabled() || !plan.controller_events.is_empty() {
                     if let Some(tx) = status_tx.take() {
-                        monitor = Some(Monitor::start(plan.instance.clone(), tx));
+                        let poll = if plan.controller_events.is_empty() {
+                            super::monitor::POLL
+                        } else {
+                            EVENT_POLL
+                        };
+                        monitor = Some(Monitor::start(plan.instance.clone(), tx, poll));
                     }
                 }
             }
@@ -311,6 +354,16 @@ async fn run(plan: Plan) -> Outcome {
                         out.problems.push("the plant exited before it was ready".into());
                     }
                 }
+                // Nothing more happens to the controller: no restart, and a
+                // hung one runs again (it is never left stopped).
+                events.restart_at = None;
+                if events.hung {
+                    events.hung = false;
+                    events.resume_at = None;
+                    if let Some(c) = &controller {
+                        c.signal(libc::SIGCONT);
+                    }
+                }
                 if controller.as_ref().is_some_and(Running::running) {
                     if out.problems.is_empty() && !stopping {
                         controller_deadline = Some(Instant::now() + CONTROLLER_AFTER_PLANT);
@@ -321,7 +374,16 @@ async fn run(plan: Plan) -> Outcome {
             }
             st = wait_opt(&mut controller) => {
                 let st = reap(&mut controller, st, &mut out);
-                if let Some(st) = st {
+                let requested = events.kill_requested
+                    && st.is_some_and(|st| st.signal() == Some(libc::SIGKILL));
+                if events.kill_requested {
+                    events.kill_requested = false;
+                    events.hung = false;
+                    events.resume_at = None;
+                }
+                if requested {
+                    tracing::info!("[controller] killed as the scenario asks");
+                } else if let Some(st) = st {
                     let plant_done = plant.as_ref().is_some_and(|p| p.status.is_some_and(|s| s.success()));
                     if st.code() == Some(3) && plant_done {
                         out.warnings.push("the controller missed the plant's last sample and noticed the plant was gone".into());
@@ -367,9 +429,16 @@ async fn run(plan: Plan) -> Outcome {
                 }
             }
             Ok(()) = status_rx.changed() => {
-                if last_draw.elapsed() >= STATUS_EVERY {
-                    last_draw = Instant::now();
-                    if let Some(s) = *status_rx.borrow_and_update() {
+                let now = *status_rx.borrow_and_update();
+                if let Some(s) = now {
+                    let plant_running = plant.as_ref().is_some_and(Running::running);
+                    if plant_running && !stopping {
+                        if let Some(c) = &plan.controller {
+                            events.apply(&s, c, &plan.instance, &mut controller, &mut out).await;
+                        }
+                    }
+                    if status_line.enabled() && last_draw.elapsed() >= STATUS_EVERY {
+                        last_draw = Instant::now();
                         status_line.draw(&s.line(plan.duration_s));
                     }
                 }
@@ -386,6 +455,121 @@ async fn run(plan: Plan) -> Outcome {
     out.plant = plant.and_then(|p| p.status);
     out.controller = controller.and_then(|c| c.status);
     out
+}
+
+/// The launcher's side of the scenario's controller events.
+struct EventState {
+    pending: Vec<ControllerEvent>,
+    /// A SIGKILL we sent that the controller's exit will show.
+    kill_requested: bool,
+    /// The controller is SIGSTOPped.
+    hung: bool,
+    /// Sim time to SIGCONT it, s.
+    resume_at: Option<f64>,
+    /// Sim time to start a new controller, s.
+    restart_at: Option<f64>,
+}
+
+impl EventState {
+    fn new(events: &[ControllerEvent]) -> EventState {
+        EventState {
+            pending: events.to_vec(),
+            kill_requested: false,
+            hung: false,
+            resume_at: None,
+            restart_at: None,
+        }
+    }
+
+    /// Applies what is due at `s` (sim time, bit depth): resumes, restarts,
+    /// then the events whose trigger has come, in file order.
+    async fn apply(
+        &mut self,
+        s: &Status,
+        proc: &Proc,
+        instance: &Instance,
+        controller: &mut Option<Running>,
+        out: &mut Outcome,
+    ) {
+        let t = s.sim_time_s;
+        if self.hung && self.resume_at.is_some_and(|at| t >= at) {
+            self.hung = false;
+            self.resume_at = None;
+            if let Some(c) = controller.as_ref() {
+                c.signal(libc::SIGCONT);
+                tracing::info!("[controller] resumed (SIGCONT) at sim time {t:.3} s");
+            }
+        }
+        let dead = !controller.as_ref().is_some_and(Running::running);
+        if dead && self.restart_at.is_some_and(|at| t >= at) {
+            self.restart_at = None;
+            if let Some(mut old) = controller.take() {
+                old.finish_output().await;
+            }
+            // The killed controller's node is dead: free its ports first.
+            instance.remove_stale();
+            match Running::start(proc) {
+                Ok(r) => {
+                    tracing::info!("[controller] restarted at sim time {t:.3} s");
+                    out.controller_restarts += 1;
+                    *controller = Some(r);
+                }
+                Err(e) => out.warnings.push(format!("restarting the controller: {e}")),
+            }
+        }
+        while let Some(i) = self.pending.iter().position(|e| match e.trigger {
+            Trigger::Time(at) => t >= at,
+            // No ground truth yet reads 0: never deeper than a trigger.
+            Trigger::BitDepth(d) => s.bit_depth_m >= d,
+        }) {
+            let e = self.pending.remove(i);
+            let running = controller.as_ref().filter(|c| c.running());
+            let Some(c) = running else {
+                out.warnings.push(format!(
+                    "{} at sim time {t:.3} s: no controller is running",
+                    e.action.kind()
+                ));
+                continue;
+            };
+            match e.action {
+                ControllerAction::Kill { restart_after_s } => {
+                    // SIGKILL ends a stopped process too.
+                    c.signal(libc::SIGKILL);
+                    self.kill_requested = true;
+                    self.hung = false;
+                    self.resume_at = None;
+                    out.controller_kills += 1;
+                    self.restart_at = restart_after_s.map(|r| t + r);
+                    tracing::info!(
+                        "[controller] killed (SIGKILL) at sim time {t:.3} s{}",
+                        restart_after_s.map_or(String::new(), |r| format!(", restart after {r} s"))
+                    );
+                }
+                ControllerAction::Hang { duration_s } => {
+                    if !self.hung {
+                        c.signal(libc::SIGSTOP);
+                        self.hung = true;
+                        out.controller_hangs += 1;
+                    }
+                    let at = t + duration_s;
+                    self.resume_at = Some(self.resume_at.map_or(at, |r: f64| r.max(at)));
+                    tracing::info!(
+                        "[controller] stopped (SIGSTOP) at sim time {t:.3} s for {duration_s} s"
+                    );
+                }
+            }
+        }
+    }
+}
+
+impl ControllerAction {
+    /// The scenario's `kind`.
+    pub fn kind(self) -> &'static str {
+        match self {
+            ControllerAction::Kill { .. } => "controller_kill",
+            ControllerAction::Hang { .. } => "controller_hang",
+        }
+    }
 }
 
 fn interrupt(out: &mut Outcome, stopping: &mut bool) {

@@ -21,6 +21,7 @@ use surfvib_plant::rt::tick_loop::{self, LoopReport, Settings};
 use surfvib_plant::rt::{os, recorder};
 use surfvib_shared::config::{Config, PAPER_ORIGIN, PAPER_TOML};
 use surfvib_shared::ipc::Instance;
+use surfvib_shared::scenario::Event as ScenarioEvent;
 use surfvib_shared::units::{kn_to_n, m_per_s_to_m_per_h, n_to_kn, STANDARD_GRAVITY};
 
 #[derive(Parser, Debug)]
@@ -133,6 +134,8 @@ fn non_negative(flag: &str, v: f64, unit: &str) -> Result<f64, String> {
 struct Prepared {
     model: Model,
     telemetry: Telemetry,
+    /// The scenario timeline (`scenario.events`; empty without a scenario).
+    events: Vec<ScenarioEvent>,
     settings: Settings,
     limits: Limits,
     idle_frequency: f64,
@@ -222,6 +225,10 @@ fn prepare(a: &Args) -> Result<Prepared, String> {
         .map_err(|e| format!("telemetry: {e}"))?;
     Ok(Prepared {
         telemetry,
+        events: config
+            .scenario
+            .as_ref()
+            .map_or_else(Vec::new, |s| s.events.clone()),
         idle_frequency: config.operation.frequency_hz.max(limits.min_frequency),
         model,
         settings,
@@ -281,6 +288,7 @@ fn main() -> ExitCode {
             let r = tick_loop::run(
                 p.model,
                 p.telemetry,
+                &p.events,
                 settings,
                 actuator,
                 &inst,
@@ -396,6 +404,7 @@ fn report_json(
         "commands_stale": r.commands_stale,
         "commands_wrong_version": r.commands_wrong_version,
         "lockstep_timeouts": r.lockstep_timeouts,
+        "commands_lost": r.commands_lost,
         "controller_seen": r.controller_seen,
         "dropped_records": r.dropped_records,
         "recorded": {"samples": rec.samples, "commands": rec.commands, "ground_truth": rec.truths,

@@ -45,6 +45,9 @@ pub struct FrictionLaw {
     delta_over_mu_d: f64,
     /// Coulomb: Karnopp window, m/s.
     pub karnopp_window: f64,
+    /// Pre-sliding displacement, m (to rebuild the constants for other
+    /// coefficients, [`FrictionLaw::with_coefficients`]).
+    presliding: f64,
 }
 
 /// exp(-x) for x >= 0 by the reciprocal of its Taylor polynomial: in (0, 1].
@@ -68,6 +71,19 @@ impl FrictionLaw {
             lugre_damping: 2.0 * spec.lugre_damping_ratio / tau,
             delta_over_mu_d: spec.presliding / spec.mu_dynamic.max(1e-300),
             karnopp_window: spec.karnopp_window,
+            presliding: spec.presliding,
+        }
+    }
+
+    /// The same law with other static and dynamic coefficients (the
+    /// constants that depend on them recomputed; everything else kept).
+    pub fn with_coefficients(&self, mu_static: f64, mu_dynamic: f64) -> FrictionLaw {
+        FrictionLaw {
+            mu_static,
+            mu_dynamic,
+            x_per_speed_static: self.tau_over_delta * mu_dynamic / mu_static.max(1e-300),
+            delta_over_mu_d: self.presliding / mu_dynamic.max(1e-300),
+            ..*self
         }
     }
 

@@ -134,6 +134,17 @@ pub struct Model {
     initial: StaticState,
     simd: Simd,
     probes: Probes,
+    /// Friction coefficients by node range once a friction interval was set
+    /// ([`Model::set_friction_interval`]): zone `i` covers nodes from its
+    /// `start` to the next zone's. Empty: `law` everywhere (the default path).
+    zones: Vec<FrictionZone>,
+}
+
+/// Nodes from `start` (to the next zone's start) feel `law`.
+#[derive(Debug, Clone, Copy)]
+struct FrictionZone {
+    start: usize,
+    law: FrictionLaw,
 }
 
 /// Nodes whose displacement, velocity and acceleration are read every step.
@@ -234,6 +245,7 @@ impl Model {
                 velocity_before: [0.0; MAX_PROBES],
                 acceleration: [0.0; MAX_PROBES],
             },
+            zones: Vec::new(),
         };
         if model.law.model == FrictionModel::Coulomb {
             // Karnopp holds what is needed; the stored value is only an output.
@@ -295,20 +307,21 @@ impl Model {
     fn end_node_friction(&mut self, p: usize, other: f64, tension: f64) -> f64 {
         let v = self.v[p];
         let normal = self.end_normal(p, tension);
-        let f = match self.law.model {
+        let law = self.law_at(p);
+        let f = match law.model {
             FrictionModel::Dahl => {
-                let f = self.law.dahl(self.friction[p], v, normal);
+                let f = law.dahl(self.friction[p], v, normal);
                 self.friction[p] = f;
                 f
             }
             FrictionModel::Lugre => {
                 let mut z = self.friction[p];
-                let f = self.law.lugre(&mut z, v, normal, self.grid.mass[p]);
+                let f = law.lugre(&mut z, v, normal, self.grid.mass[p]);
                 self.friction[p] = z;
                 f
             }
             FrictionModel::Coulomb => {
-                let f = self.law.karnopp(v, other, normal, self.ca[p], self.cb[p]);
+                let f = law.karnopp(v, other, normal, self.ca[p], self.cb[p]);
                 self.friction[p] = f;
                 f
             }
@@ -399,56 +412,94 @@ impl Model {
     #[target_feature(enable = "avx512f,avx512vl,avx512dq")]
     #[inline(never)]
     unsafe fn interior_avx512<const LAW: u8, const FULL: bool>(&mut self) {
-        self.interior_body::<LAW, FULL>();
+        self.interior_zones::<LAW, FULL>();
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[inline(never)]
     unsafe fn interior_avx2<const LAW: u8, const FULL: bool>(&mut self) {
-        self.interior_body::<LAW, FULL>();
+        self.interior_zones::<LAW, FULL>();
     }
 
     #[inline(never)]
     fn interior_baseline<const LAW: u8, const FULL: bool>(&mut self) {
-        self.interior_body::<LAW, FULL>();
+        self.interior_zones::<LAW, FULL>();
     }
 
-    /// Written over equal-length slices so that bounds checks disappear and the
-    /// loop vectorizes.
+    /// The interior nodes: in one pass with the global law (no friction
+    /// interval set: the default path), or zone by zone, each with its own
+    /// coefficients (the same loop over a shorter range).
     #[inline(always)]
-    fn interior_body<const LAW: u8, const FULL: bool>(&mut self) {
+    fn interior_zones<const LAW: u8, const FULL: bool>(&mut self) {
         let n = self.grid.len();
         if n < 3 {
             return;
         }
-        let m = n - 2;
-        let law = self.law;
+        if self.zones.is_empty() {
+            self.interior_body::<LAW, FULL>(1, n - 1, self.law);
+            return;
+        }
+        for z in 0..self.zones.len() {
+            let law = self.zones[z].law;
+            let lo = self.zones[z].start.max(1);
+            let hi = self
+                .zones
+                .get(z + 1)
+                .map_or(n, |next| next.start)
+                .min(n - 1);
+            if lo < hi {
+                self.interior_body::<LAW, FULL>(lo, hi, law);
+            }
+        }
+    }
+
+    /// The friction law node `p` feels.
+    #[inline]
+    fn law_at(&self, p: usize) -> FrictionLaw {
+        match self.zones.iter().rposition(|z| z.start <= p) {
+            Some(i) => self.zones[i].law,
+            None => self.law,
+        }
+    }
+
+    /// Nodes `lo..hi` (interior: `1 <= lo < hi <= n - 1`) with `law`.
+    /// Written over equal-length slices so that bounds checks disappear and the
+    /// loop vectorizes.
+    #[inline(always)]
+    fn interior_body<const LAW: u8, const FULL: bool>(
+        &mut self,
+        lo: usize,
+        hi: usize,
+        law: FrictionLaw,
+    ) {
+        let m = hi - lo;
         let tau = self.tau;
         let inv_tau = self.inv_tau;
-        let k_above = &self.grid.seg_stiffness[..m];
-        let k_below = &self.grid.seg_stiffness[1..=m];
-        let u_above = &self.u[..m];
-        let u_here = &self.u[1..=m];
-        let u_below = &self.u[2..m + 2];
-        let g = &self.grid.axial_weight[1..=m];
-        let ca = &self.ca[1..=m];
-        let cb = &self.cb[1..=m];
-        let normal = &self.normal[1..=m];
+        let r = lo..hi;
+        let k_above = &self.grid.seg_stiffness[lo - 1..hi - 1];
+        let k_below = &self.grid.seg_stiffness[r.clone()];
+        let u_above = &self.u[lo - 1..hi - 1];
+        let u_here = &self.u[r.clone()];
+        let u_below = &self.u[lo + 1..hi + 1];
+        let g = &self.grid.axial_weight[r.clone()];
+        let ca = &self.ca[r.clone()];
+        let cb = &self.cb[r.clone()];
+        let normal = &self.normal[r.clone()];
         let (na, nb, nc) = (
-            &self.grid.normal_a[1..=m],
-            &self.grid.normal_b[1..=m],
-            &self.grid.normal_c[1..=m],
+            &self.grid.normal_a[r.clone()],
+            &self.grid.normal_b[r.clone()],
+            &self.grid.normal_c[r.clone()],
         );
-        let mass = &self.grid.mass[1..=m];
-        let u_next = &mut self.u_next[1..=m];
-        let v = &mut self.v[1..=m];
-        let fr = &mut self.friction[1..=m];
-        let applied = &mut self.applied_friction[1..=m];
+        let mass = &self.grid.mass[r.clone()];
+        let u_next = &mut self.u_next[r.clone()];
+        let v = &mut self.v[r.clone()];
+        let fr = &mut self.friction[r.clone()];
+        let applied = &mut self.applied_friction[r.clone()];
         // Only LuGre's damping makes the applied force differ from the state.
         let _ = &applied;
-        let s2 = &mut self.sensors.block_sum_sq[1..=m];
-        let peak = &mut self.sensors.peak_abs[1..=m];
+        let s2 = &mut self.sensors.block_sum_sq[r.clone()];
+        let peak = &mut self.sensors.peak_abs[r];
         for i in 0..m {
             let vel = v[i];
             let u_i = u_here[i];
@@ -498,6 +549,86 @@ impl Model {
     pub fn set_nominal_wob(&mut self, wob: f64) {
         self.hook_static += self.nominal_wob - wob;
         self.nominal_wob = wob;
+    }
+
+    /// The given constants of the bit's ROP law replace the current ones
+    /// (`rop_coefficient` in m/s per kN^a, `wob_critical` in N); the others
+    /// stay. Takes effect from the next step.
+    pub fn set_bit_law(
+        &mut self,
+        rop_coefficient: Option<f64>,
+        wob_critical: Option<f64>,
+        wob_exponent: Option<f64>,
+    ) {
+        if let Some(k) = rop_coefficient {
+            self.bit.rop_coefficient = k;
+        }
+        if let Some(w) = wob_critical {
+            self.bit.wob_critical = w;
+        }
+        if let Some(a) = wob_exponent {
+            self.bit.wob_exponent = a;
+        }
+    }
+
+    /// The bit's ROP law now.
+    pub fn bit_law(&self) -> BitSpec {
+        self.bit
+    }
+
+    /// Room for `count` friction intervals, so that setting them later
+    /// allocates nothing (each may add two zone boundaries).
+    pub fn reserve_friction_intervals(&mut self, count: usize) {
+        self.zones.reserve(1 + 2 * count);
+    }
+
+    /// The nodes whose MD lies in `[from_md, to_md]` (m) feel these wall
+    /// friction coefficients from the next step on (other friction
+    /// parameters stay; a later interval overrides an earlier one where they
+    /// overlap). Normal forces, the static friction total and the hook load
+    /// are not recomputed. Allocates nothing within the room reserved by
+    /// [`Model::reserve_friction_intervals`].
+    pub fn set_friction_interval(
+        &mut self,
+        from_md: f64,
+        to_md: f64,
+        mu_static: f64,
+        mu_dynamic: f64,
+    ) {
+        let md = &self.grid.md;
+        let n = md.len();
+        let a = md.iter().position(|&m| m >= from_md).unwrap_or(n);
+        let b = md.iter().rposition(|&m| m <= to_md).map_or(0, |i| i + 1);
+        if a >= b {
+            return;
+        }
+        if self.zones.is_empty() {
+            self.zones.push(FrictionZone {
+                start: 0,
+                law: self.law,
+            });
+        }
+        let new = self.law.with_coefficients(mu_static, mu_dynamic);
+        // What resumes at b, then every boundary in [a, b] goes.
+        let resume = self.law_at(b);
+        self.zones.retain(|z| z.start < a || z.start > b);
+        let at = self.zones.partition_point(|z| z.start < a);
+        self.zones.insert(at, FrictionZone { start: a, law: new });
+        if b < n {
+            self.zones.insert(
+                at + 1,
+                FrictionZone {
+                    start: b,
+                    law: resume,
+                },
+            );
+        }
+    }
+
+    /// The wall friction coefficients node `p` feels now (static, dynamic).
+    pub fn friction_coefficients(&self, p: usize) -> (f64, f64) {
+        let law = self.law_at(p);
+        (law.mu_static, law.mu_dynamic)
     }
 
     /// Moves the rock face `clearance` m below the bit: the bit is then off bottom.

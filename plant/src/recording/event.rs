@@ -81,6 +81,11 @@ event_kinds! {
     Overrun = "overrun", derived: false;
     /// SIGINT / SIGTERM asked the run to stop early. Value: 0. (Tick loop.)
     StopRequested = "stop_requested", derived: false;
+    /// A scenario event (`[[scenario.events]]`) was reached at the start
+    /// of this tick: applied by the plant, or, for the launcher's
+    /// `controller_kill` / `controller_hang`, only marked. Value: its index
+    /// in the timeline. (Tick loop.)
+    ScenarioEvent = "scenario_event", derived: false;
 }
 
 impl std::fmt::Display for EventKind {

@@ -85,6 +85,19 @@ impl Actuator {
         Ok(())
     }
 
+    /// New limits (e.g. a scenario's `actuator_limits`): the current target
+    /// is clamped into them; the drive follows at its (new) rate limits.
+    pub fn set_limits(&mut self, limits: Limits) {
+        self.limits = limits;
+        // max/min rather than clamp: limits merged from several events may
+        // (wrongly) cross, and that must not panic on the tick path.
+        self.target_amplitude = self.target_amplitude.min(limits.max_amplitude).max(0.0);
+        self.target_frequency = self
+            .target_frequency
+            .min(limits.max_frequency)
+            .max(limits.min_frequency);
+    }
+
     /// Safe state: the target amplitude becomes zero (the ramp still applies).
     pub fn safe(&mut self) {
         self.target_amplitude = 0.0;

@@ -10,16 +10,25 @@
 //! The watchdog therefore runs on simulated time in both modes (in real time
 //! simulated time follows the wall clock tick by tick, and a slip is counted
 //! separately), and staleness is judged against the last published tick.
+//!
+//! Scenario events (`[[scenario.events]]`, [`PlantCore::set_scenario`]) are
+//! applied here too, at the start of the tick that triggers them, so a live
+//! run and its replay apply them identically. Everything an event needs is
+//! built when the scenario is set (telemetry channels included); firing one
+//! allocates nothing. The launcher's events (`controller_kill`,
+//! `controller_hang`) are ignored here.
 
+use surfvib_shared::config::TelemetryMode;
 use surfvib_shared::grade::{self, Grade};
-use surfvib_shared::units::STANDARD_GRAVITY;
+use surfvib_shared::scenario::{self, Action, FaultSpec, Sensor, Trigger};
+use surfvib_shared::units::{kn_to_n, STANDARD_GRAVITY};
 use surfvib_shared::wire::{self, Command, GroundTruth, PlantSample, PROTOCOL_VERSION};
 
 use super::actuator::Actuator;
 use super::metrics::Running;
 use super::surface::RunningRms;
 use super::watchdog::Watchdog;
-use crate::model::telemetry::Telemetry;
+use crate::model::telemetry::{Delivered, Telemetry, TelemetryConfig};
 use crate::model::Model;
 use crate::offline::NEAR_BIT_SPAN;
 
@@ -48,7 +57,13 @@ pub enum CommandOutcome {
     WrongVersion,
     /// An answer to a sample older than the watchdog time, or a repeat.
     Stale,
+    /// Lost to a scenario's `command_loss` window: never reached the plant.
+    Lost,
 }
+
+/// Most scenario events [`PlantCore::fired`] lists for one tick (more in
+/// one tick are applied all the same, but not listed).
+pub const MAX_FIRED_PER_TICK: usize = 16;
 
 /// Counters and statistics of a run.
 #[derive(Debug, Clone, Copy, Default)]
@@ -57,6 +72,8 @@ pub struct CoreStats {
     pub commands_rejected: u64,
     pub commands_wrong_version: u64,
     pub commands_stale: u64,
+    /// Commands lost to a `command_loss` window.
+    pub commands_lost: u64,
     pub wob: Running,
     pub rop: Running,
     pub rms_max_m_s2: f64,
@@ -102,6 +119,158 @@ struct RmsReadings {
     sections: [f64; 3],
 }
 
+/// What a scenario event does, made ready to apply without allocating.
+enum Prepared {
+    NominalWob(f64),
+    Friction {
+        from_md: f64,
+        to_md: f64,
+        mu_static: f64,
+        mu_dynamic: f64,
+    },
+    RopLaw {
+        coefficient: Option<f64>,
+        wob_critical: Option<f64>,
+        exponent: Option<f64>,
+    },
+    /// The new channel, swapped in when the event fires (the old one takes
+    /// its place and is dropped with the core).
+    Telemetry(Box<Telemetry>),
+    Dropout(f64),
+    Fault {
+        sensor: usize,
+        spec: FaultSpec,
+        duration: Option<f64>,
+    },
+    Limits(scenario::ActuatorLimits),
+    CommandLoss(f64),
+    End,
+    /// The launcher's (controller_kill, controller_hang).
+    Ignored,
+}
+
+struct TimedEvent {
+    trigger: Trigger,
+    action: Prepared,
+    done: bool,
+}
+
+/// Sensor slots for faults.
+const WOB: usize = 0;
+const DOWNHOLE_RMS: usize = 1;
+const HOOK_LOAD: usize = 2;
+const SURFACE_ACCEL: usize = 3;
+
+fn slot(s: Sensor) -> usize {
+    match s {
+        Sensor::Wob => WOB,
+        Sensor::DownholeRms => DOWNHOLE_RMS,
+        Sensor::HookLoad => HOOK_LOAD,
+        Sensor::SurfaceAccel => SURFACE_ACCEL,
+    }
+}
+
+/// splitmix64: a tiny deterministic generator (any seed, 0 included).
+#[derive(Debug, Clone, Copy)]
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in (0, 1].
+    fn uniform(&mut self) -> f64 {
+        ((self.next_u64() >> 11) as f64 + 1.0) * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// Standard normal (Box-Muller, one draw per call).
+    fn gaussian(&mut self) -> f64 {
+        let (u1, u2) = (self.uniform(), self.uniform());
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+}
+
+/// A sensor fault in force.
+#[derive(Debug, Clone, Copy)]
+struct ActiveFault {
+    spec: FaultSpec,
+    /// Sim time it ends, s (infinite: never).
+    until: f64,
+    /// Stuck: the value read.
+    stuck: f64,
+    rng: SplitMix64,
+}
+
+/// The last delivered values of a replaced telemetry channel: they keep
+/// their age until the new channel delivers its own.
+#[derive(Debug, Clone, Copy)]
+struct Carried {
+    wob: Delivered,
+    rms: Delivered,
+    /// When the channel was replaced, s.
+    t: f64,
+}
+
+/// The scenario timeline and what it has set in force.
+struct Timeline {
+    events: Vec<TimedEvent>,
+    faults: [Option<ActiveFault>; 4],
+    /// The last reading of each sensor (what a stuck sensor keeps).
+    last_reading: [f64; 4],
+    dropout_until: Option<f64>,
+    loss_from: f64,
+    loss_until: f64,
+    carried: Option<Carried>,
+    ended: bool,
+    fired: [u32; MAX_FIRED_PER_TICK],
+    fired_len: usize,
+}
+
+impl Timeline {
+    fn empty() -> Timeline {
+        Timeline {
+            events: Vec::new(),
+            faults: [None; 4],
+            last_reading: [0.0; 4],
+            dropout_until: None,
+            loss_from: f64::INFINITY,
+            loss_until: f64::NEG_INFINITY,
+            carried: None,
+            ended: false,
+            fired: [0; MAX_FIRED_PER_TICK],
+            fired_len: 0,
+        }
+    }
+
+    /// Sensor `s` reads `x` truly at `t`: what it reports.
+    #[inline]
+    fn read(&mut self, s: usize, t: f64, x: f64) -> f64 {
+        let out = match &mut self.faults[s] {
+            None => x,
+            Some(f) if t >= f.until => {
+                self.faults[s] = None;
+                x
+            }
+            Some(f) => match f.spec {
+                FaultSpec::Bias { offset } => x + offset,
+                FaultSpec::Stuck { .. } => f.stuck,
+                FaultSpec::Noise { std, .. } => x + std * f.rng.gaussian(),
+            },
+        };
+        self.last_reading[s] = out;
+        out
+    }
+
+    fn in_loss(&self, t: f64) -> bool {
+        t >= self.loss_from && t < self.loss_until
+    }
+}
+
 /// The plant between ticks.
 pub struct PlantCore {
     model: Model,
@@ -119,6 +288,7 @@ pub struct PlantCore {
     /// The last tick whose sample was produced (commands arrive after it).
     last_tick: u64,
     stats: CoreStats,
+    timeline: Timeline,
 }
 
 impl PlantCore {
@@ -148,12 +318,248 @@ impl PlantCore {
             last_send_ns: 0,
             last_tick: 0,
             stats: CoreStats::default(),
+            timeline: Timeline::empty(),
         }
+    }
+
+    /// Sets the scenario timeline (a validated config's
+    /// `scenario.events`), before the first tick. Builds everything the
+    /// events need now, so that applying them allocates nothing.
+    pub fn set_scenario(&mut self, events: &[scenario::Event]) -> Result<(), String> {
+        let mut prepared = Vec::with_capacity(events.len());
+        let mut friction = 0;
+        for (i, e) in events.iter().enumerate() {
+            let action = match &e.action {
+                Action::NominalWob { nominal_wob_kn } => {
+                    Prepared::NominalWob(kn_to_n(*nominal_wob_kn))
+                }
+                Action::Friction {
+                    from_md_m,
+                    to_md_m,
+                    mu_static,
+                    mu_dynamic,
+                } => {
+                    friction += 1;
+                    Prepared::Friction {
+                        from_md: *from_md_m,
+                        to_md: *to_md_m,
+                        mu_static: *mu_static,
+                        mu_dynamic: *mu_dynamic,
+                    }
+                }
+                Action::RopLaw {
+                    rop_coefficient_m_per_s_per_kn,
+                    wob_critical_kn,
+                    wob_exponent,
+                } => Prepared::RopLaw {
+                    coefficient: *rop_coefficient_m_per_s_per_kn,
+                    wob_critical: wob_critical_kn.map(kn_to_n),
+                    exponent: *wob_exponent,
+                },
+                Action::Telemetry(t) => Prepared::Telemetry(Box::new(
+                    Telemetry::new(TelemetryConfig::from_config(t))
+                        .map_err(|e| format!("scenario.events[{i}] (telemetry): {e}"))?,
+                )),
+                Action::TelemetryDropout { duration_s } => Prepared::Dropout(*duration_s),
+                Action::SensorFault(f) => Prepared::Fault {
+                    sensor: slot(f.sensor),
+                    spec: f.spec(),
+                    duration: f.duration_s,
+                },
+                Action::ActuatorLimits(l) => Prepared::Limits(*l),
+                Action::CommandLoss { duration_s } => Prepared::CommandLoss(*duration_s),
+                Action::End {} => Prepared::End,
+                Action::ControllerKill { .. } | Action::ControllerHang { .. } => Prepared::Ignored,
+            };
+            prepared.push(TimedEvent {
+                trigger: e.trigger,
+                action,
+                done: false,
+            });
+        }
+        self.model.reserve_friction_intervals(friction);
+        self.timeline.events = prepared;
+        Ok(())
+    }
+
+    /// Applies the events due at the start of tick `k` (sim time `t`).
+    fn fire_events(&mut self, t: f64) {
+        let tl = &mut self.timeline;
+        tl.fired_len = 0;
+        if let Some(until) = tl.dropout_until {
+            if t >= until {
+                tl.dropout_until = None;
+                self.telemetry.set_dropout(false);
+            }
+        }
+        if tl.events.iter().all(|e| e.done) {
+            return;
+        }
+        let depth = self.model.outputs().bit_depth;
+        for i in 0..self.timeline.events.len() {
+            let e = &mut self.timeline.events[i];
+            if e.done {
+                continue;
+            }
+            let due = match e.trigger {
+                Trigger::Time(at) => t >= at,
+                Trigger::BitDepth(at) => depth >= at,
+            };
+            if !due {
+                continue;
+            }
+            e.done = true;
+            self.apply(i, t);
+            let tl = &mut self.timeline;
+            if tl.fired_len < MAX_FIRED_PER_TICK {
+                tl.fired[tl.fired_len] = i as u32;
+                tl.fired_len += 1;
+            }
+        }
+    }
+
+    fn apply(&mut self, i: usize, t: f64) {
+        let tl = &mut self.timeline;
+        match &mut tl.events[i].action {
+            Prepared::NominalWob(w) => self.model.set_nominal_wob(*w),
+            Prepared::Friction {
+                from_md,
+                to_md,
+                mu_static,
+                mu_dynamic,
+            } => self
+                .model
+                .set_friction_interval(*from_md, *to_md, *mu_static, *mu_dynamic),
+            Prepared::RopLaw {
+                coefficient,
+                wob_critical,
+                exponent,
+            } => self
+                .model
+                .set_bit_law(*coefficient, *wob_critical, *exponent),
+            Prepared::Telemetry(new) => {
+                let carried = Carried {
+                    wob: self.telemetry.wob(t),
+                    rms: self.telemetry.downhole_rms(t),
+                    t,
+                };
+                // Keep what the old channel delivered unless it was itself
+                // still showing values carried from an earlier one.
+                tl.carried = Some(match tl.carried {
+                    Some(c) if !carried.wob.age_s.is_finite() => c,
+                    _ => carried,
+                });
+                std::mem::swap(&mut self.telemetry, new);
+                let dropout = tl.dropout_until.is_some();
+                if self.telemetry.config().mode == TelemetryMode::MudPulse && t > 0.0 {
+                    // A fresh channel counts frames from t = 0: bring its
+                    // frame clock to now with the receiver off, so that
+                    // nothing "sent" before the switch arrives.
+                    self.telemetry.set_dropout(true);
+                    self.telemetry.tick(
+                        t - self.tick_s,
+                        tl.last_reading[WOB],
+                        tl.last_reading[DOWNHOLE_RMS],
+                    );
+                }
+                self.telemetry.set_dropout(dropout);
+            }
+            Prepared::Dropout(d) => {
+                let until = t + *d;
+                tl.dropout_until = Some(tl.dropout_until.map_or(until, |u| u.max(until)));
+                self.telemetry.set_dropout(true);
+            }
+            Prepared::Fault {
+                sensor,
+                spec,
+                duration,
+            } => {
+                let (stuck, seed) = match *spec {
+                    FaultSpec::Stuck { value } => (value.unwrap_or(tl.last_reading[*sensor]), 0),
+                    FaultSpec::Noise { seed, .. } => (0.0, seed),
+                    FaultSpec::Bias { .. } => (0.0, 0),
+                };
+                tl.faults[*sensor] = Some(ActiveFault {
+                    spec: *spec,
+                    until: duration.map_or(f64::INFINITY, |d| t + d),
+                    stuck,
+                    rng: SplitMix64(seed),
+                });
+            }
+            Prepared::Limits(l) => {
+                let mut limits = self.actuator.limits;
+                if let Some(x) = l.max_amplitude_kn {
+                    limits.max_amplitude = kn_to_n(x);
+                }
+                if let Some(x) = l.min_frequency_hz {
+                    limits.min_frequency = x;
+                }
+                if let Some(x) = l.max_frequency_hz {
+                    limits.max_frequency = x;
+                }
+                if let Some(x) = l.amplitude_rate_kn_per_s {
+                    limits.amplitude_rate = kn_to_n(x);
+                }
+                if let Some(x) = l.frequency_rate_hz_per_s {
+                    limits.frequency_rate = x;
+                }
+                self.actuator.set_limits(limits);
+            }
+            Prepared::CommandLoss(d) => {
+                if !(t >= tl.loss_from && t < tl.loss_until) {
+                    tl.loss_from = t;
+                }
+                tl.loss_until = tl.loss_until.max(t + *d);
+            }
+            Prepared::End => tl.ended = true,
+            Prepared::Ignored => {}
+        }
+    }
+
+    /// The indices (in the timeline) of the scenario events applied at the
+    /// start of the last tick, in the order applied.
+    pub fn fired(&self) -> &[u32] {
+        &self.timeline.fired[..self.timeline.fired_len]
+    }
+
+    /// An `end` event has ended the run (its tick was the last, FLAG_FINAL).
+    pub fn ended(&self) -> bool {
+        self.timeline.ended
+    }
+
+    /// Commands arriving now (after the last produced tick) are lost to a
+    /// `command_loss` window; in lockstep the loop must not wait for them.
+    pub fn commands_lost_now(&self) -> bool {
+        self.timeline.in_loss(self.last_tick as f64 * self.tick_s)
+    }
+
+    /// The actuator now (limits, target, applied setting).
+    pub fn actuator(&self) -> &Actuator {
+        &self.actuator
+    }
+
+    /// The model now.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The telemetry channel now.
+    pub fn telemetry(&self) -> &Telemetry {
+        &self.telemetry
     }
 
     /// A command that arrived after the last produced sample; it takes effect
     /// at the next tick boundary.
     pub fn command(&mut self, c: &Command) -> CommandOutcome {
+        // Lost: it arrived during a command-loss window, or answers a
+        // sample sent during one (so it was sent in it, whenever it comes).
+        if self.commands_lost_now()
+            || (c.answers_tick <= self.last_tick
+                && self.timeline.in_loss(c.answers_tick as f64 * self.tick_s))
+        {
+            self.stats.commands_lost += 1;
+            return CommandOutcome::Lost;
+        }
         if c.protocol_version != PROTOCOL_VERSION {
             self.stats.commands_wrong_version += 1;
             self.stats.commands_rejected += 1;
@@ -191,6 +597,9 @@ impl PlantCore {
     /// 0, the initial state), sensors and telemetry. Returns the sample (its
     /// `send_time_ns` is left 0 for the caller) and the ground truth.
     pub fn tick(&mut self, k: u64, last: bool) -> (PlantSample, GroundTruth) {
+        let sim_time_s = k as f64 * self.tick_s;
+        self.fire_events(sim_time_s);
+        let last = last || self.timeline.ended;
         let tripped = self.watchdog.check(k * self.s.tick_ns, self.s.tick_ns);
         if tripped {
             self.actuator.safe();
@@ -201,7 +610,10 @@ impl PlantCore {
             self.model.run_steps(self.steps_per_tick);
         }
         let out = self.model.outputs();
-        let surface_rms = self.surface_rms.push(out.surface_acceleration);
+        let tl = &mut self.timeline;
+        let surface_accel = tl.read(SURFACE_ACCEL, sim_time_s, out.surface_acceleration);
+        let hook_load = tl.read(HOOK_LOAD, sim_time_s, out.hook_load);
+        let surface_rms = self.surface_rms.push(surface_accel);
         self.refresh_rms();
         let RmsReadings {
             near_bit,
@@ -212,11 +624,32 @@ impl PlantCore {
         } = self.rms;
         let grade = Grade::from_rms_g(max / STANDARD_GRAVITY);
 
-        // Downhole values reach the surface through the telemetry channel.
-        let sim_time_s = k as f64 * self.tick_s;
-        self.telemetry.tick(sim_time_s, out.wob, near_bit);
-        let wob = self.telemetry.wob(sim_time_s);
-        let downhole_rms = self.telemetry.downhole_rms(sim_time_s);
+        // Downhole values (as the tool reads them) reach the surface through
+        // the telemetry channel.
+        let tl = &mut self.timeline;
+        let wob_read = tl.read(WOB, sim_time_s, out.wob);
+        let rms_read = tl.read(DOWNHOLE_RMS, sim_time_s, near_bit);
+        self.telemetry.tick(sim_time_s, wob_read, rms_read);
+        let (mut wob, mut downhole_rms) = (
+            self.telemetry.wob(sim_time_s),
+            self.telemetry.downhole_rms(sim_time_s),
+        );
+        if let Some(c) = self.timeline.carried {
+            let stale_after = self.telemetry.config().stale_after_s;
+            let carry = |now: Delivered, old: Delivered| {
+                if now.age_s.is_finite() || !old.age_s.is_finite() {
+                    return now;
+                }
+                let since = sim_time_s - c.t;
+                Delivered {
+                    value: old.value,
+                    age_s: old.age_s + since,
+                    valid: old.valid && since <= stale_after,
+                }
+            };
+            wob = carry(wob, c.wob);
+            downhole_rms = carry(downhole_rms, c.rms);
+        }
         let mut flags = 0;
         if wob.valid {
             flags |= wire::FLAG_WOB_VALID;
@@ -239,8 +672,8 @@ impl PlantCore {
             tick: k,
             sim_time_s,
             send_time_ns: 0,
-            hook_load_n: out.hook_load,
-            surface_accel_m_s2: out.surface_acceleration,
+            hook_load_n: hook_load,
+            surface_accel_m_s2: surface_accel,
             surface_rms_m_s2: surface_rms,
             wob_n: if wob.valid { wob.value } else { 0.0 },
             wob_age_s: finite_age(wob.age_s),

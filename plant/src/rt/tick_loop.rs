@@ -24,6 +24,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use surfvib_shared::grade;
 use surfvib_shared::ipc::{Instance, Service as SvService};
+use surfvib_shared::scenario::Event as ScenarioEvent;
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
 
 use super::actuator::Actuator;
@@ -78,6 +79,8 @@ pub struct LoopReport {
     pub commands_stale: u64,
     pub commands_wrong_version: u64,
     pub lockstep_timeouts: u64,
+    /// Commands lost to a scenario's `command_loss` window.
+    pub commands_lost: u64,
     pub dropped_records: u64,
     pub controller_seen: bool,
     pub wob: Running,
@@ -96,6 +99,8 @@ pub struct LoopReport {
 pub enum LoopError {
     #[error("iceoryx2: {0}")]
     Ipc(String),
+    #[error("{0}")]
+    Scenario(String),
 }
 
 fn ipc<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> LoopError + '_ {
@@ -162,11 +167,14 @@ struct Plant<'a> {
     report: LoopReport,
 }
 
-/// Runs the plant until `settings.ticks` or until `stop` is set.
+/// Runs the plant until `settings.ticks`, a scenario's `end` event, or
+/// until `stop` is set. `events` is the scenario timeline
+/// (`scenario.events`; empty for none).
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     model: Model,
     telemetry: Telemetry,
+    events: &[ScenarioEvent],
     settings: Settings,
     actuator: Actuator,
     instance: &Instance,
@@ -179,7 +187,8 @@ pub fn run(
     on_ready();
 
     let tick_s = settings.tick_ns as f64 * 1e-9;
-    let core = PlantCore::new(model, telemetry, actuator, settings.core());
+    let mut core = PlantCore::new(model, telemetry, actuator, settings.core());
+    core.set_scenario(events).map_err(LoopError::Scenario)?;
     let mut plant = Plant {
         core,
         s: settings,
@@ -215,6 +224,8 @@ pub fn run(
         }
         let t0 = now_ns();
         plant.tick(k, &ports, last);
+        let ended = plant.core.ended();
+        let last = last || ended;
         let t1 = now_ns();
         plant.report.tick_compute.record(t1 - t0);
         if !settings.lockstep && t1 > deadline + settings.tick_ns {
@@ -223,7 +234,7 @@ pub fn run(
             plant.event(k, EventKind::Overrun, late_s);
         }
         if last {
-            plant.report.stopped_early = k < settings.ticks;
+            plant.report.stopped_early = k < settings.ticks && !ended;
             if plant.report.stopped_early {
                 plant.event(k, EventKind::StopRequested, 0.0);
             }
@@ -246,6 +257,7 @@ pub fn run(
     report.commands_rejected = stats.commands_rejected;
     report.commands_stale = stats.commands_stale;
     report.commands_wrong_version = stats.commands_wrong_version;
+    report.commands_lost = stats.commands_lost;
     report.wob = stats.wob;
     report.rop = stats.rop;
     report.rms_max_m_s2 = stats.rms_max_m_s2;
@@ -282,7 +294,7 @@ impl Plant<'_> {
                     self.event(tick, EventKind::CommandStale, c.seq as f64);
                     continue;
                 }
-                CommandOutcome::WrongVersion => continue,
+                CommandOutcome::WrongVersion | CommandOutcome::Lost => continue,
                 CommandOutcome::Applied | CommandOutcome::Rejected => {}
             }
             self.report
@@ -300,10 +312,15 @@ impl Plant<'_> {
         answered
     }
 
-    /// Lockstep: waits for the command answering tick `k`.
+    /// Lockstep: waits for the command answering tick `k` (not during a
+    /// scenario's command-loss window: it would never come).
     fn await_answer(&mut self, k: u64, ports: &Ports, stop: &AtomicBool) {
         let from = now_ns();
         loop {
+            if self.core.commands_lost_now() {
+                self.drain_commands(ports, k, Some(k));
+                return;
+            }
             if self.drain_commands(ports, k, Some(k)) {
                 return;
             }
@@ -335,6 +352,10 @@ impl Plant<'_> {
     fn tick(&mut self, k: u64, ports: &Ports, last: bool) {
         self.drain_commands(ports, k, None);
         let (mut sample, truth): (PlantSample, GroundTruth) = self.core.tick(k, last);
+        for i in 0..self.core.fired().len() {
+            let index = self.core.fired()[i];
+            self.event(k, EventKind::ScenarioEvent, f64::from(index));
+        }
         sample.send_time_ns = now_ns();
         let _ = ports.samples.send_copy(sample);
         let _ = ports.events.notify();
