@@ -162,3 +162,28 @@ fn replaying_samples_into_a_law_finds_where_its_commands_differ() {
     assert!(out.starts_with("differs at command"), "{out}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn the_recording_holds_config_version_and_both_reports() {
+    let d = scratch("reports");
+    let path = record(&d, &["--lockstep", "--duration", "3"]);
+    let rec = read_recording(&path).unwrap();
+    assert!(rec.complete, "a clean stop leaves a complete file");
+    assert!(rec.config_toml().is_some_and(|c| c.contains("[friction]")));
+    assert_eq!(rec.version(), Some(env!("CARGO_PKG_VERSION")));
+    assert!(rec.plant_report().is_some(), "plant report attached");
+    let run = rec
+        .attachment("run-report.json")
+        .expect("run report attached");
+    let report: serde_json::Value = serde_json::from_slice(&run.data).unwrap();
+    let on_disk: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("run-report.json")).unwrap()).unwrap();
+    assert_eq!(
+        report, on_disk,
+        "the attached run report is the one written beside it"
+    );
+    // Rewriting the file to add it changed no record.
+    let (code, out) = replay_cli(&path);
+    assert_eq!(code, 0, "{out}");
+    let _ = std::fs::remove_dir_all(&d);
+}

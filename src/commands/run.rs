@@ -408,6 +408,20 @@ pub fn run(args: Args) -> CliResult {
         &(serde_json::to_string_pretty(&report).expect("JSON values serialize") + "\n"),
     )?;
     write_text(&out.join("run-report.txt"), &text)?;
+    // The recording carries the run report too (issue 4): added to a cleanly
+    // closed file by rewriting it beside itself and renaming.
+    let recording = out.join(surfvib_plant::recording::FILE_NAME);
+    if recording.exists() {
+        let json = serde_json::to_vec_pretty(&report).expect("JSON values serialize");
+        if let Err(e) = surfvib_plant::recording::append_attachment(
+            &recording,
+            "run-report.json",
+            "application/json",
+            &json,
+        ) {
+            eprintln!("surfvib run: warning: the run report was not added to the recording: {e}");
+        }
+    }
     if args.json {
         print_json(&report);
     } else {

@@ -242,20 +242,33 @@ impl McapRecorder {
 
     /// Attaches the plant report (if any), writes the summary and footer and
     /// flushes the file. Returns its path.
-    pub fn finish(mut self, plant_report_json: Option<&[u8]>) -> Result<PathBuf, WriteError> {
+    pub fn finish(self, plant_report_json: Option<&[u8]>) -> Result<PathBuf, WriteError> {
+        let extra: Vec<(&str, &str, &[u8])> = plant_report_json
+            .map(|r| (ATTACHMENT_PLANT_REPORT, "application/json", r))
+            .into_iter()
+            .collect();
+        self.finish_with(&extra)
+    }
+
+    /// Like [`McapRecorder::finish`], with any closing attachments
+    /// (name, media type, bytes).
+    pub fn finish_with(
+        mut self,
+        attachments: &[(&str, &str, &[u8])],
+    ) -> Result<PathBuf, WriteError> {
         let path = self.path.clone();
         let wrap = |source| WriteError::Write {
             path: path.clone(),
             source,
         };
-        if let Some(report) = plant_report_json {
+        for (name, media_type, data) in attachments {
             self.w
                 .attach(&Attachment {
                     log_time: self.now_ns,
                     create_time: self.now_ns,
-                    name: ATTACHMENT_PLANT_REPORT.to_string(),
-                    media_type: "application/json".to_string(),
-                    data: Cow::Borrowed(report),
+                    name: name.to_string(),
+                    media_type: media_type.to_string(),
+                    data: Cow::Borrowed(data),
                 })
                 .map_err(wrap)?;
         }
@@ -346,4 +359,78 @@ impl Seek for TailFile {
             )),
         }
     }
+}
+
+/// Adds a closing attachment (e.g. the launcher's run report) to a complete
+/// recording: the file is rewritten beside itself with the same records,
+/// metadata and attachments plus this one, then renamed over the original,
+/// so a failure at any point leaves the original as it was.
+pub fn append_attachment(
+    path: &Path,
+    name: &str,
+    media_type: &str,
+    data: &[u8],
+) -> Result<(), AppendError> {
+    let rec = super::read_recording(path)?;
+    if !rec.complete {
+        return Err(AppendError::Incomplete(
+            rec.incomplete.unwrap_or_else(|| "no summary".into()),
+        ));
+    }
+    let mut meta = RunMeta {
+        version: rec.version().unwrap_or_default().to_string(),
+        config_toml: rec.config_toml().map(str::to_string),
+        ..RunMeta::default()
+    };
+    if let Some(m) = rec.metadata.get(METADATA_NAME) {
+        for (k, v) in m {
+            if k != "version" && k != ATTACHMENT_CONFIG {
+                meta.metadata.insert(k.clone(), v.clone());
+            }
+        }
+    }
+    let closing: Vec<&super::RecordedAttachment> = rec
+        .attachments
+        .iter()
+        .filter(|a| a.name != ATTACHMENT_CONFIG && a.name != name && a.log_time_ns > 0)
+        .collect();
+    for a in &rec.attachments {
+        if a.name != ATTACHMENT_CONFIG && a.name != name && a.log_time_ns == 0 {
+            meta.attachments
+                .push((a.name.clone(), a.media_type.clone(), a.data.clone()));
+        }
+    }
+    let tmp = path.with_extension("mcap.tmp");
+    let mut w = McapRecorder::create(&tmp, &meta)?;
+    for m in &rec.messages {
+        w.write(&m.record)?;
+    }
+    let mut extra: Vec<(&str, &str, &[u8])> = closing
+        .iter()
+        .map(|a| (a.name.as_str(), a.media_type.as_str(), a.data.as_slice()))
+        .collect();
+    extra.push((name, media_type, data));
+    w.finish_with(&extra)?;
+    std::fs::rename(&tmp, path).map_err(|source| AppendError::Rename {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(())
+}
+
+/// Why an attachment could not be added.
+#[derive(Debug, thiserror::Error)]
+pub enum AppendError {
+    #[error(transparent)]
+    Read(#[from] super::ReadError),
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    /// The recording was not closed cleanly; it is left as it is.
+    #[error("the recording is incomplete ({0}); left as it is")]
+    Incomplete(String),
+    #[error("cannot replace {}: {source}", path.display())]
+    Rename {
+        path: PathBuf,
+        source: std::io::Error,
+    },
 }
