@@ -158,22 +158,10 @@ impl Overrides {
 
 /// A flag value that must be a finite number > 0.
 pub fn positive(flag: &str, v: f64, unit: &str) -> Result<f64, CliError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(CliError::usage(format!(
-            "{flag} {v} is not allowed: it must be a positive number ({unit})"
-        )))
-    }
+    surfvib_shared::flags::positive(flag, v, unit).map_err(CliError::usage)
 }
 
 /// A flag value that must be a finite number >= 0.
 pub fn non_negative(flag: &str, v: f64, unit: &str) -> Result<f64, CliError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(CliError::usage(format!(
-            "{flag} {v} is not allowed: it must be zero or a positive number ({unit})"
-        )))
-    }
+    surfvib_shared::flags::non_negative(flag, v, unit).map_err(CliError::usage)
 }

@@ -25,6 +25,7 @@
 //! ```
 
 pub mod config;
+pub mod flags;
 pub mod grade;
 pub mod ipc;
 pub mod scenario;

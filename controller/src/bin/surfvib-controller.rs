@@ -13,6 +13,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
+use surfvib_shared::flags::{non_negative, positive};
 
 use clap::{Parser, ValueEnum};
 use serde_json::json;
@@ -132,26 +133,6 @@ fn pin_to(cpu: usize) {
 fn usage(msg: impl std::fmt::Display) -> ExitCode {
     eprintln!("{NAME}: error: {msg}");
     ExitCode::from(2)
-}
-
-fn positive(flag: &str, v: f64, unit: &str) -> Result<f64, String> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(format!(
-            "{flag} {v} is not allowed: it must be a positive number ({unit})"
-        ))
-    }
-}
-
-fn non_negative(flag: &str, v: f64, unit: &str) -> Result<f64, String> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(format!(
-            "{flag} {v} is not allowed: it must be zero or a positive number ({unit})"
-        ))
-    }
 }
 
 struct Stderr;

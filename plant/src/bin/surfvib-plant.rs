@@ -8,6 +8,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
+use surfvib_shared::flags::{non_negative, positive};
 
 use clap::Parser;
 use serde_json::json;
@@ -109,26 +110,6 @@ fn install_signal_handlers() {
 fn usage(msg: impl std::fmt::Display) -> ExitCode {
     eprintln!("surfvib-plant: error: {msg}");
     ExitCode::from(2)
-}
-
-fn positive(flag: &str, v: f64, unit: &str) -> Result<f64, String> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(format!(
-            "--{flag} {v} is not allowed: it must be a positive number ({unit})"
-        ))
-    }
-}
-
-fn non_negative(flag: &str, v: f64, unit: &str) -> Result<f64, String> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(format!(
-            "--{flag} {v} is not allowed: it must be zero or positive ({unit})"
-        ))
-    }
 }
 
 struct Prepared {

@@ -1,0 +1,54 @@
+//! Checks of numeric command-line values shared by every surfvib binary, so
+//! that each names the flag, the value and what is allowed in the same words.
+
+fn name(flag: &str) -> String {
+    if flag.starts_with("--") {
+        flag.to_string()
+    } else {
+        format!("--{flag}")
+    }
+}
+
+/// A finite number > 0.
+pub fn positive(flag: &str, v: f64, unit: &str) -> Result<f64, String> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{} {v} is not allowed: it must be a positive number ({unit})",
+            name(flag)
+        ))
+    }
+}
+
+/// A finite number >= 0.
+pub fn non_negative(flag: &str, v: f64, unit: &str) -> Result<f64, String> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{} {v} is not allowed: it must be zero or a positive number ({unit})",
+            name(flag)
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_name_the_flag_value_and_rule() {
+        assert_eq!(positive("--dt", 1e-4, "s"), Ok(1e-4));
+        let e = positive("duration", -5.0, "s").unwrap_err();
+        assert_eq!(
+            e,
+            "--duration -5 is not allowed: it must be a positive number (s)"
+        );
+        assert!(positive("--dt", f64::NAN, "s").is_err());
+        assert_eq!(non_negative("--settle", 0.0, "s"), Ok(0.0));
+        assert!(non_negative("--settle", f64::INFINITY, "s")
+            .unwrap_err()
+            .contains("zero or a positive number"));
+    }
+}
