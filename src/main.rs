@@ -49,6 +49,8 @@ enum Command {
     Export(commands::export::Args),
     /// Re-run a recording's plant with its commands and check it is bit-identical.
     Replay(commands::replay::Args),
+    /// Benchmarks: control laws, latency, solver throughput.
+    Bench(commands::bench::Args),
 }
 
 fn main() -> ExitCode {
@@ -62,6 +64,7 @@ fn main() -> ExitCode {
         Command::Run(a) => commands::run::run(a),
         Command::Export(a) => commands::export::run(a),
         Command::Replay(a) => commands::replay::run(a),
+        Command::Bench(a) => commands::bench::run(a),
     };
     match result {
         Ok(code) => code,
