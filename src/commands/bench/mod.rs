@@ -36,3 +36,88 @@ pub fn run(args: Args) -> CliResult {
         Which::Solver(a) => solver::run(a),
     }
 }
+
+/// Where and when a benchmark ran, stamped into every JSON report and
+/// markdown section so each number names its machine and date.
+pub fn provenance(command: &str) -> serde_json::Value {
+    let read = |p: &str| std::fs::read_to_string(p).unwrap_or_default();
+    let cpuinfo = read("/proc/cpuinfo");
+    let cpu = cpuinfo
+        .lines()
+        .find_map(|l| l.strip_prefix("model name"))
+        .and_then(|l| l.split_once(':'))
+        .map_or_else(|| "unknown CPU".to_string(), |(_, v)| v.trim().to_string());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mem_gib = read("/proc/meminfo")
+        .lines()
+        .find_map(|l| l.strip_prefix("MemTotal:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+        .map(|kib| kib / 1024.0 / 1024.0);
+    let git = std::process::Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    serde_json::json!({
+        "command": command,
+        "date_utc": utc_date_time(),
+        "cpu": cpu,
+        "cores": cores,
+        "memory_gib": mem_gib.map(|g| (g * 10.0).round() / 10.0),
+        "kernel": read("/proc/sys/kernel/osrelease").trim(),
+        "surfvib_version": env!("CARGO_PKG_VERSION"),
+        "git_commit": git,
+    })
+}
+
+/// One line naming the command, machine and date of a report, for markdown.
+pub fn provenance_line(p: &serde_json::Value) -> String {
+    format!(
+        "Command: `{}`; measured {} on {} ({} cores, {} GiB, Linux {}), surfvib {}{}.",
+        p["command"].as_str().unwrap_or("?"),
+        p["date_utc"].as_str().unwrap_or("?"),
+        p["cpu"].as_str().unwrap_or("?"),
+        p["cores"],
+        p["memory_gib"],
+        p["kernel"].as_str().unwrap_or("?"),
+        p["surfvib_version"].as_str().unwrap_or("?"),
+        p["git_commit"]
+            .as_str()
+            .map_or_else(String::new, |c| format!(" at {c}")),
+    )
+}
+
+/// `YYYY-MM-DD HH:MM UTC` from the system clock (civil-from-days, no time zone database needed).
+fn utc_date_time() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs()) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02} {:02}:{:02} UTC",
+        rem / 3600,
+        (rem % 3600) / 60
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn provenance_names_command_and_date() {
+        let p = super::provenance("surfvib bench solver");
+        assert_eq!(p["command"], "surfvib bench solver");
+        let date = p["date_utc"].as_str().unwrap();
+        assert!(date.ends_with(" UTC") && date.len() == 20, "{date}");
+        assert!(super::provenance_line(&p).contains("surfvib bench solver"));
+    }
+}
