@@ -39,6 +39,7 @@ pub fn run(args: Args) -> CliResult {
 
 /// Where and when a benchmark ran, stamped into every JSON report and
 /// markdown section so each number names its machine and date.
+#[allow(dead_code)] // until the first bench subcommand lands (issue 5)
 pub fn provenance(command: &str) -> serde_json::Value {
     let read = |p: &str| std::fs::read_to_string(p).unwrap_or_default();
     let cpuinfo = read("/proc/cpuinfo");
@@ -72,6 +73,7 @@ pub fn provenance(command: &str) -> serde_json::Value {
 }
 
 /// One line naming the command, machine and date of a report, for markdown.
+#[allow(dead_code)] // until the first bench subcommand lands (issue 5)
 pub fn provenance_line(p: &serde_json::Value) -> String {
     format!(
         "Command: `{}`; measured {} on {} ({} cores, {} GiB, Linux {}), surfvib {}{}.",
@@ -89,6 +91,7 @@ pub fn provenance_line(p: &serde_json::Value) -> String {
 }
 
 /// `YYYY-MM-DD HH:MM UTC` from the system clock (civil-from-days, no time zone database needed).
+#[allow(dead_code)] // until the first bench subcommand lands (issue 5)
 fn utc_date_time() -> String {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
