@@ -6,6 +6,8 @@
 pub mod control;
 pub mod latency;
 pub mod merge;
+pub mod paper;
+pub mod report;
 pub mod solver;
 
 use crate::error::CliResult;
@@ -26,6 +28,8 @@ pub enum Which {
     Latency(latency::Args),
     /// Solver ns per node-step and real-time factor, 1k to 50k nodes.
     Solver(solver::Args),
+    /// Run every benchmark and regenerate docs/benchmarks.md with its pictures.
+    Report(report::Args),
 }
 
 pub fn run(args: Args) -> CliResult {
@@ -34,12 +38,12 @@ pub fn run(args: Args) -> CliResult {
         Which::Merge(a) => merge::run(a),
         Which::Latency(a) => latency::run(a),
         Which::Solver(a) => solver::run(a),
+        Which::Report(a) => report::run(a),
     }
 }
 
 /// Where and when a benchmark ran, stamped into every JSON report and
 /// markdown section so each number names its machine and date.
-#[allow(dead_code)] // until the first bench subcommand lands (issue 5)
 pub fn provenance(command: &str) -> serde_json::Value {
     let read = |p: &str| std::fs::read_to_string(p).unwrap_or_default();
     let cpuinfo = read("/proc/cpuinfo");
@@ -73,7 +77,6 @@ pub fn provenance(command: &str) -> serde_json::Value {
 }
 
 /// One line naming the command, machine and date of a report, for markdown.
-#[allow(dead_code)] // until the first bench subcommand lands (issue 5)
 pub fn provenance_line(p: &serde_json::Value) -> String {
     format!(
         "Command: `{}`; measured {} on {} ({} cores, {} GiB, Linux {}), surfvib {}{}.",
@@ -91,7 +94,6 @@ pub fn provenance_line(p: &serde_json::Value) -> String {
 }
 
 /// `YYYY-MM-DD HH:MM UTC` from the system clock (civil-from-days, no time zone database needed).
-#[allow(dead_code)] // until the first bench subcommand lands (issue 5)
 fn utc_date_time() -> String {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)

@@ -1,0 +1,214 @@
+//! `surfvib bench report`: regenerates docs/benchmarks.md and its pictures
+//! by running every benchmark as its own process (so one benchmark's threads
+//! never disturb another's timings) and assembling their markdown sections.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode, Stdio};
+
+use serde_json::Value;
+
+use super::{paper, provenance, provenance_line};
+use crate::error::{CliError, CliResult};
+use crate::output::{prepare_dir, write_text};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The markdown file to write.
+    #[arg(long, value_name = "FILE", default_value = "docs/benchmarks.md")]
+    pub markdown: PathBuf,
+    /// Pictures, JSON and .hgrm files go here; the markdown links them relative to its own directory.
+    #[arg(long, value_name = "DIR", default_value = "docs/bench")]
+    pub out: PathBuf,
+    /// Shorter runs of every benchmark (minutes instead of an hour), for a quick look.
+    #[arg(long)]
+    pub quick: bool,
+}
+
+/// One benchmark run as a child `surfvib` process, printing JSON.
+fn surfvib_json(args: &[String]) -> Result<Value, CliError> {
+    let exe = std::env::current_exe()
+        .map_err(|e| CliError::failed(format!("cannot find the surfvib executable: {e}")))?;
+    eprintln!("surfvib bench report: running surfvib {}", args.join(" "));
+    let out = Command::new(&exe)
+        .args(args)
+        .stderr(Stdio::inherit())
+        .output()
+        .map_err(|e| CliError::failed(format!("cannot start {}: {e}", exe.display())))?;
+    if !out.status.success() {
+        return Err(CliError::failed(format!(
+            "`surfvib {}` failed ({})",
+            args.join(" "),
+            out.status
+        )));
+    }
+    serde_json::from_slice(&out.stdout)
+        .map_err(|e| CliError::failed(format!("`surfvib {}` printed no JSON: {e}", args.join(" "))))
+}
+
+fn strings(args: &[&str]) -> Vec<String> {
+    args.iter().map(|s| s.to_string()).collect()
+}
+
+fn path_str(p: &Path) -> String {
+    p.display().to_string()
+}
+
+/// Paths of the pictures in `dir` with this stem prefix, relative to the markdown file's directory.
+fn pictures(dir: &Path, prefix: &str, md_dir: &Path) -> Vec<String> {
+    let mut found: Vec<String> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            p.extension().is_some_and(|x| x == "svg")
+                && p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with(prefix))
+        })
+        .map(|p| {
+            p.strip_prefix(md_dir)
+                .map_or_else(|_| path_str(&p), path_str)
+        })
+        .collect();
+    found.sort();
+    found
+}
+
+/// The issue-3 targets of the plant and controller processes, from two run reports.
+fn processes_section(lockstep: &Value, realtime: &Value) -> String {
+    let l = |r: &Value, path: &str| -> f64 {
+        r.pointer(&format!("/latency_us/{path}"))
+            .and_then(Value::as_f64)
+            .unwrap_or(f64::NAN)
+    };
+    let mut md = String::from("## Plant and controller processes\n\n");
+    md.push_str(&format!(
+        "{}\n\n{}\n\n",
+        provenance_line(&lockstep["provenance"]),
+        provenance_line(&realtime["provenance"])
+    ));
+    md.push_str("| target | measured | verdict |\n|---|---|---|\n");
+    let compute = l(realtime, "tick_compute/p999");
+    md.push_str(&format!(
+        "| tick compute p99.9 under 25% of the 1 ms period (250 us), real time | {compute:.0} us (p50 {:.0} us) | {} |\n",
+        l(realtime, "tick_compute/p50"),
+        met(compute < 250.0)
+    ));
+    let sample = l(realtime, "sample/p50");
+    md.push_str(&format!(
+        "| sample latency plant -> controller, busy-poll, p50 under 5 us, real time | {sample:.1} us (lockstep {:.1} us) | {} |\n",
+        l(lockstep, "sample/p50"),
+        met(sample < 5.0)
+    ));
+    let factor = lockstep["realtime_factor"].as_f64().unwrap_or(f64::NAN);
+    md.push_str(&format!(
+        "| lockstep at least 20x faster than real time | {:.0} s simulated in {:.2} s wall: {factor:.0}x | {} |\n\n",
+        lockstep["sim_time_s"].as_f64().unwrap_or(f64::NAN),
+        lockstep["wall_time_s"].as_f64().unwrap_or(f64::NAN),
+        met(factor >= 20.0)
+    ));
+    md.push_str(&format!(
+        "Real time, {:.0} s: tick lateness p50 {:.0} us, p99 {:.0} us, p99.9 {:.0} us, max {:.0} us; \
+         {} overruns in {} ticks, {} slipped; command latency p50 {:.0} us (commands take effect at \
+         the next tick boundary); round trip p50 {:.0} us; {} dropped records.\n\n",
+        realtime["sim_time_s"].as_f64().unwrap_or(f64::NAN),
+        l(realtime, "tick_lateness/p50"),
+        l(realtime, "tick_lateness/p99"),
+        l(realtime, "tick_lateness/p999"),
+        l(realtime, "tick_lateness/max"),
+        realtime["overruns"],
+        realtime["ticks"],
+        realtime["slipped_ticks"],
+        l(realtime, "command/p50"),
+        l(realtime, "round_trip/p50"),
+        realtime["dropped_records"],
+    ));
+    md
+}
+
+fn met(ok: bool) -> &'static str {
+    if ok {
+        "met"
+    } else {
+        "missed"
+    }
+}
+
+/// Runs `surfvib run ...` and stamps the run report with its provenance.
+fn run_report(args: &[&str], out: &Path) -> Result<Value, CliError> {
+    let mut a = strings(args);
+    a.extend(["--json".into(), "--out".into(), path_str(out)]);
+    let mut r = surfvib_json(&a)?;
+    r["provenance"] = provenance(&format!("surfvib {}", args.join(" ")));
+    Ok(r)
+}
+
+pub fn run(args: Args) -> CliResult {
+    let md_dir = args
+        .markdown
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
+    prepare_dir(if md_dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        &md_dir
+    })?;
+    let out = prepare_dir(&args.out)?;
+    let quick = args.quick;
+    let mut sections: Vec<String> = Vec::new();
+
+    // Plant and controller processes.
+    let lockstep = run_report(
+        &["run", "--lockstep", "--duration", "30"],
+        &out.join("run-lockstep"),
+    )?;
+    let realtime = run_report(&["run", "--duration", "10"], &out.join("run-realtime"))?;
+    sections.push(processes_section(&lockstep, &realtime));
+
+    // The paper's sweep.
+    let sweep_dir = out.join("sweep");
+    let list = |v: &[f64]| {
+        v.iter()
+            .map(|x| x.to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let sweep_args = vec![
+        "sweep".to_string(),
+        "--amplitudes".into(),
+        list(&paper::AMPLITUDES),
+        "--frequencies".into(),
+        list(&paper::FREQUENCIES),
+        "--duration".into(),
+        if quick { "8" } else { "30" }.into(),
+        "--out".into(),
+        path_str(&sweep_dir),
+    ];
+    let sweep = {
+        let mut a = sweep_args.clone();
+        a.push("--json".into());
+        surfvib_json(&a)?
+    };
+    let sweep_prov = provenance(&format!("surfvib {}", sweep_args.join(" ")));
+    sections.push(paper::markdown(
+        &sweep,
+        &provenance_line(&sweep_prov),
+        &pictures(&sweep_dir, "", &md_dir),
+    ));
+
+    let mut md = String::from(
+        "# Benchmarks\n\nEvery number and picture here is written by one command, \
+         `surfvib bench report` (about an hour on 2 cores; `--quick` for a short look), which runs \
+         each benchmark below as its own process and says which command, machine and date \
+         produced it. Rerun it to reproduce. The machine is a shared 2-core VM and noisy: \
+         benchmarks report medians and percentiles, and runs differ by 10-20% between invocations.\n\n",
+    );
+    for s in sections {
+        md.push_str(&s);
+    }
+    write_text(&args.markdown, &md)?;
+    eprintln!("surfvib bench report: wrote {}", args.markdown.display());
+    Ok(ExitCode::SUCCESS)
+}
