@@ -8,6 +8,7 @@
 //! reports. User mistakes exit with code 2 and one clear message; failures
 //! of the run itself exit with code 1.
 
+mod bench_control;
 mod commands;
 mod error;
 mod input;

@@ -1,14 +1,378 @@
-//! `surfvib bench control`: not built yet (issue 5).
+//! `surfvib bench control`: every built-in law over the scenario library
+//! in lockstep, scored against the oracle (the best safe fixed setting of
+//! a sweep grid), in parallel across cores; `--shard I/N` runs one slice
+//! of the jobs for `bench merge`. The benchmark itself is in
+//! [`crate::bench_control`]; this module reads the flags and files and
+//! writes the outputs.
 
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use serde_json::{json, Value};
+use surfvib_controller::laws::LAW_NAMES;
+use surfvib_plant::model::ModelSpec;
+use surfvib_shared::config::Config;
+use surfvib_shared::scenario::{Action, FaultKind};
+
+use crate::bench_control::harness::{self, RunSpec, BLOCK_S};
+use crate::bench_control::jobs::{self, Job, RunRecord, ScenarioEntry, Settings, Shard};
+use crate::bench_control::report;
 use crate::error::{CliError, CliResult};
+use crate::input::{non_negative, positive, Source};
+use crate::output::{prepare_dir, print_json, write_csv, write_text};
+use crate::parallel;
+
+/// Where the scenario library is when `--scenarios` is not given.
+const LIBRARY: &str = "configs/scenarios";
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
+    /// Scenario files (default: every configs/scenarios/*.toml, in name order).
+    #[arg(long, value_name = "FILE", num_args = 1..)]
+    pub scenarios: Vec<PathBuf>,
+    /// Laws to score, comma-separated.
+    #[arg(
+        long,
+        value_name = "LAW,...",
+        value_delimiter = ',',
+        default_value = "fixed,scan,adaptive"
+    )]
+    pub laws: Vec<String>,
+    /// The oracle's sweep: fixed amplitudes, kN, comma-separated.
+    #[arg(
+        long,
+        value_name = "KN,...",
+        value_delimiter = ',',
+        default_value = "10,15,20,25,30,35,40,45,50",
+        allow_negative_numbers = true
+    )]
+    pub amplitudes: Vec<f64>,
+    /// The oracle's sweep: frequencies, Hz, comma-separated.
+    #[arg(
+        long,
+        value_name = "HZ,...",
+        value_delimiter = ',',
+        default_value = "3,5,7.5,10,12.5,15,20",
+        allow_negative_numbers = true
+    )]
+    pub frequencies: Vec<f64>,
+    /// Runs per noisy scenario (one with seeded sensor noise): seed i adds i
+    /// to each noise fault's seed.
+    #[arg(long, value_name = "N", default_value_t = 3)]
+    pub seeds: u64,
+    /// Simulated time of every run, s (default: each scenario's duration_s).
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+    /// Plant tick, ms (a whole number of solver steps).
+    #[arg(
+        long,
+        value_name = "MS",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
+    pub tick_ms: f64,
+    /// Control period, ms.
+    #[arg(
+        long,
+        value_name = "MS",
+        default_value_t = 100.0,
+        allow_negative_numbers = true
+    )]
+    pub period_ms: f64,
+    /// Run only slice I of N of the jobs (1 <= I <= N); combine the JSON
+    /// outputs with `surfvib bench merge`.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub jobs: usize,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+    /// Write bench-control.json and bench-control.csv here.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Write the markdown section (for docs/benchmarks.md) to this file.
+    #[arg(long, value_name = "FILE")]
+    pub markdown: Option<PathBuf>,
 }
 
-pub fn run(_args: Args) -> CliResult {
-    Err(CliError::failed("bench control is not built yet (issue 5)"))
+/// A scenario ready to run.
+struct Loaded {
+    config: Config,
+    spec: ModelSpec,
+}
+
+pub fn run(args: Args) -> CliResult {
+    let started = Instant::now();
+    let shard = args
+        .shard
+        .as_deref()
+        .map(Shard::parse)
+        .transpose()
+        .map_err(CliError::usage)?;
+    for l in &args.laws {
+        if !LAW_NAMES.contains(&l.as_str()) {
+            return Err(CliError::usage(format!(
+                "--laws: unknown law {l:?}: use one of {}",
+                LAW_NAMES.join(", ")
+            )));
+        }
+    }
+    for &a in &args.amplitudes {
+        non_negative("--amplitudes", a, "kN")?;
+    }
+    for &f in &args.frequencies {
+        positive("--frequencies", f, "Hz")?;
+    }
+    if args.seeds == 0 {
+        return Err(CliError::usage("--seeds 0 is not allowed: use 1 or more"));
+    }
+    let duration = args
+        .duration
+        .map(|d| positive("--duration", d, "s"))
+        .transpose()?;
+    let tick_ms = positive("--tick-ms", args.tick_ms, "ms")?;
+    let period_ms = positive("--period-ms", args.period_ms, "ms")?;
+    if period_ms < tick_ms {
+        return Err(CliError::usage(format!(
+            "--period-ms {period_ms} must be at least --tick-ms {tick_ms}"
+        )));
+    }
+    let files = if args.scenarios.is_empty() {
+        library()?
+    } else {
+        args.scenarios.clone()
+    };
+    let mut loaded = Vec::new();
+    let mut entries = Vec::new();
+    for f in &files {
+        let (entry, l) = load(f, duration, tick_ms)?;
+        entries.push(entry);
+        loaded.push(l);
+    }
+    let out = args.out.as_deref().map(prepare_dir).transpose()?;
+    let settings = Settings {
+        scenarios: entries,
+        laws: args.laws.clone(),
+        amplitudes_kn: args.amplitudes.clone(),
+        frequencies_hz: args.frequencies.clone(),
+        seeds: args.seeds,
+        tick_ms,
+        period_ms,
+    };
+    let all = jobs::jobs(&settings);
+    let mine: Vec<Job> = match shard {
+        Some(s) => s
+            .positions(all.len())
+            .into_iter()
+            .map(|p| all[p].clone())
+            .collect(),
+        None => all.clone(),
+    };
+    eprintln!(
+        "surfvib bench control: {} of {} runs ({} scenario(s), {} grid settings, laws {}){}",
+        mine.len(),
+        all.len(),
+        settings.scenarios.len(),
+        settings.amplitudes_kn.len() * settings.frequencies_hz.len(),
+        settings.laws.join(", "),
+        shard.map_or(String::new(), |s| format!(
+            ", shard {}/{}",
+            s.index, s.count
+        ))
+    );
+    let results = parallel::map(&mine, args.jobs, |job| {
+        run_job(&settings, &loaded[job.scenario], job)
+    });
+    let mut runs = Vec::with_capacity(results.len());
+    for (job, r) in mine.iter().zip(results) {
+        let m =
+            r.map_err(|e| CliError::failed(format!("{}: {e}", jobs::describe(&settings, job))))?;
+        runs.push(RunRecord::new(job.clone(), &m, BLOCK_S));
+    }
+    let command = command_line();
+    let provenance = super::provenance(&command);
+    let wall = started.elapsed().as_secs_f64();
+    let report = match shard {
+        Some(s) => json!({
+            "benchmark": "control",
+            "shard": s,
+            "provenance": provenance,
+            "settings": settings,
+            "wall_time_s": wall,
+            "runs": runs,
+        }),
+        None => {
+            let mut r = report::build(provenance, &settings, &runs);
+            r["wall_time_s"] = json!(wall);
+            r
+        }
+    };
+    write_outputs(&report, args.json, out.as_deref(), args.markdown.as_deref())?;
+    eprintln!("surfvib bench control: {} runs in {wall:.1} s", runs.len());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Prints the report (JSON or text) and writes `--out` and `--markdown`.
+/// A shard (no `scenarios`) prints a line saying how to merge it.
+pub fn write_outputs(
+    report: &Value,
+    json_out: bool,
+    out: Option<&Path>,
+    markdown: Option<&Path>,
+) -> Result<(), CliError> {
+    let whole = report.get("scenarios").is_some();
+    if let Some(dir) = out {
+        write_text(
+            &dir.join("bench-control.json"),
+            &(serde_json::to_string_pretty(report).expect("JSON values serialize") + "\n"),
+        )?;
+        if whole {
+            let (header, lines) = report::csv(report);
+            write_csv(&dir.join("bench-control.csv"), &header, |w| {
+                lines.iter().try_for_each(|l| writeln!(w, "{l}"))
+            })?;
+        }
+    }
+    if let Some(path) = markdown {
+        if !whole {
+            return Err(CliError::usage(
+                "--markdown needs the whole benchmark: merge the shards first (surfvib bench merge ... --markdown FILE)",
+            ));
+        }
+        write_text(path, &report::markdown(report))?;
+    }
+    if json_out {
+        print_json(report);
+    } else if whole {
+        print!("{}", report::text(report));
+    } else {
+        println!(
+            "shard {}/{}: {} runs; combine the --json outputs of all shards with `surfvib bench merge A.json B.json ...`",
+            report["shard"]["index"],
+            report["shard"]["count"],
+            report["runs"].as_array().map_or(0, Vec::len)
+        );
+    }
+    Ok(())
+}
+
+/// This process's command line, for the provenance.
+pub fn command_line() -> String {
+    let mut args: Vec<String> = std::env::args().collect();
+    if let Some(first) = args.first_mut() {
+        *first = "surfvib".into();
+    }
+    args.join(" ")
+}
+
+/// Every `configs/scenarios/*.toml`, in name order.
+fn library() -> Result<Vec<PathBuf>, CliError> {
+    let dir = Path::new(LIBRARY);
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| {
+            CliError::usage(format!(
+                "no --scenarios given and cannot read {LIBRARY}/ ({e}): run from the project root or name the files"
+            ))
+        })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(CliError::usage(format!(
+            "no --scenarios given and {LIBRARY}/ holds no .toml files"
+        )));
+    }
+    Ok(files)
+}
+
+/// Reads and checks a scenario; `duration` overrides its duration_s.
+fn load(
+    file: &Path,
+    duration: Option<f64>,
+    tick_ms: f64,
+) -> Result<(ScenarioEntry, Loaded), CliError> {
+    if !file.is_file() {
+        return Err(CliError::usage(format!(
+            "--scenarios: {} is not a file (give scenario TOML files, e.g. configs/scenarios/01-paper-baseline.toml)",
+            file.display()
+        )));
+    }
+    let source = Source {
+        config: Some(file.to_path_buf()),
+        survey: None,
+    };
+    let l = source.load()?;
+    let Some(scenario) = l.config.scenario.as_ref() else {
+        return Err(CliError::usage(format!(
+            "--scenarios: {} has no [scenario] section: it is a config, not a scenario",
+            file.display()
+        )));
+    };
+    let (spec, model) = l.model()?;
+    let steps = tick_ms * 1e-3 / model.dt();
+    if (steps - steps.round()).abs() > 1e-6 || steps.round() < 1.0 {
+        return Err(CliError::usage(format!(
+            "--tick-ms {tick_ms} is not a whole number of solver steps of dt = {:.3e} s in {}",
+            model.dt(),
+            file.display()
+        )));
+    }
+    let noisy = scenario
+        .events
+        .iter()
+        .any(|e| matches!(&e.action, Action::SensorFault(f) if f.fault == FaultKind::Noise));
+    let entry = ScenarioEntry {
+        file: file.display().to_string(),
+        name: scenario.name.clone(),
+        duration_s: duration.unwrap_or(scenario.duration_s),
+        noisy,
+        config_digest: format!("{:016x}", fnv1a(l.config.to_toml().as_bytes())),
+    };
+    Ok((
+        entry,
+        Loaded {
+            config: l.config,
+            spec,
+        },
+    ))
+}
+
+/// One job: the scenario's config with the job's seed, through the harness.
+fn run_job(
+    settings: &Settings,
+    l: &Loaded,
+    job: &Job,
+) -> Result<crate::bench_control::RunMetrics, String> {
+    let mut config = l.config.clone();
+    if let (Some(seed), Some(sc)) = (job.seed, config.scenario.as_mut()) {
+        for e in &mut sc.events {
+            if let Action::SensorFault(f) = &mut e.action {
+                if f.fault == FaultKind::Noise {
+                    f.seed = Some(f.seed.unwrap_or(0).wrapping_add(seed));
+                }
+            }
+        }
+    }
+    let (law, amplitude_n, frequency_hz) = job.law();
+    harness::run(&RunSpec {
+        config: &config,
+        spec: &l.spec,
+        law,
+        amplitude_n,
+        frequency_hz,
+        duration_s: settings.scenarios[job.scenario].duration_s,
+        tick_ms: settings.tick_ms,
+        period_ms: settings.period_ms,
+    })
+}
+
+/// FNV-1a, 64 bit.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
 }

@@ -1,0 +1,206 @@
+//! One benchmark run in-process: the plant's per-tick logic
+//! ([`PlantCore`]) and a control law's [`Runner`] stepped together, tick
+//! by tick, on the schedule a `surfvib run --lockstep` keeps between the
+//! two processes:
+//!
+//! - the plant publishes a sample every tick; at each control boundary
+//!   (every `period / tick` ticks) the controller answers that sample and
+//!   the plant waits for the answer, which it applies at the start of the
+//!   next tick (the command arrives after the boundary tick);
+//! - the plant's settings are those `surfvib-plant` builds from its default
+//!   flags (1 ms tick, 500 ms watchdog, the actuator limits below, settle
+//!   time min(duration / 3, 10 s)) and the law is built by
+//!   [`surfvib_controller::laws::by_name`] exactly as the controller
+//!   process builds it.
+//!
+//! With no controller events this gives the same samples, commands and
+//! statistics as the two processes, to the bit (the test
+//! `bench_control_matches_a_lockstep_run` compares it with a real run).
+//! The launcher's controller events (`controller_kill`,
+//! `controller_hang`) are modelled on simulated time: a killed
+//! controller answers nothing from the first boundary at or after the
+//! trigger (a restarted one starts afresh), a hung one answers nothing
+//! until the hang ends. The launcher acts when its monitor sees the
+//! trigger, a few control periods later in a real run, so those two
+//! scenarios are close to, not identical with, a process run.
+
+use surfvib_controller::laws::{by_name, LawArgs};
+use surfvib_controller::runner::Runner;
+use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
+use surfvib_plant::model::{Model, ModelSpec};
+use surfvib_plant::rt::actuator::{Actuator, Limits};
+use surfvib_plant::rt::core::{CoreSettings, PlantCore};
+use surfvib_shared::config::Config;
+use surfvib_shared::grade;
+use surfvib_shared::scenario::{Action, Trigger};
+
+use super::{score, RunMetrics};
+
+/// `surfvib-plant`'s defaults (its flags of the same names), which
+/// `surfvib run` leaves as they are.
+pub const PLANT_WATCHDOG_S: f64 = 0.5;
+const PLANT_MAX_AMPLITUDE_N: f64 = 50e3;
+const PLANT_MIN_FREQUENCY_HZ: f64 = 0.5;
+const PLANT_MAX_FREQUENCY_HZ: f64 = 40.0;
+const PLANT_AMPLITUDE_RATE_N_PER_S: f64 = 10e3;
+const PLANT_FREQUENCY_RATE_HZ_PER_S: f64 = 5.0;
+
+/// Length of the WOB blocks kept for the settle time, s.
+pub const BLOCK_S: f64 = 1.0;
+
+/// What one run needs.
+#[derive(Debug, Clone)]
+pub struct RunSpec<'a> {
+    pub config: &'a Config,
+    pub spec: &'a ModelSpec,
+    /// Law name for [`by_name`].
+    pub law: &'a str,
+    /// `fixed`: amplitude, N, and frequency, Hz.
+    pub amplitude_n: Option<f64>,
+    pub frequency_hz: Option<f64>,
+    pub duration_s: f64,
+    /// Plant tick and control period, ms (the `surfvib run` flags).
+    pub tick_ms: f64,
+    pub period_ms: f64,
+}
+
+/// A controller event on the launcher's side.
+#[derive(Debug, Clone, Copy)]
+enum ControllerEvent {
+    Kill { restart_after_s: Option<f64> },
+    Hang { duration_s: f64 },
+}
+
+/// Runs one case to its end; the error is a setup problem (config, telemetry, law).
+pub fn run(r: &RunSpec) -> Result<RunMetrics, String> {
+    let tick_s = r.tick_ms * 1e-3;
+    let period_s = r.period_ms * 1e-3;
+    let ns = |s: f64| (s * 1e9).round() as u64;
+    let model = Model::new(r.spec).map_err(|e| e.to_string())?;
+    let telemetry = Telemetry::new(TelemetryConfig::from_config(&r.config.telemetry))
+        .map_err(|e| format!("telemetry: {e}"))?;
+    let limits = Limits {
+        max_amplitude: PLANT_MAX_AMPLITUDE_N,
+        min_frequency: PLANT_MIN_FREQUENCY_HZ,
+        max_frequency: PLANT_MAX_FREQUENCY_HZ,
+        amplitude_rate: PLANT_AMPLITUDE_RATE_N_PER_S,
+        frequency_rate: PLANT_FREQUENCY_RATE_HZ_PER_S,
+    };
+    let idle = r.config.operation.frequency_hz.max(limits.min_frequency);
+    let ticks = (r.duration_s / tick_s).round() as u64;
+    let control_ticks = (period_s / tick_s).round().max(1.0) as u64;
+    let settings = CoreSettings {
+        tick_ns: ns(tick_s),
+        watchdog_ns: ns(PLANT_WATCHDOG_S),
+        lockstep: true,
+        settle_ticks: ((r.duration_s / 3.0).min(10.0) / tick_s).round() as u64,
+        sections: r.spec.kickoff_landing,
+    };
+    let mut core = PlantCore::new(model, telemetry, Actuator::new(limits, idle), settings);
+    let events = r
+        .config
+        .scenario
+        .as_ref()
+        .map_or(&[][..], |s| &s.events[..]);
+    core.set_scenario(events)?;
+    let law_args = LawArgs {
+        amplitude_n: r.amplitude_n,
+        frequency_hz: r.frequency_hz,
+        period_s,
+    };
+    let new_runner = || by_name(r.law, &law_args).map(|l| Runner::new(l, period_s));
+    let mut runner = Some(new_runner()?);
+    let mut pending: Vec<(Trigger, ControllerEvent)> = events
+        .iter()
+        .filter_map(|e| match e.action {
+            Action::ControllerKill { restart_after_s } => {
+                Some((e.trigger, ControllerEvent::Kill { restart_after_s }))
+            }
+            Action::ControllerHang { duration_s } => {
+                Some((e.trigger, ControllerEvent::Hang { duration_s }))
+            }
+            _ => None,
+        })
+        .collect();
+    let (mut hung_until, mut restart_at): (Option<f64>, Option<f64>) = (None, None);
+
+    let block_ticks = (BLOCK_S / tick_s).round().max(1.0) as u64;
+    let mut m = RunMetrics::default();
+    let (mut block_sum, mut block_n) = (0.0, 0u64);
+    let (mut amplitudes, mut frequencies) = (Vec::new(), Vec::new());
+    let mut k = 0u64;
+    loop {
+        let last = k == ticks;
+        let (sample, truth) = core.tick(k, last);
+        m.rms_peak_m_s2 = m.rms_peak_m_s2.max(truth.rms_max_m_s2);
+        if k > 0 {
+            block_sum += truth.wob_n;
+            block_n += 1;
+            if block_n == block_ticks {
+                m.wob_blocks_n.push(block_sum / block_n as f64);
+                (block_sum, block_n) = (0.0, 0);
+            }
+        }
+        if last || core.ended() {
+            break;
+        }
+        if k % control_ticks == 0 {
+            let t = sample.sim_time_s;
+            if hung_until.is_some_and(|u| t >= u) {
+                hung_until = None;
+            }
+            if runner.is_none() && restart_at.is_some_and(|at| t >= at) {
+                restart_at = None;
+                runner = Some(new_runner()?);
+            }
+            while let Some(i) = pending.iter().position(|(trigger, _)| match *trigger {
+                Trigger::Time(at) => t >= at,
+                Trigger::BitDepth(d) => truth.bit_depth_m >= d,
+            }) {
+                let (_, e) = pending.remove(i);
+                match e {
+                    ControllerEvent::Kill { restart_after_s } if runner.is_some() => {
+                        runner = None;
+                        hung_until = None;
+                        restart_at = restart_after_s.map(|d| t + d);
+                    }
+                    ControllerEvent::Hang { duration_s } if runner.is_some() => {
+                        let until = t + duration_s;
+                        hung_until = Some(hung_until.map_or(until, |u| u.max(until)));
+                    }
+                    _ => {}
+                }
+            }
+            if let (Some(rn), None) = (runner.as_mut(), hung_until) {
+                let step = rn
+                    .on_sample(&sample, 0)
+                    .map_err(|e| format!("law {}: {e}", r.law))?;
+                if let Some(mut c) = step.command {
+                    // A monotonic send time, as the process's clock gives:
+                    // the plant tells a restarted controller from a repeat by it.
+                    c.send_time_ns = (k + 1) * settings.tick_ns;
+                    let set = if c.enable != 0 {
+                        (c.amplitude_n, c.frequency_hz)
+                    } else {
+                        (0.0, c.frequency_hz)
+                    };
+                    amplitudes.push(set.0);
+                    frequencies.push(set.1);
+                    m.commands += 1;
+                    core.command(&c);
+                }
+            }
+        }
+        k += 1;
+    }
+    let stats = core.stats();
+    m.sim_time_s = k as f64 * tick_s;
+    m.wob_mean_n = stats.wob.mean();
+    m.rop_mean_m_s = stats.rop.mean();
+    m.time_in_grade_s = stats.time_in_grade_s.to_vec();
+    debug_assert_eq!(m.time_in_grade_s.len(), grade::COUNT);
+    m.watchdog_trips = core.watchdog().trips;
+    m.tv_amplitude_n = score::total_variation(&amplitudes);
+    m.tv_frequency_hz = score::total_variation(&frequencies);
+    Ok(m)
+}
