@@ -3,7 +3,8 @@
 //! The drill-string plant. [`model`] is the physics of the surface-vibration
 //! paper as a library with no I/O and no clocks: trajectory, string grid,
 //! friction, solver, bit, excitation and sensors. [`offline`] runs a model as
-//! fast as it goes and gathers statistics and profiles. The real-time plant
+//! fast as it goes and gathers statistics and profiles; [`throughput`]
+//! times the solver (ns per node-step, real-time factor). The real-time plant
 //! process that steps the model in fixed ticks is built on top (issue 3).
 //!
 //! ```no_run
@@ -20,4 +21,5 @@ pub mod offline;
 pub mod recording;
 pub mod replay;
 pub mod rt;
+pub mod throughput;
 pub mod validation;

@@ -141,6 +141,10 @@ pub enum Service {
     Commands,
     /// Plant -> recorders, scorers: [`crate::wire::GroundTruth`].
     GroundTruth,
+    /// Controllers -> plant: an event after each command. Only the
+    /// event-driven variant of `surfvib bench latency` waits on it; the
+    /// plant polls its commands once per tick.
+    CommandEvents,
 }
 
 impl Service {
@@ -150,6 +154,7 @@ impl Service {
             Service::SampleEvents => "plant/sample_events",
             Service::Commands => "controller/commands",
             Service::GroundTruth => "plant/ground_truth",
+            Service::CommandEvents => "controller/command_events",
         }
     }
 }

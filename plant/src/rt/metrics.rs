@@ -30,6 +30,35 @@ impl Latency {
         self.hist.len()
     }
 
+    /// Smallest value recorded, ns (0 when empty).
+    pub fn min_ns(&self) -> u64 {
+        if self.hist.is_empty() {
+            0
+        } else {
+            self.hist.min()
+        }
+    }
+
+    /// Mean, ns.
+    pub fn mean_ns(&self) -> f64 {
+        self.hist.mean()
+    }
+
+    /// Largest value recorded, ns.
+    pub fn max_ns(&self) -> u64 {
+        self.hist.max()
+    }
+
+    /// The value at quantile `q` in [0, 1], ns.
+    pub fn quantile_ns(&self, q: f64) -> u64 {
+        self.hist.value_at_quantile(q)
+    }
+
+    /// The histogram itself (for plots).
+    pub fn histogram(&self) -> &Histogram<u64> {
+        &self.hist
+    }
+
     /// p50, p90, p99, p99.9, p99.99 and max in microseconds, and the count.
     pub fn summary_us(&self) -> Value {
         let q = |p: f64| self.hist.value_at_quantile(p) as f64 / 1e3;

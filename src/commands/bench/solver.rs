@@ -1,14 +1,209 @@
-//! `surfvib bench solver`: not built yet (issue 5).
+//! `surfvib bench solver`: ns per node-step and real-time factor of the
+//! solver from 1k to 50k nodes, for every friction model, at the paper's dt
+//! (where the grid allows it) and at the default dt. The measurement is
+//! `surfvib_plant::throughput`, shared with `cargo bench -p surfvib-plant`.
 
+use serde_json::{json, Value};
+use surfvib_plant::model::solver::Simd;
+use surfvib_plant::throughput::{self, Measurement, Work, PAPER_DT};
+
+use super::{provenance, provenance_line};
 use crate::error::{CliError, CliResult};
+use crate::output::print_json;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+    /// Print a markdown section (provenance line and table).
+    #[arg(long, conflicts_with = "json")]
+    pub markdown: bool,
+    /// Short run: fewer, shorter repetitions (numbers are noisier).
+    #[arg(long)]
+    pub quick: bool,
+    /// Grid sizes to run, comma-separated node counts (default 1000,5000,20000,50000).
+    #[arg(long, value_delimiter = ',')]
+    pub nodes: Vec<usize>,
+    /// Friction models to run, comma-separated: dahl, lugre, coulomb (default all).
+    #[arg(long, value_delimiter = ',')]
+    pub friction: Vec<String>,
 }
 
-pub fn run(_args: Args) -> CliResult {
-    Err(CliError::failed("bench solver is not built yet (issue 5)"))
+/// Smallest and largest grid accepted (the paper's well is 4200 m long).
+const NODES_RANGE: (usize, usize) = (10, 1_000_000);
+
+pub fn run(args: Args) -> CliResult {
+    let nodes = if args.nodes.is_empty() {
+        throughput::NODES.to_vec()
+    } else {
+        args.nodes.clone()
+    };
+    if let Some(bad) = nodes
+        .iter()
+        .find(|&&n| !(NODES_RANGE.0..=NODES_RANGE.1).contains(&n))
+    {
+        return Err(CliError::usage(format!(
+            "--nodes {bad} is not allowed: use node counts from {} to {}",
+            NODES_RANGE.0, NODES_RANGE.1
+        )));
+    }
+    let mut wanted = Vec::new();
+    for name in &args.friction {
+        match throughput::FRICTION.iter().find(|(_, n)| n == name) {
+            Some((m, _)) => wanted.push(*m),
+            None => {
+                return Err(CliError::usage(format!(
+                    "--friction {name:?} is not allowed: use dahl, lugre or coulomb"
+                )))
+            }
+        }
+    }
+    let work = if args.quick { Work::QUICK } else { Work::FULL };
+    let simd = Simd::detect();
+    let mut command = String::from("surfvib bench solver");
+    if args.quick {
+        command.push_str(" --quick");
+    }
+    if !args.nodes.is_empty() {
+        command.push_str(&format!(" --nodes {}", join(&args.nodes)));
+    }
+    if !args.friction.is_empty() {
+        command.push_str(&format!(" --friction {}", args.friction.join(",")));
+    }
+    let cases: Vec<_> = throughput::standard_cases(&nodes)
+        .into_iter()
+        .filter(|c| wanted.is_empty() || wanted.contains(&c.friction))
+        .collect();
+    let mut rows = Vec::with_capacity(cases.len());
+    for (i, case) in cases.iter().enumerate() {
+        eprintln!(
+            "bench solver: case {}/{}: {} nodes, {}, {} dt",
+            i + 1,
+            cases.len(),
+            case.nodes,
+            throughput::friction_name(case.friction),
+            case.step.name()
+        );
+        rows.push(throughput::measure(case, work, simd).map_err(CliError::failed)?);
+    }
+    let report = report(&command, &rows, work, simd);
+    if args.json {
+        print_json(&report);
+    } else if args.markdown {
+        print!("{}", markdown(&report));
+    } else {
+        print!("{}", text(&report));
+    }
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
+fn join(v: &[usize]) -> String {
+    v.iter().map(usize::to_string).collect::<Vec<_>>().join(",")
+}
+
+/// The JSON report: provenance, settings and one row per case.
+pub fn report(command: &str, rows: &[Measurement], work: Work, simd: Simd) -> Value {
+    let rows: Vec<Value> = rows
+        .iter()
+        .map(|m| {
+            json!({
+                "friction": throughput::friction_name(m.case.friction),
+                "dt_requested": m.case.step.name(),
+                "nodes": m.nodes,
+                "dx_m": m.dx_m,
+                "dt_s": m.dt_s,
+                "stability_limit_s": m.stability_limit_s,
+                "paper_dt_unstable": m.paper_dt_unstable,
+                "ns_per_node_step": m.ns_per_node_step,
+                "realtime_factor": m.realtime_factor,
+                "steps_per_repetition": m.steps,
+                "note": m.dt_note(),
+            })
+        })
+        .collect();
+    json!({
+        "provenance": provenance(command),
+        "well": "the paper's 4200 m well (embedded default config), 20 kN at 10 Hz",
+        "paper_dt_s": PAPER_DT,
+        "repetitions": work.reps,
+        "node_steps_per_repetition": work.node_steps_per_rep,
+        "statistic": "median of the repetitions, one core",
+        "simd": format!("{simd:?}"),
+        "cases": rows,
+    })
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+/// The cells of one table row: friction, nodes, dt asked, dt, ns, x real time, note.
+fn cells(r: &Value) -> [String; 7] {
+    [
+        r["friction"].as_str().unwrap_or("?").to_string(),
+        r["nodes"].to_string(),
+        r["dt_requested"].as_str().unwrap_or("?").to_string(),
+        format!("{:.3e}", f(&r["dt_s"])),
+        format!("{:.2}", f(&r["ns_per_node_step"])),
+        format!("{:.1}", f(&r["realtime_factor"])),
+        r["note"].as_str().unwrap_or("").to_string(),
+    ]
+}
+
+fn cases(report: &Value) -> impl Iterator<Item = [String; 7]> + '_ {
+    report["cases"].as_array().into_iter().flatten().map(cells)
+}
+
+/// The text table printed by default.
+fn text(report: &Value) -> String {
+    let mut out = format!(
+        "solver throughput, {} (median of {} repetitions, one core, {})\n",
+        report["well"].as_str().unwrap_or("?"),
+        report["repetitions"],
+        report["simd"].as_str().unwrap_or("?")
+    );
+    let line = |c: &[String]| {
+        format!(
+            "{:<8} {:>7} {:>8} {:>11} {:>14} {:>12}  {}\n",
+            c[0], c[1], c[2], c[3], c[4], c[5], c[6]
+        )
+    };
+    let head = [
+        "friction",
+        "nodes",
+        "dt asked",
+        "dt (s)",
+        "ns/node-step",
+        "x real time",
+        "note",
+    ];
+    out.push_str(&line(&head.map(String::from)));
+    for c in cases(report) {
+        out.push_str(&line(&c));
+    }
+    out.push_str(&format!("{}\n", provenance_line(&report["provenance"])));
+    out
+}
+
+/// A markdown section of a `bench solver --json` report: the provenance
+/// line and the table.
+pub fn markdown(report: &Value) -> String {
+    let mut out = format!(
+        "{}\n\nSolver throughput on {}; median of {} repetitions on one core ({}). \
+         The paper's dt ({PAPER_DT:e} s) is used where the grid is stable with it; \
+         finer grids run at the default dt and say so.\n\n",
+        provenance_line(&report["provenance"]),
+        report["well"].as_str().unwrap_or("?"),
+        report["repetitions"],
+        report["simd"].as_str().unwrap_or("?")
+    );
+    out.push_str(
+        "| friction | nodes | dt asked | dt (s) | ns per node-step | x real time | note |\n",
+    );
+    out.push_str("|---|---:|---|---:|---:|---:|---|\n");
+    for c in cases(report) {
+        out.push_str(&format!("| {} |\n", c.join(" | ")));
+    }
+    out
 }

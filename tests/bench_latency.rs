@@ -1,0 +1,263 @@
+//! End-to-end tests of `surfvib bench latency` and `surfvib bench solver`:
+//! the real binary, real peer processes over real iceoryx2 shared memory and
+//! sockets, tiny sample counts. Nothing here checks a speed (the machine is
+//! shared): only that every field is there, positive and ordered, that the
+//! `.hgrm` files parse, and that bad flags are refused with exit code 2.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn surfvib(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_surfvib"))
+        .args(args)
+        .output()
+        .expect("run surfvib")
+}
+
+fn describe(args: &[&str], o: &Output) -> String {
+    format!(
+        "surfvib {}\nexit: {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
+        args.join(" "),
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn json(args: &[&str]) -> Value {
+    let o = surfvib(args);
+    assert!(o.status.success(), "{}", describe(args, &o));
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", describe(args, &o)))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("surfvib-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+const PCTS: [&str; 6] = ["p50", "p90", "p99", "p999", "p9999", "max"];
+
+/// Every percentile present, > 0 and non-decreasing; the count as expected.
+fn check_stats(what: &str, s: &Value, count: u64) {
+    let v: Vec<f64> = PCTS
+        .iter()
+        .map(|k| {
+            s[k].as_f64()
+                .unwrap_or_else(|| panic!("{what}: no {k} in {s}"))
+        })
+        .collect();
+    assert!(v.iter().all(|&x| x > 0.0), "{what}: {s}");
+    assert!(
+        v.windows(2).all(|w| w[0] <= w[1]),
+        "{what}: not ordered: {s}"
+    );
+    let (min, avg) = (s["min"].as_f64().unwrap(), s["avg"].as_f64().unwrap());
+    assert!(
+        min > 0.0 && min <= v[0] && avg >= min && avg <= v[5],
+        "{what}: {s}"
+    );
+    assert_eq!(s["count"].as_u64(), Some(count), "{what}: {s}");
+}
+
+/// Parses an `.hgrm` file: (value, percentile, count) rows and the footer's total.
+fn parse_hgrm(text: &str) -> (Vec<(f64, f64, u64)>, u64) {
+    let mut rows = Vec::new();
+    let mut total = None;
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        if let Some(t) = line.split("Total count    =").nth(1) {
+            total = Some(t.trim().trim_end_matches(']').trim().parse().unwrap());
+        } else if f.len() == 4 {
+            rows.push((
+                f[0].parse().unwrap(),
+                f[1].parse().unwrap(),
+                f[2].parse().unwrap(),
+            ));
+        }
+    }
+    (rows, total.expect("a Total count footer"))
+}
+
+#[test]
+fn latency_json_has_every_transport_and_percentile_and_hgrm_files_parse() {
+    let out = scratch("bench-latency");
+    let args = [
+        "bench",
+        "latency",
+        "--json",
+        "--samples",
+        "200",
+        "--interval-us",
+        "200",
+        "--duration",
+        "0.2",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let r = json(&args);
+    assert_eq!(
+        r["provenance"]["command"]
+            .as_str()
+            .unwrap()
+            .split(' ')
+            .nth(2),
+        Some("latency")
+    );
+    let names: Vec<&str> = r["transports"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["transport"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "iceoryx2-busy",
+            "iceoryx2-event",
+            "unix-socket",
+            "udp-loopback"
+        ]
+    );
+    for t in r["transports"].as_array().unwrap() {
+        for key in ["one_way_sample_us", "one_way_command_us", "round_trip_us"] {
+            check_stats(&format!("{} {key}", t["transport"]), &t[key], 200);
+        }
+    }
+    let ticks = r["ticks"].as_array().unwrap();
+    let cases: Vec<(f64, bool)> = ticks
+        .iter()
+        .map(|t| {
+            (
+                t["rate_hz"].as_f64().unwrap(),
+                t["spin_guard_us"].as_f64().unwrap() > 0.0,
+            )
+        })
+        .collect();
+    assert_eq!(
+        cases,
+        [
+            (1000.0, false),
+            (1000.0, true),
+            (10000.0, false),
+            (10000.0, true)
+        ]
+    );
+    for t in ticks {
+        let n = t["ticks"].as_u64().unwrap();
+        assert!(n > 0, "{t}");
+        // The loop records one lateness and one compute time per tick.
+        check_stats(&format!("{} lateness", t["name"]), &t["lateness_us"], n + 1);
+        check_stats(&format!("{} compute", t["name"]), &t["compute_us"], n + 1);
+        assert!(t["overruns"].as_u64().unwrap() <= n + 1, "{t}");
+    }
+    let files: Vec<&str> = r["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    assert_eq!(files.len(), 4 * 3 + 4 * 2, "{files:?}");
+    for f in files {
+        let text = std::fs::read_to_string(out.join(f)).unwrap();
+        let (rows, total) = parse_hgrm(&text);
+        assert!(!rows.is_empty(), "{f}");
+        assert!(
+            rows.windows(2)
+                .all(|w| w[0].0 <= w[1].0 && w[0].1 <= w[1].1),
+            "{f}"
+        );
+        assert_eq!(rows.iter().map(|r| r.2).sum::<u64>(), total, "{f}");
+        if f.starts_with("latency_") {
+            assert_eq!(total, 200, "{f}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn solver_quick_on_one_small_case_gives_positive_numbers() {
+    let r = json(&[
+        "bench",
+        "solver",
+        "--quick",
+        "--json",
+        "--nodes",
+        "1000",
+        "--friction",
+        "dahl",
+    ]);
+    let cases = r["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 2, "{r}");
+    assert_eq!(cases[0]["dt_requested"], "paper");
+    assert_eq!(cases[0]["dt_s"].as_f64(), Some(5e-5));
+    assert_eq!(cases[1]["dt_requested"], "default");
+    for c in cases {
+        assert_eq!(c["friction"], "dahl");
+        assert!(c["nodes"].as_u64().unwrap().abs_diff(1000) <= 1, "{c}");
+        assert!(c["ns_per_node_step"].as_f64().unwrap() > 0.0, "{c}");
+        assert!(c["realtime_factor"].as_f64().unwrap() > 0.0, "{c}");
+    }
+    assert!(r["provenance"]["date_utc"].is_string());
+}
+
+#[test]
+fn solver_markdown_names_the_command() {
+    let args = [
+        "bench",
+        "solver",
+        "--quick",
+        "--markdown",
+        "--nodes",
+        "500",
+        "--friction",
+        "coulomb",
+    ];
+    let o = surfvib(&args);
+    assert!(o.status.success(), "{}", describe(&args, &o));
+    let md = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        md.starts_with("Command: `surfvib bench solver --quick --nodes 500 --friction coulomb`"),
+        "{md}"
+    );
+    assert_eq!(md.matches("| coulomb |").count(), 2, "{md}");
+}
+
+#[test]
+fn bad_bench_flags_are_usage_errors() {
+    for (args, needle) in [
+        (&["bench", "latency", "--samples", "0"][..], "--samples 0"),
+        (
+            &["bench", "latency", "--interval-us", "-5"][..],
+            "--interval-us -5",
+        ),
+        (&["bench", "latency", "--duration", "0"][..], "--duration 0"),
+        (
+            &["bench", "latency", "--spin-us", "nan"][..],
+            "--spin-us NaN",
+        ),
+        (
+            &["bench", "latency", "--peer", "carrier-pigeon"][..],
+            "carrier-pigeon",
+        ),
+        (&["bench", "latency", "--samples", "many"][..], "many"),
+        (
+            &["bench", "solver", "--friction", "stick"][..],
+            "--friction \"stick\"",
+        ),
+        (&["bench", "solver", "--nodes", "5"][..], "--nodes 5"),
+        (&["bench", "solver", "--bogus"][..], "--bogus"),
+    ] {
+        let o = surfvib(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{}", describe(args, &o));
+        assert!(
+            err.contains(needle),
+            "{needle:?} not in: {}",
+            describe(args, &o)
+        );
+        assert!(!err.contains("panicked"), "{}", describe(args, &o));
+    }
+}
