@@ -138,6 +138,16 @@ fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or(f64::NAN)
 }
 
+/// A real-time factor to three significant digits (0.1x needs them as much as 262x).
+fn rtf(x: f64) -> String {
+    match x {
+        x if x >= 100.0 => format!("{x:.0}"),
+        x if x >= 10.0 => format!("{x:.1}"),
+        x if x >= 1.0 => format!("{x:.2}"),
+        x => format!("{x:.3}"),
+    }
+}
+
 /// The cells of one table row: friction, nodes, dt asked, dt, ns, x real time, note.
 fn cells(r: &Value) -> [String; 7] {
     [
@@ -146,7 +156,7 @@ fn cells(r: &Value) -> [String; 7] {
         r["dt_requested"].as_str().unwrap_or("?").to_string(),
         format!("{:.3e}", f(&r["dt_s"])),
         format!("{:.2}", f(&r["ns_per_node_step"])),
-        format!("{:.1}", f(&r["realtime_factor"])),
+        rtf(f(&r["realtime_factor"])),
         r["note"].as_str().unwrap_or("").to_string(),
     ]
 }
