@@ -14,6 +14,7 @@ mod error;
 mod input;
 mod output;
 mod parallel;
+mod plot;
 mod run;
 mod summary;
 

@@ -301,6 +301,25 @@ fn lockstep_adaptive_beats_no_vibration_and_stays_below_grade_3() {
         assert!(out.join(file).is_file(), "{file} not written");
     }
     assert_eq!(json_file(&out.join("run-report.json")), r);
+    // The pictures, drawn from the recording after the run.
+    for file in [
+        "timeseries.svg",
+        "timeseries.png",
+        "profile.svg",
+        "profile.png",
+    ] {
+        let p = out.join("plots").join(file);
+        assert!(
+            std::fs::metadata(&p).is_ok_and(|m| m.len() > 1000),
+            "{} not written",
+            p.display()
+        );
+    }
+    let svg = std::fs::read_to_string(out.join("plots/timeseries.svg")).unwrap();
+    assert!(
+        svg.contains("WOB (kN)") && svg.contains("commanded"),
+        "timeseries.svg labels"
+    );
     let txt = std::fs::read_to_string(out.join("run-report.txt")).unwrap();
     assert!(
         txt.contains("without vibration") && txt.contains("round_trip"),

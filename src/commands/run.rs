@@ -15,12 +15,14 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use surfvib_controller::laws::LAW_NAMES;
+use surfvib_plant::recording::read_recording;
 use surfvib_shared::ipc::{Instance, Service};
 use surfvib_shared::scenario::{Action, ControllerLaw, RunMode};
 
 use crate::error::{CliError, CliResult};
 use crate::input::{non_negative, positive, Loaded, Source};
 use crate::output::{prepare_dir, print_json, write_text};
+use crate::plot;
 use crate::run::logging;
 use crate::run::report::{self, RunInfo};
 use crate::run::supervise::{self, ControllerAction, ControllerEvent, Plan, Proc};
@@ -422,15 +424,45 @@ pub fn run(args: Args) -> CliResult {
             eprintln!("surfvib run: warning: the run report was not added to the recording: {e}");
         }
     }
+    let plots = recording
+        .exists()
+        .then(|| run_plots(&out, &recording, &loaded))
+        .flatten();
     if args.json {
         print_json(&report);
     } else {
         print!("{text}");
+        if let Some(dir) = plots {
+            println!(
+                "plots: {}/ (timeseries, profile; .svg and .png)",
+                dir.display()
+            );
+        }
     }
     if outcome.interrupted {
         return Ok(ExitCode::from(130));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The run's pictures into `OUT/plots/`, from the recording. A picture is
+/// a by-product: a failure is a warning, never a failed run.
+fn run_plots(out: &Path, recording: &Path, loaded: &Loaded) -> Option<PathBuf> {
+    let dir = out.join("plots");
+    let result = std::fs::create_dir_all(&dir)
+        .map_err(|e| e.to_string())
+        .and_then(|()| read_recording(recording).map_err(|e| e.to_string()))
+        .and_then(|rec| {
+            let spec = loaded.spec().ok();
+            plot::sources::recording_pictures(&dir, &rec, spec.as_ref()).map_err(|e| e.to_string())
+        });
+    match result {
+        Ok(_) => Some(dir),
+        Err(e) => {
+            eprintln!("surfvib run: warning: no plots in {}: {e}", dir.display());
+            None
+        }
+    }
 }
 
 /// `DIR/config.toml` (and `DIR/survey.csv` when a survey is in use).

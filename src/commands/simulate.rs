@@ -16,6 +16,7 @@ use surfvib_shared::units::{m_per_s2_to_g, m_per_s_to_m_per_h, n_to_kn, rad_to_d
 use crate::error::{CliError, CliResult};
 use crate::input::{non_negative, positive, Overrides, Source};
 use crate::output::{prepare_dir, print_json, write_csv, write_text, Progress};
+use crate::plot;
 use crate::summary::{intervals_text, run_json};
 
 #[derive(clap::Args, Debug)]
@@ -50,7 +51,8 @@ pub struct Args {
         allow_negative_numbers = true
     )]
     pub sample_interval: f64,
-    /// Write timeseries.csv, profile.csv and summary.json here.
+    /// Write timeseries.csv, profile.csv, summary.json and the pictures
+    /// (timeseries.svg/.png, profile.svg/.png) here.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Print the summary as JSON.
@@ -120,6 +122,16 @@ pub fn run(args: Args) -> CliResult {
 
     if let Some(dir) = &out {
         write_outputs(dir, &spec, &result)?;
+        let setting = plot::sources::Setting {
+            amplitude: match op.excitation {
+                Excitation::Force => op.amplitude_kn,
+                Excitation::Displacement => op.displacement_amplitude_m,
+            },
+            displacement: op.excitation == Excitation::Displacement,
+            frequency_hz: op.frequency_hz,
+        };
+        plot::sources::simulate_pictures(dir, &spec, &result, setting)
+            .map_err(|e| CliError::failed(format!("plotting into {}: {e}", dir.display())))?;
         write_text(
             &dir.join("summary.json"),
             &serde_json::to_string_pretty(&summary).expect("JSON serializes"),
@@ -266,7 +278,7 @@ fn print_text(s: &serde_json::Value, r: &RunResult, out: Option<&std::path::Path
     );
     if let Some(dir) = out {
         println!(
-            "  wrote {}/timeseries.csv, profile.csv, summary.json",
+            "  wrote {}/timeseries.csv, profile.csv, summary.json, timeseries.svg/.png, profile.svg/.png",
             dir.display()
         );
     }

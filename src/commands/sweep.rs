@@ -1,6 +1,8 @@
 //! `surfvib sweep`: amplitude x frequency cases in parallel, reported as the
 //! paper's Table 2 (grade by depth interval) and a mean WOB/ROP table.
 
+use std::io::Write;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -10,8 +12,9 @@ use surfvib_shared::units::{m_per_s_to_m_per_h, n_to_kn};
 
 use crate::error::{CliError, CliResult};
 use crate::input::{non_negative, positive, Overrides, Source};
-use crate::output::print_json;
+use crate::output::{prepare_dir, print_json, write_csv};
 use crate::parallel;
+use crate::plot;
 use crate::summary::{intervals_text, run_json};
 
 #[derive(clap::Args, Debug)]
@@ -55,6 +58,10 @@ pub struct Args {
     /// Print JSON instead of tables.
     #[arg(long)]
     pub json: bool,
+    /// Write cases.csv, grade_intervals.csv and the pictures
+    /// (grade_by_depth.svg/.png, wob.svg/.png) here.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
 }
 
 /// One case of a sweep: amplitude (kN) and frequency (Hz); amplitude 0 is the
@@ -86,8 +93,9 @@ pub fn run(args: Args) -> CliResult {
     args.overrides.apply(&mut loaded.config)?;
     loaded.config.operation.amplitude_kn = 0.0;
     // Validate once up front so a bad config fails before any thread starts.
-    let (_, probe) = loaded.model()?;
+    let (spec, probe) = loaded.model()?;
     let (nodes, dt) = (probe.nodes(), probe.dt());
+    let out = args.out.as_deref().map(prepare_dir).transpose()?;
 
     let mut cases = vec![Case {
         amplitude_kn: 0.0,
@@ -121,6 +129,16 @@ pub fn run(args: Args) -> CliResult {
     });
     let wall = started.elapsed().as_secs_f64();
     let results: Vec<RunResult> = results.into_iter().collect::<Result<_, _>>()?;
+    if let Some(dir) = &out {
+        write_outputs(
+            dir,
+            &cases,
+            &results,
+            &args.amplitudes,
+            &args.frequencies,
+            spec.length(),
+        )?;
+    }
 
     if args.json {
         let rows: Vec<Value> = cases
@@ -149,8 +167,116 @@ pub fn run(args: Args) -> CliResult {
             "{} cases, {nodes} nodes, dt {dt:.3e} s, {duration} s each (statistics after {settle:.2} s), {wall:.1} s wall",
             cases.len()
         );
+        if let Some(dir) = &out {
+            println!(
+                "wrote {}/cases.csv, grade_intervals.csv, grade_by_depth.svg/.png, wob.svg/.png",
+                dir.display()
+            );
+        }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The result of `(a, f)`; every amplitude x frequency was run.
+fn result_of<'a>(cases: &[Case], results: &'a [RunResult], a: f64, f: f64) -> &'a RunResult {
+    let i = cases
+        .iter()
+        .position(|c| c.amplitude_kn == a && c.frequency_hz == f)
+        .expect("every amplitude x frequency was run");
+    &results[i]
+}
+
+fn write_outputs(
+    dir: &Path,
+    cases: &[Case],
+    results: &[RunResult],
+    amps: &[f64],
+    freqs: &[f64],
+    bit_md_m: f64,
+) -> Result<(), CliError> {
+    write_csv(
+        &dir.join("cases.csv"),
+        "amplitude_kn,frequency_hz,wob_mean_kn,rop_mean_m_per_h,hook_load_mean_kn,rms_max_g,max_grade",
+        |w: &mut dyn Write| {
+            for (c, r) in cases.iter().zip(results) {
+                let max_grade = r.profile.grades().into_iter().max().map_or(0, |g| g.number());
+                writeln!(
+                    w,
+                    "{},{},{:.4},{:.4},{:.4},{:.5},{max_grade}",
+                    c.amplitude_kn,
+                    c.frequency_hz,
+                    n_to_kn(r.stats.wob_mean),
+                    m_per_s_to_m_per_h(r.stats.rop_mean),
+                    n_to_kn(r.stats.hook_load_mean),
+                    r.profile.rms_max_g()
+                )?;
+            }
+            Ok(())
+        },
+    )?;
+    write_csv(
+        &dir.join("grade_intervals.csv"),
+        "amplitude_kn,frequency_hz,from_m,to_m,grade",
+        |w: &mut dyn Write| {
+            for (c, r) in cases.iter().zip(results) {
+                for (from, to, g) in r.profile.grade_intervals() {
+                    writeln!(
+                        w,
+                        "{},{},{from:.2},{to:.2},{g}",
+                        c.amplitude_kn, c.frequency_hz
+                    )?;
+                }
+            }
+            Ok(())
+        },
+    )?;
+    let amps: Vec<f64> = amps.iter().copied().filter(|&a| a > 0.0).collect();
+    let fail =
+        |e: plot::PlotError| CliError::failed(format!("plotting into {}: {e}", dir.display()));
+    if amps.is_empty() {
+        return Ok(());
+    }
+    let panels: Vec<plot::GradePanel> = amps
+        .iter()
+        .map(|&a| plot::GradePanel {
+            amplitude_kn: a,
+            columns: freqs
+                .iter()
+                .map(|&f| plot::GradeColumn {
+                    frequency_hz: f,
+                    intervals: result_of(cases, results, a, f).profile.grade_intervals(),
+                })
+                .collect(),
+        })
+        .collect();
+    plot::grade_map(
+        dir,
+        "grade_by_depth",
+        "Vibration grade along the string (largest 1 s running RMS), per amplitude",
+        &panels,
+        bit_md_m,
+    )
+    .map_err(fail)?;
+    let base = n_to_kn(results[0].stats.wob_mean);
+    let grid = plot::ValueGrid {
+        title: format!("Mean WOB after the settle time (no vibration: {base:.1} kN)"),
+        x_label: "frequency (Hz)".into(),
+        y_label: "amplitude (kN)".into(),
+        xs: freqs.to_vec(),
+        ys: amps.clone(),
+        values: amps
+            .iter()
+            .map(|&a| {
+                freqs
+                    .iter()
+                    .map(|&f| n_to_kn(result_of(cases, results, a, f).stats.wob_mean))
+                    .collect()
+            })
+            .collect(),
+        value_label: "mean WOB (kN)".into(),
+    };
+    plot::value_map(dir, "wob", &grid).map_err(fail)?;
+    Ok(())
 }
 
 fn print_tables(cases: &[Case], results: &[RunResult], amps: &[f64], freqs: &[f64]) {
@@ -183,11 +309,7 @@ fn print_tables(cases: &[Case], results: &[RunResult], amps: &[f64], freqs: &[f6
     for &a in amps.iter().filter(|&&a| a > 0.0) {
         print!("  {a:>9.1}");
         for &f in freqs {
-            let i = cases
-                .iter()
-                .position(|c| c.amplitude_kn == a && c.frequency_hz == f)
-                .expect("every amplitude x frequency was run");
-            let s = &results[i].stats;
+            let s = &result_of(cases, results, a, f).stats;
             print!(
                 " {:>15}",
                 format!(
