@@ -5,9 +5,8 @@
 //! `cargo test --workspace --release` builds them). Every test uses its own
 //! instance id and removes that instance's files from /dev/shm at the end.
 
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::path::Path;
+use std::process::Command;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -15,228 +14,8 @@ use serde_json::Value;
 use surfvib_shared::ipc::{Instance, Service};
 use surfvib_shared::wire::{Command as WireCommand, PlantSample, PROTOCOL_VERSION};
 
-// ---- harness ----
-
-/// `surfvib` itself.
-fn surfvib() -> PathBuf {
-    PathBuf::from(env!("CARGO_BIN_EXE_surfvib"))
-}
-
-/// A workspace binary next to `surfvib`.
-fn sibling(name: &str) -> PathBuf {
-    let p = surfvib().parent().unwrap().join(name);
-    assert!(
-        p.is_file(),
-        "{} is missing: build the workspace first (cargo build --release, or cargo test --workspace --release)",
-        p.display()
-    );
-    p
-}
-
-/// A scratch directory and an instance id unique to one test; on drop the
-/// instance's shared-memory files go, and the directory too if the test passed.
-struct Scratch {
-    dir: PathBuf,
-    instance: String,
-}
-
-impl Scratch {
-    fn new(test: &str) -> Scratch {
-        let pid = std::process::id();
-        let dir = std::env::temp_dir().join(format!("surfvib-run-{test}-{pid}"));
-        if dir.exists() {
-            std::fs::remove_dir_all(&dir).unwrap();
-        }
-        std::fs::create_dir_all(&dir).unwrap();
-        let instance: String = format!("t{pid}-{test}").chars().take(40).collect();
-        Scratch { dir, instance }
-    }
-
-    fn path(&self, name: &str) -> PathBuf {
-        self.dir.join(name)
-    }
-
-    /// An extra instance id for tests with several runs.
-    fn instance_n(&self, n: u32) -> String {
-        let mut id: String = self.instance.chars().take(37).collect();
-        id.push_str(&format!("-{n}"));
-        id
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        for n in 0..6 {
-            remove_shm(&self.instance_n(n));
-        }
-        remove_shm(&self.instance);
-        if !std::thread::panicking() {
-            let _ = std::fs::remove_dir_all(&self.dir);
-        }
-    }
-}
-
-/// Removes /dev/shm/surfvib_<instance>_<40 hex>_... files.
-fn remove_shm(instance: &str) {
-    let prefix = format!("surfvib_{instance}_");
-    let Ok(dir) = std::fs::read_dir("/dev/shm") else {
-        return;
-    };
-    for e in dir.flatten() {
-        let name = e.file_name().to_string_lossy().to_string();
-        if let Some(rest) = name.strip_prefix(&prefix) {
-            if rest.len() > 41 && rest[..40].bytes().all(|b| b.is_ascii_hexdigit()) {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
-}
-
-fn run_surfvib(args: &[&str]) -> Output {
-    Command::new(surfvib())
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .expect("surfvib runs")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn json_file(path: &Path) -> Value {
-    let t =
-        std::fs::read_to_string(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
-    serde_json::from_str(&t).unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()))
-}
-
-/// `surfvib run ... --json`: the printed report (asserting success).
-fn run_ok(args: &[&str]) -> Value {
-    let out = run_surfvib(args);
-    assert!(
-        out.status.success(),
-        "surfvib {args:?} -> {:?}\nstderr:\n{}",
-        out.status,
-        text(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
-        panic!(
-            "stdout is not JSON ({e}):\n{}\nstderr:\n{}",
-            text(&out.stdout),
-            text(&out.stderr)
-        )
-    })
-}
-
-fn f(v: &Value, key: &str) -> f64 {
-    v[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("{key} is not a number in {v}"))
-}
-
-/// A child whose stderr lines are collected on a thread.
-struct Watched {
-    child: Child,
-    lines: mpsc::Receiver<String>,
-    seen: Vec<String>,
-}
-
-impl Watched {
-    fn spawn(cmd: &mut Command) -> Watched {
-        let mut child = cmd
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("the process starts");
-        let err = child.stderr.take().unwrap();
-        let (tx, rx) = mpsc::channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(err).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        Watched {
-            child,
-            lines: rx,
-            seen: Vec::new(),
-        }
-    }
-
-    /// Waits for a stderr line containing `needle`.
-    fn wait_for(&mut self, needle: &str, timeout: Duration) {
-        let until = Instant::now() + timeout;
-        while Instant::now() < until {
-            match self.lines.recv_timeout(Duration::from_millis(50)) {
-                Ok(l) => {
-                    let hit = l.contains(needle);
-                    self.seen.push(l);
-                    if hit {
-                        return;
-                    }
-                }
-                Err(mpsc::RecvTimeoutError::Timeout) => {}
-                Err(mpsc::RecvTimeoutError::Disconnected) => break,
-            }
-        }
-        panic!(
-            "no stderr line with {needle:?}; saw:\n{}",
-            self.seen.join("\n")
-        );
-    }
-
-    /// Waits for the exit (killing the process after `timeout`) and
-    /// returns the status with all of stderr.
-    fn finish(mut self, timeout: Duration) -> (ExitStatus, String) {
-        let until = Instant::now() + timeout;
-        let status = loop {
-            if let Some(st) = self.child.try_wait().unwrap() {
-                break st;
-            }
-            if Instant::now() > until {
-                let _ = self.child.kill();
-                let _ = self.child.wait();
-                panic!(
-                    "still running after {timeout:?}; stderr so far:\n{}",
-                    self.seen.join("\n")
-                );
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        };
-        // The reader thread ends with the pipe.
-        while let Ok(l) = self.lines.recv_timeout(Duration::from_secs(5)) {
-            self.seen.push(l);
-        }
-        (status, self.seen.join("\n"))
-    }
-
-    fn pid(&self) -> i32 {
-        self.child.id() as i32
-    }
-}
-
-/// Pids of running processes whose command line contains all of `parts`.
-fn pids_with(parts: &[&str]) -> Vec<i32> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir("/proc").unwrap().flatten() {
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
-            continue;
-        };
-        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
-            continue;
-        };
-        let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
-        let zombie = std::fs::read_to_string(e.path().join("stat"))
-            .map(|s| s.contains(") Z "))
-            .unwrap_or(false);
-        if !zombie && parts.iter().all(|p| cmd.contains(p)) {
-            out.push(pid);
-        }
-    }
-    out
-}
+mod common;
+use common::*;
 
 fn grade_time_at_or_above(report: &Value, g: u32) -> f64 {
     (g..8)
@@ -508,10 +287,7 @@ fn ctrl_c_stops_both_processes_which_flush_their_reports() {
         ctl["ending"] == "stopped" || ctl["ending"] == "final",
         "{ctl}"
     );
-    assert!(
-        pids_with(&["--instance", &s.instance]).is_empty(),
-        "a child outlived the launcher"
-    );
+    assert_none_left(&s.instance);
 }
 
 // ---- failures ----
@@ -581,10 +357,7 @@ fn the_launcher_reports_a_plant_that_dies_and_reaps_the_controller() {
         err.contains("the plant was killed by signal 9 (SIGKILL)"),
         "{err}"
     );
-    assert!(
-        pids_with(&["--instance", &s.instance]).is_empty(),
-        "the controller outlived the launcher"
-    );
+    assert_none_left(&s.instance);
 }
 
 #[test]

@@ -113,6 +113,8 @@ pub struct Ports {
     samples: Subscriber<ipc::Service, PlantSample, ()>,
     commands: Publisher<ipc::Service, Command, ()>,
     events: Option<Listener<ipc::Service>>,
+    /// Fault injection ([`Ports::fault_stop_before_command`]).
+    stop_before_seq: Option<u64>,
 }
 
 /// CLOCK_MONOTONIC in nanoseconds (the clock of every `*_send_ns` field).
@@ -155,6 +157,7 @@ impl Ports {
                         samples,
                         commands,
                         events,
+                        stop_before_seq: None,
                     })
                 }
                 Err(Retry::Later(what)) => missing = what,
@@ -168,6 +171,15 @@ impl Ports {
             }
             std::thread::sleep(Duration::from_millis(10));
         }
+    }
+
+    /// Fault injection: the process stops itself (SIGSTOP) after building
+    /// the command with sequence number `seq` and before sending it, so a
+    /// hang holds an answer to an old sample, which it sends on SIGCONT:
+    /// what a controller that hangs at the worst moment does. Only
+    /// `surfvib-controller --fault-stop-before-command` sets it.
+    pub fn fault_stop_before_command(&mut self, seq: u64) {
+        self.stop_before_seq = Some(seq);
     }
 
     /// Runs until the plant's last sample, the stop flag, a dead plant or an
@@ -325,6 +337,10 @@ impl Ports {
             hooks.plant_restarted(prev, s.tick);
         }
         if let Some(mut cmd) = step.command {
+            if self.stop_before_seq == Some(cmd.seq) {
+                // SAFETY: raise(2) with a valid signal number.
+                unsafe { libc::raise(libc::SIGSTOP) };
+            }
             cmd.send_time_ns = monotonic_ns();
             if let Err(e) = self.commands.send_copy(cmd) {
                 return Some(Ending::Failed(format!("sending a command: {e:?}")));
@@ -387,13 +403,13 @@ fn try_open(instance: &Instance, node: &Node<ipc::Service>, wait: Wait) -> Resul
         .service_builder(&samples_name)
         .publish_subscribe::<PlantSample>()
         .open()
-        .map_err(|e| pubsub_error(e, &samples_name, "PlantSample"))?;
+        .map_err(|e| pubsub_error(e, instance, Service::Samples, "PlantSample"))?;
     let commands_name = instance.service_name(Service::Commands);
     let commands = node
         .service_builder(&commands_name)
         .publish_subscribe::<Command>()
         .open()
-        .map_err(|e| pubsub_error(e, &commands_name, "Command"))?;
+        .map_err(|e| pubsub_error(e, instance, Service::Commands, "Command"))?;
     let events = match wait {
         Wait::Busy => None,
         Wait::Event | Wait::Listener => {
@@ -432,8 +448,14 @@ fn try_open(instance: &Instance, node: &Node<ipc::Service>, wait: Wait) -> Resul
     Ok((subscriber, publisher, events))
 }
 
-fn pubsub_error(e: PublishSubscribeOpenError, name: &ServiceName, payload: &str) -> Retry {
+fn pubsub_error(
+    e: PublishSubscribeOpenError,
+    instance: &Instance,
+    service: Service,
+    payload: &str,
+) -> Retry {
     use PublishSubscribeOpenError as E;
+    let name = instance.service_name(service);
     match e {
         E::DoesNotExist
         | E::HangsInCreation
@@ -441,11 +463,15 @@ fn pubsub_error(e: PublishSubscribeOpenError, name: &ServiceName, payload: &str)
         | E::ServiceInCorruptedState
         | E::Interrupt => Retry::Later(name.as_str().to_string()),
         E::IncompatibleTypes => Retry::Never(OpenError::Incompatible(format!(
-            "service {} carries another payload layout than this controller's {payload} ({}): \
-             the plant was built with another protocol version",
+            "service {} carries payload type {} but this controller speaks {} (protocol version {}): \
+             the plant was built with another protocol version; nothing was read",
             name.as_str(),
+            instance
+                .payload_type_of(service)
+                .unwrap_or_else(|| "(unknown)".into()),
             // SAFETY: type_name only returns the derive's constant string.
-            unsafe { payload_type_name(payload) }
+            unsafe { payload_type_name(payload) },
+            surfvib_shared::wire::PROTOCOL_VERSION,
         ))),
         other => Retry::Never(OpenError::Failed(format!(
             "cannot open service {}: {other:?}",

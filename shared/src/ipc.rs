@@ -110,6 +110,29 @@ impl Instance {
         cleaned
     }
 
+    /// The payload type name (`#[type_name]`, e.g. `surfvib_PlantSample_v1`)
+    /// of an existing publish-subscribe service of this instance: what a
+    /// peer built with another layout created, for the message that names
+    /// both. None if the service does not exist or is not publish-subscribe.
+    pub fn payload_type_of(&self, service: Service) -> Option<String> {
+        use iceoryx2::service::Service as _;
+        let name = self.service_name(service);
+        let mut found = None;
+        let _ = ipc::Service::list(&self.config(), |details| {
+            let s = &details.static_details;
+            if s.name() == &name {
+                if let iceoryx2::service::static_config::messaging_pattern::MessagingPattern::PublishSubscribe(p) =
+                    s.messaging_pattern()
+                {
+                    found = Some(p.message_type_details().payload.type_name().to_string());
+                }
+                return CallbackProgression::Stop;
+            }
+            CallbackProgression::Continue
+        });
+        found
+    }
+
     /// Number of live nodes of this instance with the given role.
     pub fn live_nodes(&self, role: &str) -> usize {
         let wanted = format!("surfvib-{role}");

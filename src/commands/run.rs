@@ -391,7 +391,7 @@ pub fn run(args: Args) -> CliResult {
         period_ms,
         interrupted: outcome.interrupted,
         launcher_wall_time_s: started.elapsed().as_secs_f64(),
-        warnings: outcome.warnings.clone(),
+        warnings: with_recorder_warnings(outcome.warnings.clone(), &plant_report),
         controller_kills: outcome.controller_kills,
         controller_restarts: outcome.controller_restarts,
         controller_hangs: outcome.controller_hangs,
@@ -557,4 +557,14 @@ fn announce_external(instance: &Instance, lockstep: bool, period_ms: f64) {
     for (what, s) in names {
         tracing::info!("  {what}: {}", instance.service_name(s).as_str());
     }
+}
+
+/// The launcher's warnings plus what the plant's recorder lost.
+fn with_recorder_warnings(mut warnings: Vec<String>, plant: &serde_json::Value) -> Vec<String> {
+    if let Some(d) = plant["dropped_records"].as_u64().filter(|&d| d > 0) {
+        warnings.push(format!(
+            "{d} records dropped: the recorder fell behind the plant (slow disk?); the recording misses them, the plant never waited for it"
+        ));
+    }
+    warnings
 }

@@ -165,6 +165,10 @@ pub fn build(
         "warnings": info.warnings,
     });
     let extra = json!({
+        "controller_outages": num(plant, "controller_outages"),
+        "controller_outage_s": num(plant, "controller_outage_s"),
+        "controller_outage_longest_s": num(plant, "controller_outage_longest_s"),
+        "commands_wrong_version": num(plant, "commands_wrong_version"),
         "controller_kills": info.controller_kills,
         "controller_restarts": info.controller_restarts,
         "controller_hangs": info.controller_hangs,
@@ -427,11 +431,20 @@ pub fn text(r: &Value) -> String {
         opt(r, "lockstep_timeouts"),
         opt(r, "dropped_records")
     ));
+    if r["controller_outages"].as_u64().is_some_and(|n| n > 0) {
+        line(format!(
+            "  controller outages {} (no fresh command for longer than the watchdog time): {:.3} s in all, longest {:.3} s",
+            opt(r, "controller_outages"),
+            f(r, "controller_outage_s"),
+            f(r, "controller_outage_longest_s")
+        ));
+    }
     line(format!(
-        "  commands sent {}, applied {}, rejected {}, stale {}; samples seen {}, missed {}",
+        "  commands sent {}, applied {}, rejected {} (wrong protocol version {}), stale {}; samples seen {}, missed {}",
         opt(r, "commands_sent"),
         opt(r, "commands_applied"),
         opt(r, "commands_rejected"),
+        opt(r, "commands_wrong_version"),
         opt(r, "commands_stale"),
         opt(r, "samples_seen"),
         opt(r, "samples_missed")

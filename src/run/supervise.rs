@@ -17,6 +17,7 @@ use std::ffi::OsString;
 use std::os::unix::process::ExitStatusExt;
 use std::path::PathBuf;
 use std::process::{ExitStatus, Stdio};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use surfvib_shared::ipc::Instance;
@@ -130,6 +131,12 @@ fn signal_name(s: i32) -> &'static str {
         libc::SIGILL => "SIGILL",
         libc::SIGPIPE => "SIGPIPE",
         libc::SIGHUP => "SIGHUP",
+        libc::SIGQUIT => "SIGQUIT",
+        libc::SIGTRAP => "SIGTRAP",
+        libc::SIGXFSZ => "SIGXFSZ",
+        libc::SIGXCPU => "SIGXCPU",
+        libc::SIGUSR1 => "SIGUSR1",
+        libc::SIGUSR2 => "SIGUSR2",
         _ => "signal",
     }
 }
@@ -158,6 +165,9 @@ struct Running {
     forwarders: Vec<JoinHandle<()>>,
     ready: Option<oneshot::Receiver<()>>,
     status: Option<ExitStatus>,
+    /// The last stderr line saying `error:` or `failed:`, for the reason
+    /// given when the process fails.
+    last_error: Arc<Mutex<Option<String>>>,
 }
 
 impl Running {
@@ -173,8 +183,9 @@ impl Running {
         tracing::debug!("[{}] started pid {:?}: {:?}", p.name, child.id(), p.args);
         let (tx, rx) = oneshot::channel();
         let mut forwarders = Vec::new();
+        let last_error = Arc::new(Mutex::new(None));
         if let Some(out) = child.stdout.take() {
-            forwarders.push(tokio::spawn(forward(p.name, out, None, None)));
+            forwarders.push(tokio::spawn(forward(p.name, out, None, None, None)));
         }
         if let Some(err) = child.stderr.take() {
             forwarders.push(tokio::spawn(forward(
@@ -182,6 +193,7 @@ impl Running {
                 err,
                 Some(p.ready_marker),
                 Some(tx),
+                Some(last_error.clone()),
             )));
         }
         Ok(Running {
@@ -190,7 +202,20 @@ impl Running {
             forwarders,
             ready: Some(rx),
             status: None,
+            last_error,
         })
+    }
+
+    /// How it ended, with its last error line if it wrote one: "exited
+    /// with code 1 (surfvib-plant: error: ...)".
+    async fn ending(&mut self, st: &ExitStatus) -> String {
+        // Its last lines may still be in the pipe.
+        self.finish_output().await;
+        let said = self.last_error.lock().ok().and_then(|l| l.clone());
+        match said {
+            Some(l) => format!("{} ({l})", describe(st)),
+            None => describe(st),
+        }
     }
 
     fn running(&self) -> bool {
@@ -220,9 +245,17 @@ async fn forward(
     pipe: impl AsyncRead + Unpin,
     marker: Option<&'static str>,
     mut ready: Option<oneshot::Sender<()>>,
+    last_error: Option<Arc<Mutex<Option<String>>>>,
 ) {
     let mut lines = BufReader::new(pipe).lines();
     while let Ok(Some(line)) = lines.next_line().await {
+        if let Some(slot) = &last_error {
+            if line.contains("error:") || line.contains("failed:") {
+                if let Ok(mut l) = slot.lock() {
+                    *l = Some(line.clone());
+                }
+            }
+        }
         if let (Some(m), true) = (marker, ready.is_some()) {
             if line.contains(m) {
                 if let Some(tx) = ready.take() {
@@ -348,7 +381,11 @@ async fn run(plan: Plan) -> Outcome {
                 let st = reap(&mut plant, st, &mut out);
                 if let Some(st) = st {
                     if !st.success() && !out.interrupted {
-                        out.problems.push(format!("the plant {}", describe(&st)));
+                        let how = match plant.as_mut() {
+                            Some(p) => p.ending(&st).await,
+                            None => describe(&st),
+                        };
+                        out.problems.push(format!("the plant {how}"));
                     }
                     if !plant_ready && !out.interrupted && st.success() {
                         out.problems.push("the plant exited before it was ready".into());
@@ -388,7 +425,11 @@ async fn run(plan: Plan) -> Outcome {
                     if st.code() == Some(3) && plant_done {
                         out.warnings.push("the controller missed the plant's last sample and noticed the plant was gone".into());
                     } else if !st.success() && !out.interrupted {
-                        out.problems.push(format!("the controller {}", describe(&st)));
+                        let how = match controller.as_mut() {
+                            Some(c) => c.ending(&st).await,
+                            None => describe(&st),
+                        };
+                        out.problems.push(format!("the controller {how}"));
                     }
                 }
                 if plant.as_ref().is_some_and(Running::running) && !out.problems.is_empty() {

@@ -58,11 +58,12 @@ struct Args {
     /// Write controller-report.json here.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
-    /// Silence after which the plant's liveness is checked, s.
+    /// Silence after which the plant's liveness is checked, s (a dead
+    /// plant is then noticed at once; a live but quiet one resets it).
     #[arg(
         long,
         value_name = "S",
-        default_value_t = 1.0,
+        default_value_t = 0.5,
         allow_negative_numbers = true
     )]
     plant_timeout_s: f64,
@@ -70,6 +71,11 @@ struct Args {
     /// a busy-polling controller is never queued behind the plant's tick).
     #[arg(long, value_name = "N")]
     cpu: Option<usize>,
+    /// Fault injection (tests, docs/reliability.md): stop this process
+    /// (SIGSTOP) just before it sends the command with this sequence number;
+    /// after SIGCONT it sends it, by then an answer to an old sample.
+    #[arg(long, value_name = "SEQ", hide = true)]
+    fault_stop_before_command: Option<u64>,
     /// How long to wait for the plant's services at start, s.
     #[arg(
         long,
@@ -187,7 +193,7 @@ fn main() -> ExitCode {
         pin_to(cpu);
     }
 
-    let ports = match Ports::open(&instance, wait, Duration::from_secs_f64(startup), &STOP) {
+    let mut ports = match Ports::open(&instance, wait, Duration::from_secs_f64(startup), &STOP) {
         Ok(p) => p,
         Err(e @ ipc::OpenError::Incompatible(_)) => return usage(e),
         Err(e) => {
@@ -195,6 +201,10 @@ fn main() -> ExitCode {
             return ExitCode::from(1);
         }
     };
+    if let Some(seq) = args.fault_stop_before_command {
+        eprintln!("{NAME}: fault injection: stopping (SIGSTOP) before sending command {seq}");
+        ports.fault_stop_before_command(seq);
+    }
     let mut runner = Runner::new(law, period_s);
     eprintln!(
         "{NAME}: ready (instance {}, law {}, wait {}, period {} ms)",
@@ -230,6 +240,10 @@ fn main() -> ExitCode {
         "samples_seen": counts.samples_seen,
         "samples_missed": counts.samples_missed,
         "plant_restarts": counts.plant_restarts,
+        "plant_silent_s": match ending {
+            Ending::PlantGone { silent_s } => json!(silent_s),
+            _ => serde_json::Value::Null,
+        },
         "latency_us": { "sample": percentiles_us(runner.latency_ns()) },
     });
     if let Some(dir) = &args.out {

@@ -241,8 +241,12 @@ fn main() -> ExitCode {
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     install_signal_handlers();
 
+    let options = match recorder_options() {
+        Ok(o) => o,
+        Err(e) => return usage(e),
+    };
     let (mut sink, mut recorder) =
-        match recorder::start_with(args.out.as_deref(), &run_meta(&args, &p)) {
+        match recorder::start_with_options(args.out.as_deref(), &run_meta(&args, &p), options) {
             Ok(r) => r,
             Err(e) => return usage(format!("--out: cannot create the recording: {e}")),
         };
@@ -316,7 +320,12 @@ fn main() -> ExitCode {
         }
     }
     if let Some(e) = &recorded.error {
-        eprintln!("surfvib-plant: {e}");
+        // The recorder raised the stop flag: the run ended here, cleanly.
+        eprintln!(
+            "surfvib-plant: error: {e}; the run stopped at tick {} ({:.3} s simulated); the recording holds what was written before",
+            report.ticks, report.sim_time_s
+        );
+        return ExitCode::from(1);
     }
     eprintln!(
         "surfvib-plant: done: {} ticks, {:.1} s simulated in {:.2} s, {} overruns, {} commands applied, {} rejected, {} dropped records",
@@ -324,6 +333,40 @@ fn main() -> ExitCode {
         report.commands_rejected, report.dropped_records
     );
     ExitCode::SUCCESS
+}
+
+/// The recorder's options: the fault-injection knobs from the environment
+/// (`SURFVIB_FAULT_RECORD_DELAY_US`: sleep before each record written, a
+/// slow disk on purpose; `SURFVIB_FAULT_RECORD_QUEUE`: queue capacity in
+/// records), and a write error stopping the run.
+fn recorder_options() -> Result<recorder::Options, String> {
+    let knob = |name: &str| -> Result<Option<u64>, String> {
+        match std::env::var(name) {
+            Err(_) => Ok(None),
+            Ok(v) => v.trim().parse::<u64>().map(Some).map_err(|_| {
+                format!("environment variable {name}={v:?} is not allowed: use a whole number")
+            }),
+        }
+    };
+    let mut o = recorder::Options {
+        stop_on_error: Some(&STOP),
+        ..recorder::Options::default()
+    };
+    if let Some(us) = knob("SURFVIB_FAULT_RECORD_DELAY_US")? {
+        o.write_delay = std::time::Duration::from_micros(us);
+        eprintln!("surfvib-plant: fault injection: the recorder sleeps {us} us before each record");
+    }
+    if let Some(n) = knob("SURFVIB_FAULT_RECORD_QUEUE")? {
+        if n == 0 {
+            return Err(
+                "environment variable SURFVIB_FAULT_RECORD_QUEUE=0 is not allowed: use at least 1"
+                    .into(),
+            );
+        }
+        o.queue_capacity = n as usize;
+        eprintln!("surfvib-plant: fault injection: the recorder queue holds {n} records");
+    }
+    Ok(o)
 }
 
 /// What the recording holds besides the records.
@@ -380,6 +423,9 @@ fn report_json(
         "slipped_ticks": r.slipped_ticks,
         "watchdog_trips": r.watchdog_trips,
         "watchdog_time_s": r.watchdog_time_s,
+        "controller_outages": r.outages.count,
+        "controller_outage_s": r.outages.total_ns as f64 * 1e-9,
+        "controller_outage_longest_s": r.outages.longest_ns as f64 * 1e-9,
         "commands_applied": r.commands_applied,
         "commands_rejected": r.commands_rejected,
         "commands_stale": r.commands_stale,

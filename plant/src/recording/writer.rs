@@ -53,8 +53,17 @@ pub enum WriteError {
     },
     /// Writing into it failed (disk full, I/O error); the file holds what
     /// was flushed before.
-    #[error("writing {}: {source}", path.display())]
+    #[error("writing {}: {}", path.display(), cause(source))]
     Write { path: PathBuf, source: McapError },
+}
+
+/// The OS error behind an mcap one ("No space left on device"), which the
+/// mcap error's own message leaves out.
+fn cause(e: &McapError) -> String {
+    match e {
+        McapError::Io(io) => io.to_string(),
+        other => other.to_string(),
+    }
 }
 
 /// Channel index: sample, command, ground truth, events.

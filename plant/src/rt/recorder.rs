@@ -5,7 +5,16 @@
 //! see in the stream on the way.
 //!
 //! A write error stops writing (and is reported) but the queue keeps being
-//! drained, so a full disk never stalls the plant. Chunks reach the file
+//! drained, so a full disk never stalls the plant; with
+//! [`Options::stop_on_error`] it also raises the plant's stop flag, so the
+//! run ends cleanly at once instead of running on unrecorded.
+//!
+//! Fault injection (tests, `docs/reliability.md`): [`Options::write_delay`]
+//! sleeps before each record is written, a disk slower than the plant on
+//! purpose, and [`Options::queue_capacity`] shrinks the queue so that a
+//! short run fills it. The plant binary sets them from the environment
+//! variables `SURFVIB_FAULT_RECORD_DELAY_US` and
+//! `SURFVIB_FAULT_RECORD_QUEUE`; nothing else does. Chunks reach the file
 //! every half second of simulated time and after a second without records,
 //! so a SIGKILL loses about the last half second.
 //!
@@ -22,11 +31,12 @@
 //! ```
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
 use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, Sender, TrySendError};
-use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
+use surfvib_shared::wire::{Command, GroundTruth, PlantSample, PROTOCOL_VERSION};
 
 pub use crate::recording::{Event, EventKind};
 use crate::recording::{EventDeriver, McapRecorder, RunMeta, WriteError, FILE_NAME};
@@ -37,6 +47,27 @@ pub const QUEUE_CAPACITY: usize = 1 << 16;
 
 /// With no record for this long, the open chunk is flushed to the file.
 pub const IDLE_FLUSH: Duration = Duration::from_secs(1);
+
+/// How the recorder thread runs (see the module doc for the fault knobs).
+#[derive(Debug, Clone, Copy)]
+pub struct Options {
+    /// Records the queue holds ([`QUEUE_CAPACITY`] normally).
+    pub queue_capacity: usize,
+    /// Fault injection: sleep this long before writing each record.
+    pub write_delay: Duration,
+    /// Raised on the first write error (the plant's stop flag).
+    pub stop_on_error: Option<&'static AtomicBool>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            queue_capacity: QUEUE_CAPACITY,
+            write_delay: Duration::ZERO,
+            stop_on_error: None,
+        }
+    }
+}
 
 /// One record (plain `Copy` data: sending it allocates nothing).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -90,7 +121,7 @@ pub fn start(dir: Option<&Path>) -> std::io::Result<(RecordSink, JoinHandle<Reco
         version: env!("CARGO_PKG_VERSION").to_string(),
         ..RunMeta::default()
     };
-    let (sink, parts) = spawn(dir, &meta).map_err(std::io::Error::other)?;
+    let (sink, parts) = spawn(dir, &meta, Options::default()).map_err(std::io::Error::other)?;
     // Dropping the closing sender: the thread closes the file right after
     // draining.
     Ok((sink, parts.handle))
@@ -104,7 +135,16 @@ pub fn start_with(
     dir: Option<&Path>,
     meta: &RunMeta,
 ) -> Result<(RecordSink, Recorder), WriteError> {
-    let (sink, parts) = spawn(dir, meta)?;
+    start_with_options(dir, meta, Options::default())
+}
+
+/// [`start_with`] with [`Options`].
+pub fn start_with_options(
+    dir: Option<&Path>,
+    meta: &RunMeta,
+    options: Options,
+) -> Result<(RecordSink, Recorder), WriteError> {
+    let (sink, parts) = spawn(dir, meta, options)?;
     Ok((
         sink,
         Recorder {
@@ -122,8 +162,12 @@ struct Parts {
     closing_tx: Sender<Option<String>>,
 }
 
-fn spawn(dir: Option<&Path>, meta: &RunMeta) -> Result<(RecordSink, Parts), WriteError> {
-    let (tx, rx) = bounded(QUEUE_CAPACITY);
+fn spawn(
+    dir: Option<&Path>,
+    meta: &RunMeta,
+    options: Options,
+) -> Result<(RecordSink, Parts), WriteError> {
+    let (tx, rx) = bounded(options.queue_capacity.max(1));
     let out = match dir {
         Some(d) => Some(McapRecorder::create(&d.join(FILE_NAME), meta)?),
         None => None,
@@ -132,7 +176,7 @@ fn spawn(dir: Option<&Path>, meta: &RunMeta) -> Result<(RecordSink, Parts), Writ
     let (closing_tx, closing_rx) = bounded(1);
     let handle = std::thread::Builder::new()
         .name("surfvib-recorder".into())
-        .spawn(move || drain(rx, out, drained_tx, closing_rx))
+        .spawn(move || drain(rx, out, drained_tx, closing_rx, options))
         .map_err(|source| WriteError::Create {
             path: PathBuf::from("(recorder thread)"),
             source,
@@ -206,20 +250,28 @@ fn drain(
     mut out: Option<McapRecorder>,
     drained_tx: Sender<RecorderReport>,
     closing_rx: Receiver<Option<String>>,
+    options: Options,
 ) -> RecorderReport {
+    let failed = |report: &mut RecorderReport, e: String| {
+        report.error = Some(e);
+        if let Some(stop) = options.stop_on_error {
+            stop.store(true, Ordering::Relaxed);
+        }
+    };
     let mut report = RecorderReport {
         files: out.iter().map(|w| w.path().to_path_buf()).collect(),
         ..RecorderReport::default()
     };
     let mut deriver = EventDeriver::new();
     let mut derived = Vec::with_capacity(4);
+    let mut said_version = false;
     // Ends when the tick loop drops its sender.
     loop {
         let r = match rx.recv_timeout(IDLE_FLUSH) {
             Ok(r) => r,
             Err(RecvTimeoutError::Timeout) => {
                 if let Some(Err(e)) = out.as_mut().map(McapRecorder::flush) {
-                    report.error = Some(format!("recording stopped: {e}"));
+                    failed(&mut report, format!("recording stopped: {e}"));
                     out = None;
                 }
                 continue;
@@ -234,6 +286,15 @@ fn drain(
             }
             Record::Command(c) => {
                 report.commands += 1;
+                // The tick thread only counts these; this I/O thread says
+                // so, once (the plant rejects every such command).
+                if c.protocol_version != PROTOCOL_VERSION && !said_version {
+                    said_version = true;
+                    eprintln!(
+                        "surfvib-plant: error: a controller sends commands of protocol version {}, this plant speaks version {PROTOCOL_VERSION}: they are rejected, counted and never applied",
+                        c.protocol_version
+                    );
+                }
                 deriver.on_command(c, &mut |e| derived.push(e));
             }
             Record::Truth(_) => report.truths += 1,
@@ -241,11 +302,14 @@ fn drain(
         }
         report.events += derived.len() as u64;
         if let Some(w) = out.as_mut() {
+            if !options.write_delay.is_zero() {
+                std::thread::sleep(options.write_delay);
+            }
             let written = std::iter::once(r)
                 .chain(derived.iter().map(|e| Record::Event(*e)))
                 .try_for_each(|r| w.write(&r));
             if let Err(e) = written {
-                report.error = Some(format!("recording stopped: {e}"));
+                failed(&mut report, format!("recording stopped: {e}"));
                 out = None;
             }
         }

@@ -22,16 +22,20 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
 use surfvib_shared::grade;
 use surfvib_shared::ipc::{Instance, Service as SvService};
 use surfvib_shared::scenario::Event as ScenarioEvent;
-use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
+use surfvib_shared::wire::{Command, GroundTruth, PlantSample, PROTOCOL_VERSION};
 
 use super::actuator::Actuator;
 use super::clock::{nap, now_ns, sleep_until};
 use super::core::{CommandOutcome, CoreSettings, PlantCore};
 use super::metrics::{Latency, Running};
 use super::recorder::{Record, RecordSink};
+use super::watchdog::Outages;
 use crate::model::telemetry::Telemetry;
 use crate::model::Model;
 use crate::recording::{Event, EventKind};
@@ -74,6 +78,8 @@ pub struct LoopReport {
     pub slipped_ticks: u64,
     pub watchdog_trips: u64,
     pub watchdog_time_s: f64,
+    /// Controller outages (watchdog trips after the first command), sim time.
+    pub outages: Outages,
     pub commands_applied: u64,
     pub commands_rejected: u64,
     pub commands_stale: u64,
@@ -115,12 +121,42 @@ struct Ports {
     command_publishers: Box<dyn Fn() -> usize>,
 }
 
+/// A publish-subscribe service could not be opened: with another payload
+/// type (a peer of another protocol version made it), say which.
+fn pubsub<'a, T: ZeroCopySend + ?Sized>(
+    instance: &'a Instance,
+    service: SvService,
+    what: &'static str,
+) -> impl FnOnce(PublishSubscribeOpenOrCreateError) -> LoopError + 'a {
+    move |e| {
+        match e {
+        PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+            PublishSubscribeOpenError::IncompatibleTypes,
+        ) => LoopError::Ipc(format!(
+            "{what} {} exists with payload type {} but this plant speaks {} (protocol version {PROTOCOL_VERSION}): \
+             a peer built with another protocol version created it; nothing was read",
+            instance.service_name(service).as_str(),
+            instance
+                .payload_type_of(service)
+                .unwrap_or_else(|| "(unknown)".into()),
+            // SAFETY: type_name only returns the derive's constant string.
+            unsafe { <T as ZeroCopySend>::type_name() },
+        )),
+        other => LoopError::Ipc(format!("{what}: {other:?}")),
+    }
+    }
+}
+
 fn open_ports(node: &Node<ipc::Service>, instance: &Instance) -> Result<Ports, LoopError> {
     let samples = node
         .service_builder(&instance.service_name(SvService::Samples))
         .publish_subscribe::<PlantSample>()
         .open_or_create()
-        .map_err(ipc("samples service"))?;
+        .map_err(pubsub::<PlantSample>(
+            instance,
+            SvService::Samples,
+            "samples service",
+        ))?;
     let events = node
         .service_builder(&instance.service_name(SvService::SampleEvents))
         .event()
@@ -130,12 +166,20 @@ fn open_ports(node: &Node<ipc::Service>, instance: &Instance) -> Result<Ports, L
         .service_builder(&instance.service_name(SvService::Commands))
         .publish_subscribe::<Command>()
         .open_or_create()
-        .map_err(ipc("commands service"))?;
+        .map_err(pubsub::<Command>(
+            instance,
+            SvService::Commands,
+            "commands service",
+        ))?;
     let truth = node
         .service_builder(&instance.service_name(SvService::GroundTruth))
         .publish_subscribe::<GroundTruth>()
         .open_or_create()
-        .map_err(ipc("ground-truth service"))?;
+        .map_err(pubsub::<GroundTruth>(
+            instance,
+            SvService::GroundTruth,
+            "ground-truth service",
+        ))?;
     let ports = Ports {
         samples: samples
             .publisher_builder()
@@ -252,6 +296,7 @@ pub fn run(
     report.wall_time_s = (now_ns() - start) as f64 * 1e-9;
     report.watchdog_trips = plant.core.watchdog().trips;
     report.watchdog_time_s = plant.core.watchdog().tripped_ns as f64 * 1e-9;
+    report.outages = plant.core.watchdog().outages(k * settings.tick_ns);
     report.dropped_records = plant.sink.dropped;
     report.commands_applied = stats.commands_applied;
     report.commands_rejected = stats.commands_rejected;

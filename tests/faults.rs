@@ -1,0 +1,869 @@
+//! Fault injection on real processes (issue 6, docs/reliability.md
+//! "Faults"): the plant and controller binaries and the `surfvib run`
+//! launcher over real iceoryx2 shared memory, with real files.
+//!
+//! What each test asserts is on simulated time (ticks in the recording) or
+//! on counts; wall-clock timeouts are only hang guards. The test process
+//! itself is a third iceoryx2 peer where a fault needs one: it watches the
+//! plant's samples, publishes bad or foreign commands, or creates a service
+//! with another payload type.
+//!
+//! Run with `cargo test --release --test faults`; the numbers each test
+//! measures are printed (`-- --nocapture`).
+
+use std::os::unix::process::CommandExt;
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use serde_json::Value;
+use surfvib_plant::recording::{read_recording, EventKind, Recording};
+use surfvib_shared::ipc::{Instance, Service};
+use surfvib_shared::wire::{Command as WireCommand, PlantSample, FLAG_WATCHDOG, PROTOCOL_VERSION};
+
+mod common;
+use common::*;
+
+/// The plant's defaults the assertions depend on.
+const TICK_S: f64 = 1e-3;
+const WATCHDOG_TICKS: u64 = 500;
+const AMPLITUDE_RATE_N_PER_S: f64 = 10e3;
+
+const GUARD: Duration = Duration::from_secs(120);
+
+// ---- a third peer: the test process on the run's shared memory ----
+
+struct Peer {
+    _node: Node<ipc::Service>,
+    samples: Subscriber<ipc::Service, PlantSample, ()>,
+    commands: Publisher<ipc::Service, WireCommand, ()>,
+    last: Option<PlantSample>,
+    seq: u64,
+}
+
+impl Peer {
+    /// Opens the plant's sample and command services (retrying until the
+    /// plant has made them).
+    fn open(instance: &str) -> Peer {
+        let inst = Instance::new(instance).unwrap();
+        let node = inst.node("test-peer").unwrap();
+        let until = Instant::now() + GUARD;
+        loop {
+            let s = node
+                .service_builder(&inst.service_name(Service::Samples))
+                .publish_subscribe::<PlantSample>()
+                .open();
+            let c = node
+                .service_builder(&inst.service_name(Service::Commands))
+                .publish_subscribe::<WireCommand>()
+                .open();
+            if let (Ok(s), Ok(c)) = (s, c) {
+                return Peer {
+                    samples: s.subscriber_builder().create().unwrap(),
+                    commands: c.publisher_builder().create().unwrap(),
+                    _node: node,
+                    last: None,
+                    seq: 0,
+                };
+            }
+            assert!(
+                Instant::now() < until,
+                "the plant's services never appeared"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Waits for a sample satisfying `pred` (hang guard only).
+    fn wait_for(&mut self, what: &str, pred: impl Fn(&PlantSample) -> bool) -> PlantSample {
+        let until = Instant::now() + GUARD;
+        loop {
+            while let Ok(Some(s)) = self.samples.receive() {
+                let s = *s;
+                self.last = Some(s);
+                if pred(&s) {
+                    return s;
+                }
+            }
+            assert!(
+                Instant::now() < until,
+                "no sample with {what}; last: {:?}",
+                self.last
+            );
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
+    /// Sends a command answering the newest sample, with the next sequence
+    /// number; returns that number.
+    fn send(&mut self, enable: bool, amplitude_n: f64, frequency_hz: f64, version: u32) -> u64 {
+        let s = self.wait_for("any tick", |_| true);
+        self.seq += 1;
+        let now = surfvib_controller::ipc::monotonic_ns();
+        self.commands
+            .send_copy(WireCommand {
+                protocol_version: version,
+                enable: u32::from(enable),
+                seq: self.seq,
+                answers_tick: s.tick,
+                amplitude_n,
+                frequency_hz,
+                send_time_ns: now,
+                sample_send_time_ns: s.send_time_ns,
+            })
+            .unwrap();
+        self.seq
+    }
+}
+
+// ---- helpers ----
+
+fn plant(instance: &str, out: &Path, extra: &[&str]) -> Command {
+    let mut c = Command::new(sibling("surfvib-plant"));
+    c.args(["--instance", instance, "--out", out.to_str().unwrap()])
+        .args(extra);
+    c
+}
+
+fn controller(instance: &str, out: &Path, extra: &[&str]) -> Command {
+    let mut c = Command::new(sibling("surfvib-controller"));
+    c.args([
+        "--instance",
+        instance,
+        "--law",
+        "fixed",
+        "--amplitude-kn",
+        "10",
+        "--frequency-hz",
+        "10",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .args(extra);
+    c
+}
+
+fn signal(pid: i32, sig: i32) {
+    // SAFETY: kill(2) on a child of this test that has not been reaped.
+    assert_eq!(unsafe { libc::kill(pid, sig) }, 0, "kill({pid}, {sig})");
+}
+
+/// The process state letter in /proc/PID/stat ('T': stopped).
+fn proc_state(pid: i32) -> char {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    stat.rsplit(')')
+        .next()
+        .and_then(|rest| rest.trim_start().chars().next())
+        .unwrap_or('?')
+}
+
+fn wait_stopped(pid: i32) {
+    let until = Instant::now() + GUARD;
+    while proc_state(pid) != 'T' {
+        assert!(Instant::now() < until, "process {pid} never stopped");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn recording(dir: &Path) -> Recording {
+    read_recording(&dir.join("recording.mcap"))
+        .unwrap_or_else(|e| panic!("the recording in {} is unreadable: {e}", dir.display()))
+}
+
+/// Every tick from 0 to the last recorded one has exactly one sample and
+/// one ground truth: nothing was lost or reordered. Returns the samples.
+fn contiguous_samples(rec: &Recording) -> Vec<PlantSample> {
+    let samples: Vec<PlantSample> = rec.samples().copied().collect();
+    assert!(!samples.is_empty(), "no samples recorded");
+    for (i, s) in samples.iter().enumerate() {
+        assert_eq!(s.tick, i as u64, "sample ticks are not contiguous at {i}");
+    }
+    let truths: Vec<u64> = rec.truths().map(|g| g.tick).collect();
+    assert_eq!(truths.len(), samples.len(), "one ground truth per sample");
+    assert!(truths.iter().enumerate().all(|(i, &t)| t == i as u64));
+    samples
+}
+
+fn num(v: &Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} is not a number in {v:#}"))
+}
+
+/// The watchdog's trip, ramp and recovery as the recording shows them.
+#[derive(Debug)]
+struct Outage {
+    /// Tick whose start applied the last command before the trip.
+    last_applied: u64,
+    /// First tick with FLAG_WATCHDOG after it.
+    trip: u64,
+    /// First tick at amplitude 0 after the trip.
+    safe: u64,
+    /// First tick applying a command after the trip (None: never resumed).
+    resumed: Option<u64>,
+    /// Applied amplitude at the trip, N.
+    amplitude_at_trip: f64,
+}
+
+fn outage(samples: &[PlantSample]) -> Outage {
+    let first_cmd = samples
+        .iter()
+        .position(|s| s.last_command_seq > 0)
+        .expect("a command was applied");
+    let trip = samples[first_cmd..]
+        .iter()
+        .position(|s| s.flags & FLAG_WATCHDOG != 0)
+        .map(|i| first_cmd + i)
+        .expect("the watchdog tripped");
+    let changed = |i: usize| samples[i].last_command_seq != samples[i - 1].last_command_seq;
+    let last_applied = (first_cmd.max(1)..trip)
+        .rev()
+        .find(|&i| changed(i))
+        .unwrap_or(first_cmd);
+    let safe = samples[trip..]
+        .iter()
+        .position(|s| s.applied_amplitude_n == 0.0)
+        .map(|i| trip + i)
+        .expect("the amplitude reached 0");
+    // Amplitude never rises between the trip and the resumption.
+    let resumed = (trip + 1..samples.len()).find(|&i| changed(i));
+    let end = resumed.unwrap_or(samples.len());
+    for w in samples[trip..end].windows(2) {
+        assert!(
+            w[1].applied_amplitude_n <= w[0].applied_amplitude_n,
+            "the amplitude rose at tick {} while the watchdog held",
+            w[1].tick
+        );
+        assert!(w[1].flags & FLAG_WATCHDOG != 0, "tick {}", w[1].tick);
+    }
+    Outage {
+        last_applied: last_applied as u64,
+        trip: trip as u64,
+        safe: safe as u64,
+        resumed: resumed.map(|r| r as u64),
+        amplitude_at_trip: samples[trip].applied_amplitude_n,
+    }
+}
+
+/// The trip comes exactly the watchdog time after the last command was
+/// applied, and the ramp
+/// to zero takes amplitude / rate.
+fn check_trip_and_ramp(o: &Outage) {
+    let delay = o.trip - o.last_applied;
+    assert_eq!(
+        delay, WATCHDOG_TICKS,
+        "trip {} ticks after the last command (watchdog {WATCHDOG_TICKS} ticks): {o:?}",
+        delay
+    );
+    let ramp_ticks = (o.amplitude_at_trip / AMPLITUDE_RATE_N_PER_S / TICK_S).ceil() as u64;
+    assert!(
+        o.safe - o.trip <= ramp_ticks + 1,
+        "ramp took {} ticks, amplitude/rate is {ramp_ticks}: {o:?}",
+        o.safe - o.trip
+    );
+}
+
+// ---- 1. controller killed ----
+
+#[test]
+fn controller_killed_plant_goes_safe_keeps_recording_and_resumes() {
+    let s = Scratch::new("kill");
+    let paper = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/paper.toml");
+    let file = s.path("kill.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "[scenario]\nname = \"rt-kill\"\nbase = {:?}\nmode = \"real_time\"\nduration_s = 6.0\n\
+             controller = \"fixed\"\nfixed_amplitude_kn = 10.0\nfixed_frequency_hz = 10.0\n\n\
+             [[scenario.events]]\nat_s = 2.0\nkind = \"controller_kill\"\nrestart_after_s = 2.0\n",
+            paper.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    let out = s.path("run");
+    let r = run_ok(&[
+        "run",
+        file.to_str().unwrap(),
+        "--instance",
+        &s.instance,
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(
+        (
+            r["controller_kills"].as_u64(),
+            r["controller_restarts"].as_u64()
+        ),
+        (Some(1), Some(1)),
+        "{r:#}"
+    );
+    let rec = recording(&out);
+    assert!(rec.complete, "{:?}", rec.incomplete);
+    let samples = contiguous_samples(&rec);
+    assert_eq!(
+        samples.len() as u64,
+        r["ticks"].as_u64().unwrap() + 1,
+        "every tick recorded"
+    );
+    let o = outage(&samples);
+    check_trip_and_ramp(&o);
+    let resumed = o.resumed.expect("commands resumed after the restart");
+    assert!(
+        samples[resumed as usize..]
+            .iter()
+            .any(|s| s.applied_amplitude_n > 0.0),
+        "vibration resumed"
+    );
+    // The report counts the outage: from the last fresh command to the
+    // first after it, as the recording shows (the core feeds the watchdog
+    // at the tick before the one that applies).
+    assert_eq!(r["controller_outages"], 1, "{r:#}");
+    let from_recording = (resumed - o.last_applied) as f64 * TICK_S;
+    assert!(
+        (num(&r, "controller_outage_s") - from_recording).abs() < 1.5 * TICK_S,
+        "report {} s, recording {from_recording} s",
+        r["controller_outage_s"]
+    );
+    let text = std::fs::read_to_string(out.join("run-report.txt")).unwrap();
+    assert!(text.contains("controller outages 1"), "{text}");
+    println!(
+        "controller kill: watchdog tripped {:.3} s after the last command, amplitude {:.1} kN -> 0 in {:.3} s, outage {:.3} s (kill at 2 s, restart 2 s later + start-up)",
+        (o.trip - o.last_applied) as f64 * TICK_S,
+        o.amplitude_at_trip / 1e3,
+        (o.safe - o.trip) as f64 * TICK_S,
+        num(&r, "controller_outage_s")
+    );
+}
+
+// ---- 2. controller hung ----
+
+#[test]
+fn controller_hung_and_resumed_its_stale_command_is_counted_never_applied() {
+    let s = Scratch::new("hang");
+    let dir = s.path("run");
+    const HELD: u64 = 20;
+    let mut p = Watched::spawn(&mut plant(&s.instance, &dir, &["--duration", "120"]));
+    p.wait_for("surfvib-plant: ready", GUARD);
+    let mut c = Watched::spawn(&mut controller(
+        &s.instance,
+        &dir,
+        &["--fault-stop-before-command", &HELD.to_string()],
+    ));
+    c.wait_for("surfvib-controller: ready", GUARD);
+    // It stops itself holding command HELD (an answer to a sample at ~1.9 s).
+    wait_stopped(c.pid());
+    let mut peer = Peer::open(&s.instance);
+    // The held command answers a sample no later than this one; resume
+    // once it is older than the watchdog time and the ramp is done.
+    let stopped_at = peer.wait_for("any tick", |_| true).tick;
+    peer.wait_for("the watchdog holding amplitude 0", |x| {
+        x.tick > stopped_at + WATCHDOG_TICKS + 100
+            && x.flags & FLAG_WATCHDOG != 0
+            && x.applied_amplitude_n == 0.0
+    });
+    signal(c.pid(), libc::SIGCONT);
+    peer.wait_for("a fresh command applied after the hang", |x| {
+        x.last_command_seq > HELD && x.flags & FLAG_WATCHDOG == 0
+    });
+    signal(p.pid(), libc::SIGINT);
+    let (st, err) = p.finish(GUARD);
+    assert!(st.success(), "{err}");
+    let (st, err) = c.finish(GUARD);
+    assert!(st.success(), "{err}");
+
+    let report = json_file(&dir.join("plant-report.json"));
+    assert_eq!(report["commands_stale"], 1, "{report:#}");
+    assert_eq!(report["watchdog_trips"], 1, "{report:#}");
+    assert_eq!(report["controller_outages"], 1, "{report:#}");
+    let rec = recording(&dir);
+    let samples = contiguous_samples(&rec);
+    // The held command arrived, answering a sample older than the watchdog
+    // time, and was flagged stale...
+    let held = rec
+        .commands()
+        .find(|c| c.seq == HELD)
+        .expect("command HELD recorded");
+    let stale: Vec<_> = rec
+        .events()
+        .filter(|e| e.kind == EventKind::CommandStale)
+        .collect();
+    assert_eq!(stale.len(), 1, "{stale:?}");
+    assert_eq!(stale[0].value, HELD as f64);
+    let age_ticks = stale[0].tick - held.answers_tick;
+    assert!(age_ticks > WATCHDOG_TICKS, "stale by {age_ticks} ticks");
+    // ...and never applied: no sample ever shows it as the last applied.
+    assert!(samples.iter().all(|x| x.last_command_seq != HELD));
+    assert!(samples.iter().any(|x| x.last_command_seq == HELD - 1));
+    assert!(samples.iter().any(|x| x.last_command_seq == HELD + 1));
+    let o = outage(&samples);
+    check_trip_and_ramp(&o);
+    let resumed = o.resumed.expect("resumed");
+    let from_recording = (resumed - o.last_applied) as f64 * TICK_S;
+    assert!((num(&report, "controller_outage_s") - from_recording).abs() < 1.5 * TICK_S);
+    println!(
+        "controller hang: trip {:.3} s after the last command, ramp {:.3} s, stale command {HELD} was {:.3} s old, outage {:.3} s",
+        (o.trip - o.last_applied) as f64 * TICK_S,
+        (o.safe - o.trip) as f64 * TICK_S,
+        age_ticks as f64 * TICK_S,
+        from_recording
+    );
+}
+
+// ---- 3. plant killed ----
+
+#[test]
+fn plant_killed_the_controller_says_so_and_the_recording_holds_the_run() {
+    let s = Scratch::new("plantkill");
+    let dir = s.path("run");
+    let mut p = Watched::spawn(&mut plant(&s.instance, &dir, &["--duration", "120"]));
+    p.wait_for("surfvib-plant: ready", GUARD);
+    let mut c = Watched::spawn(&mut controller(&s.instance, &dir, &[]));
+    c.wait_for("surfvib-controller: ready", GUARD);
+    let mut peer = Peer::open(&s.instance);
+    let seen = peer.wait_for("sim time 2.5 s", |x| x.sim_time_s >= 2.5);
+    drop(peer);
+    signal(p.pid(), libc::SIGKILL);
+    let (st, _) = p.finish(GUARD);
+    assert_eq!(
+        std::os::unix::process::ExitStatusExt::signal(&st),
+        Some(libc::SIGKILL)
+    );
+    let (st, err) = c.finish(GUARD);
+    assert_eq!(st.code(), Some(3), "{err}");
+    assert!(err.contains("plant is gone"), "{err}");
+    let cr = json_file(&dir.join("controller-report.json"));
+    assert_eq!(cr["ending"], "plant_gone");
+    let silent = num(&cr, "plant_silent_s");
+    // Everything up to the crash but the last open chunk (<= 0.5 s of sim
+    // time) is in the file, readable, tick by tick.
+    let rec = recording(&dir);
+    assert!(!rec.complete);
+    let samples = contiguous_samples(&rec);
+    let last = samples.last().unwrap().tick;
+    assert!(
+        last >= 1000,
+        "last recorded tick {last}, seen {}",
+        seen.tick
+    );
+    assert!(rec.commands().count() as u64 <= cr["commands_sent"].as_u64().unwrap());
+    println!(
+        "plant kill: the controller noticed after {silent:.3} s of silence; the recording holds ticks 0..={last} ({:.3} s), the test had seen tick {} before the kill",
+        last as f64 * TICK_S,
+        seen.tick
+    );
+}
+
+// ---- 4. stale shared memory ----
+
+#[test]
+fn a_killed_run_leaves_shared_memory_that_the_next_run_on_the_id_cleans() {
+    let s = Scratch::new("stale");
+    let mut l = Watched::spawn(Command::new(surfvib()).args([
+        "run",
+        "--duration",
+        "120",
+        "--controller",
+        "fixed",
+        "--instance",
+        &s.instance,
+        "--out",
+        s.path("first").to_str().unwrap(),
+    ]));
+    l.wait_for("surfvib-controller: ready", GUARD);
+    for pid in pids_with(&["--instance", &s.instance]) {
+        signal(pid, libc::SIGKILL);
+    }
+    let _ = l.finish(GUARD);
+    let left = shm_files(&s.instance);
+    assert!(!left.is_empty(), "the killed run left nothing to clean");
+    let mut second = Watched::spawn(Command::new(surfvib()).args([
+        "run",
+        "--lockstep",
+        "--duration",
+        "2",
+        "--controller",
+        "fixed",
+        "--instance",
+        &s.instance,
+        "--out",
+        s.path("second").to_str().unwrap(),
+        "--json",
+    ]));
+    let (st, err) = {
+        second.wait_for("surfvib-plant: ready", GUARD);
+        second.finish(GUARD)
+    };
+    assert!(st.success(), "{err}");
+    let r = json_file(&s.path("second").join("run-report.json"));
+    assert_eq!(r["sim_time_s"], 2.0);
+    assert_eq!(r["commands_applied"], 20, "{r:#}");
+    assert!(
+        shm_files(&s.instance).is_empty(),
+        "left after the clean run: {:?}",
+        shm_files(&s.instance)
+    );
+    println!(
+        "stale shared memory: {} files left by the killed run, none after the next run",
+        left.len()
+    );
+}
+
+fn shm_files(instance: &str) -> Vec<String> {
+    let prefix = format!("surfvib_{instance}_");
+    std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(&prefix))
+        .collect()
+}
+
+// ---- 5. slow recorder ----
+
+#[test]
+fn a_recorder_slower_than_the_plant_drops_and_counts_a_normal_one_drops_nothing() {
+    let s = Scratch::new("slowdisk");
+    let run = |dir: &str, slow: bool| {
+        let out = s.path(dir);
+        let mut cmd = Command::new(surfvib());
+        cmd.args([
+            "run",
+            "--duration",
+            "3",
+            "--controller",
+            "fixed",
+            "--instance",
+            &s.instance_n(u32::from(slow)),
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ]);
+        if slow {
+            // 2 ms per record: at most 500 records/s against the plant's
+            // 2000 (sample + ground truth each tick); a 500-record queue.
+            cmd.env("SURFVIB_FAULT_RECORD_DELAY_US", "2000")
+                .env("SURFVIB_FAULT_RECORD_QUEUE", "500");
+        }
+        let o = cmd.output().unwrap();
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        let r: Value = serde_json::from_slice(&o.stdout).unwrap();
+        (r, recording(&out), text(&o.stderr))
+    };
+    let (normal, rec, _) = run("normal", false);
+    assert_eq!(normal["dropped_records"], 0, "{normal:#}");
+    assert_eq!(
+        contiguous_samples(&rec).len() as u64,
+        normal["ticks"].as_u64().unwrap() + 1
+    );
+
+    let (slow, rec, err) = run("slow", true);
+    assert!(
+        err.contains("fault injection: the recorder sleeps 2000 us"),
+        "{err}"
+    );
+    let dropped = slow["dropped_records"].as_u64().unwrap();
+    assert!(dropped > 0, "{slow:#}");
+    // The plant never waited: every tick ran, in simulated time.
+    assert_eq!(slow["sim_time_s"], 3.0);
+    assert_eq!(slow["ticks"], 3000);
+    let warned = slow["warnings"].as_array().unwrap();
+    assert!(
+        warned.iter().any(|w| w
+            .as_str()
+            .unwrap()
+            .contains(&format!("{dropped} records dropped"))),
+        "{slow:#}"
+    );
+    let plant = json_file(&s.path("slow").join("plant-report.json"));
+    let recorded = rec.samples().count() as u64;
+    assert_eq!(recorded, plant["recorded"]["samples"].as_u64().unwrap());
+    assert!(recorded < 3001);
+    let lat = |r: &Value| {
+        (
+            r["latency_us"]["tick_lateness"]["p99"].clone(),
+            r["overruns"].clone(),
+        )
+    };
+    println!(
+        "slow recorder: {dropped} records dropped, {recorded} of 3001 samples recorded; tick lateness p99 / overruns: slow {:?}, normal {:?}",
+        lat(&slow),
+        lat(&normal)
+    );
+}
+
+// ---- 6. output not writable, disk full ----
+
+#[test]
+fn an_unwritable_output_directory_is_refused_before_the_run() {
+    let s = Scratch::new("unwritable");
+    let file = s.path("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let under_file = file.join("run");
+    for dir in [
+        Path::new("/proc/surfvib-cannot-write"),
+        under_file.as_path(),
+    ] {
+        let o = Command::new(surfvib())
+            .args([
+                "run",
+                "--lockstep",
+                "--duration",
+                "1",
+                "--instance",
+                &s.instance,
+                "--out",
+                dir.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        let err = failed_with(&o, 2);
+        assert!(err.contains(dir.to_str().unwrap()), "{err}");
+        assert_none_left(&s.instance);
+    }
+}
+
+#[test]
+fn a_full_disk_stops_the_run_naming_the_path() {
+    let s = Scratch::new("diskfull");
+    let out = s.path("run");
+    std::fs::create_dir_all(&out).unwrap();
+    std::os::unix::fs::symlink("/dev/full", out.join("recording.mcap")).unwrap();
+    let o = Command::new(surfvib())
+        .args([
+            "run",
+            "--lockstep",
+            "--duration",
+            "2",
+            "--controller",
+            "fixed",
+            "--instance",
+            &s.instance,
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = failed_with(&o, 1);
+    let path = out.join("recording.mcap");
+    let last = err.lines().last().unwrap_or("");
+    assert!(
+        last.contains(path.to_str().unwrap()) && last.contains("No space left on device"),
+        "the final message names the path and the cause: {err}"
+    );
+    assert_none_left(&s.instance);
+}
+
+#[test]
+fn a_disk_filling_mid_run_stops_it_cleanly_and_keeps_what_was_written() {
+    // A real write failure mid-run without root or a tmpfs: a file-size
+    // limit (RLIMIT_FSIZE, SIGXFSZ ignored) makes write(2) fail with EFBIG
+    // once the recording reaches it.
+    const LIMIT: u64 = 96 * 1024;
+    let s = Scratch::new("fsize");
+    let dir = s.path("run");
+    let mut cmd = plant(
+        &s.instance,
+        &dir,
+        &["--duration", "120", "--wait-for-controller-s", "0"],
+    );
+    // SAFETY: between fork and exec only async-signal-safe calls.
+    unsafe {
+        cmd.pre_exec(|| {
+            let lim = libc::rlimit {
+                rlim_cur: LIMIT,
+                rlim_max: LIMIT,
+            };
+            libc::setrlimit(libc::RLIMIT_FSIZE, &lim);
+            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+            Ok(())
+        });
+    }
+    let p = Watched::spawn(&mut cmd);
+    let (st, err) = p.finish(GUARD);
+    assert_eq!(st.code(), Some(1), "{err}");
+    let path = dir.join("recording.mcap");
+    assert!(
+        err.contains(&format!("writing {}", path.display())) && err.contains("File too large"),
+        "{err}"
+    );
+    assert!(err.contains("the run stopped at tick"), "{err}");
+    let report = json_file(&dir.join("plant-report.json"));
+    assert_eq!(report["stopped_early"], true);
+    let rec = recording(&dir);
+    let samples = contiguous_samples(&rec);
+    println!(
+        "disk full mid-run: stopped at {} s simulated; the {}-byte recording holds ticks 0..={}",
+        report["sim_time_s"],
+        std::fs::metadata(&path).unwrap().len(),
+        samples.last().unwrap().tick
+    );
+}
+
+// ---- 7. another protocol version or payload type ----
+
+/// A PlantSample of a layout this build does not know.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("surfvib_PlantSample_v2")]
+struct ForeignSample {
+    protocol_version: u32,
+    flags: u32,
+    tick: u64,
+    more: [f64; 20],
+}
+
+/// A Command of a layout this build does not know.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("surfvib_Command_v2")]
+struct ForeignCommand {
+    protocol_version: u32,
+    enable: u32,
+    seq: u64,
+    more: [f64; 8],
+}
+
+#[test]
+fn peers_with_another_payload_type_are_refused_naming_both() {
+    let s = Scratch::new("ptype");
+    // A foreign plant made the samples service: our controller refuses it.
+    {
+        let inst = Instance::new(&s.instance_n(1)).unwrap();
+        let node = inst.node("plant").unwrap();
+        let _svc = node
+            .service_builder(&inst.service_name(Service::Samples))
+            .publish_subscribe::<ForeignSample>()
+            .create()
+            .unwrap();
+        let o = controller(inst.id(), &s.path("c"), &[]).output().unwrap();
+        let err = failed_with(&o, 2);
+        assert!(
+            err.contains("surfvib_PlantSample_v2") && err.contains("surfvib_PlantSample_v1"),
+            "{err}"
+        );
+    }
+    // A foreign controller made the commands service: our plant refuses it.
+    {
+        let inst = Instance::new(&s.instance_n(2)).unwrap();
+        let node = inst.node("controller").unwrap();
+        let _svc = node
+            .service_builder(&inst.service_name(Service::Commands))
+            .publish_subscribe::<ForeignCommand>()
+            .create()
+            .unwrap();
+        let o = plant(inst.id(), &s.path("p"), &["--duration", "1"])
+            .output()
+            .unwrap();
+        let err = failed_with(&o, 1);
+        assert!(
+            err.contains("surfvib_Command_v2") && err.contains("surfvib_Command_v1"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn commands_of_another_protocol_version_are_rejected_naming_both() {
+    let s = Scratch::new("pversion");
+    let dir = s.path("run");
+    let mut p = Watched::spawn(&mut plant(&s.instance, &dir, &["--duration", "120"]));
+    p.wait_for("surfvib-plant: ready", GUARD);
+    let mut peer = Peer::open(&s.instance);
+    for k in 1..=3u64 {
+        peer.send(true, 10e3, 10.0, PROTOCOL_VERSION + 1);
+        peer.wait_for("the rejection counted", |x| x.rejected_commands == k);
+    }
+    p.wait_for(
+        &format!(
+            "protocol version {}, this plant speaks version {PROTOCOL_VERSION}",
+            PROTOCOL_VERSION + 1
+        ),
+        GUARD,
+    );
+    signal(p.pid(), libc::SIGINT);
+    let (st, err) = p.finish(GUARD);
+    assert!(st.success(), "{err}");
+    let r = json_file(&dir.join("plant-report.json"));
+    assert_eq!(r["commands_wrong_version"], 3, "{r:#}");
+    assert_eq!(r["commands_applied"], 0, "{r:#}");
+    let rec = recording(&dir);
+    assert!(rec
+        .samples()
+        .all(|x| x.last_command_seq == 0 && x.applied_amplitude_n == 0.0));
+}
+
+// ---- bad commands end to end ----
+
+#[test]
+fn bad_commands_are_rejected_counted_and_never_reach_the_model() {
+    let s = Scratch::new("badcmd");
+    let dir = s.path("run");
+    let mut p = Watched::spawn(&mut plant(&s.instance, &dir, &["--duration", "120"]));
+    p.wait_for("surfvib-plant: ready", GUARD);
+    let mut peer = Peer::open(&s.instance);
+    // (amplitude N, frequency Hz); the plant's limits are 0..50 kN, 0.5..40 Hz.
+    let bad = [
+        (f64::NAN, 10.0),
+        (10e3, f64::NAN),
+        (f64::INFINITY, 10.0),
+        (10e3, f64::NEG_INFINITY),
+        (-5e3, 10.0),
+        (10e3, -10.0),
+        (60e3, 10.0),
+        (10e3, 100.0),
+        (10e3, 0.0),
+    ];
+    let idle = peer.wait_for("any tick", |_| true).applied_frequency_hz;
+    for (k, (a, f)) in bad.iter().enumerate() {
+        peer.send(true, *a, *f, PROTOCOL_VERSION);
+        peer.wait_for("the rejection counted", |x| {
+            x.rejected_commands == k as u64 + 1
+        });
+    }
+    let good = peer.send(true, 10e3, 12.0, PROTOCOL_VERSION);
+    peer.wait_for("the good command applied", |x| x.last_command_seq == good);
+    signal(p.pid(), libc::SIGINT);
+    let (st, err) = p.finish(GUARD);
+    assert!(st.success(), "{err}");
+
+    let r = json_file(&dir.join("plant-report.json"));
+    assert_eq!(r["commands_rejected"], bad.len(), "{r:#}");
+    assert_eq!(r["commands_applied"], 1, "{r:#}");
+    let rec = recording(&dir);
+    assert_eq!(
+        rec.commands().count(),
+        bad.len() + 1,
+        "every command recorded as received"
+    );
+    let samples = contiguous_samples(&rec);
+    // What the model was driven with is the applied setting in each sample.
+    for x in &samples {
+        assert!(
+            x.applied_amplitude_n.is_finite() && (0.0..=50e3).contains(&x.applied_amplitude_n),
+            "{x:?}"
+        );
+        assert!(
+            x.applied_frequency_hz.is_finite() && (0.5..=40.0).contains(&x.applied_frequency_hz),
+            "{x:?}"
+        );
+        if x.last_command_seq == 0 {
+            assert_eq!(
+                (x.applied_amplitude_n, x.applied_frequency_hz),
+                (0.0, idle),
+                "tick {}",
+                x.tick
+            );
+        }
+    }
+    assert!(rec
+        .truths()
+        .all(|g| g.wob_n.is_finite() && g.rms_max_m_s2.is_finite()));
+    assert!(
+        samples.iter().any(|x| x.applied_frequency_hz > idle),
+        "the good command was applied"
+    );
+}
