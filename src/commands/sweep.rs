@@ -129,16 +129,17 @@ pub fn run(args: Args) -> CliResult {
     });
     let wall = started.elapsed().as_secs_f64();
     let results: Vec<RunResult> = results.into_iter().collect::<Result<_, _>>()?;
-    if let Some(dir) = &out {
-        write_outputs(
+    let written = match &out {
+        Some(dir) => write_outputs(
             dir,
             &cases,
             &results,
             &args.amplitudes,
             &args.frequencies,
             spec.length(),
-        )?;
-    }
+        )?,
+        None => Vec::new(),
+    };
 
     if args.json {
         let rows: Vec<Value> = cases
@@ -168,10 +169,7 @@ pub fn run(args: Args) -> CliResult {
             cases.len()
         );
         if let Some(dir) = &out {
-            println!(
-                "wrote {}/cases.csv, grade_intervals.csv, grade_by_depth.svg/.png, wob.svg/.png",
-                dir.display()
-            );
+            println!("wrote {}/{}", dir.display(), written.join(", "));
         }
     }
     Ok(ExitCode::SUCCESS)
@@ -193,7 +191,7 @@ fn write_outputs(
     amps: &[f64],
     freqs: &[f64],
     bit_md_m: f64,
-) -> Result<(), CliError> {
+) -> Result<Vec<&'static str>, CliError> {
     write_csv(
         &dir.join("cases.csv"),
         "amplitude_kn,frequency_hz,wob_mean_kn,rop_mean_m_per_h,hook_load_mean_kn,rms_max_g,max_grade",
@@ -233,8 +231,10 @@ fn write_outputs(
     let amps: Vec<f64> = amps.iter().copied().filter(|&a| a > 0.0).collect();
     let fail =
         |e: plot::PlotError| CliError::failed(format!("plotting into {}: {e}", dir.display()));
+    let mut written = vec!["cases.csv", "grade_intervals.csv"];
     if amps.is_empty() {
-        return Ok(());
+        // Only the baseline ran: nothing to draw against amplitude.
+        return Ok(written);
     }
     let panels: Vec<plot::GradePanel> = amps
         .iter()
@@ -252,7 +252,7 @@ fn write_outputs(
     plot::grade_map(
         dir,
         "grade_by_depth",
-        "Vibration grade along the string (largest 1 s running RMS), per amplitude",
+        "Vibration grade by depth (largest 1 s running RMS)",
         &panels,
         bit_md_m,
     )
@@ -276,7 +276,8 @@ fn write_outputs(
         value_label: "mean WOB (kN)".into(),
     };
     plot::value_map(dir, "wob", &grid).map_err(fail)?;
-    Ok(())
+    written.extend(["grade_by_depth.svg/.png", "wob.svg/.png"]);
+    Ok(written)
 }
 
 fn print_tables(cases: &[Case], results: &[RunResult], amps: &[f64], freqs: &[f64]) {

@@ -78,7 +78,7 @@ impl Figure for GradeMap<'_> {
     fn size(&self) -> (u32, u32) {
         let cols: usize = self.panels.iter().map(|p| p.columns.len().max(1)).sum();
         (
-            (160 + 70 * cols as u32 + 40 * self.panels.len() as u32).max(700),
+            (160 + 70 * cols as u32 + 40 * self.panels.len() as u32).max(820),
             760,
         )
     }
