@@ -1,22 +1,24 @@
 //! Writing results: output directories, CSV files, JSON to stdout, progress.
 
-use std::fs::{self, File};
+use std::fs;
 use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
+use surfvib_shared::private_fs;
 
 use crate::error::CliError;
 
-/// Creates `dir` and proves it writable before any work starts, so a bad
-/// `--out` costs nothing.
+/// Creates `dir` (mode 0700, like every directory a run creates; files are
+/// 0600, see `surfvib_shared::private_fs`) and proves it writable before any
+/// work starts, so a bad `--out` costs nothing.
 pub fn prepare_dir(dir: &Path) -> Result<PathBuf, CliError> {
-    fs::create_dir_all(dir).map_err(|e| {
+    private_fs::create_dir_all(dir).map_err(|e| {
         CliError::usage(format!(
             "--out {}: cannot create the directory: {e}",
             dir.display()
         ))
     })?;
     let probe = dir.join(".surfvib-write-test");
-    File::create(&probe)
+    private_fs::create_file(&probe)
         .and_then(|mut f| f.write_all(b"ok"))
         .map_err(|e| CliError::usage(format!("--out {}: not writable: {e}", dir.display())))?;
     let _ = fs::remove_file(&probe);
@@ -30,16 +32,24 @@ pub fn write_csv(
     rows: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<(), CliError> {
     let fail = |e: std::io::Error| CliError::failed(format!("writing {}: {e}", path.display()));
-    let file = File::create(path).map_err(fail)?;
+    let file = private_fs::create_file(path).map_err(fail)?;
     let mut w = BufWriter::new(file);
     writeln!(w, "{header}").map_err(fail)?;
     rows(&mut w).map_err(fail)?;
     w.flush().map_err(fail)
 }
 
-/// Writes text to a file.
-pub fn write_text(path: &Path, text: &str) -> Result<(), CliError> {
+/// Writes a documentation page (e.g. `validate --markdown docs/validation.md`):
+/// a file meant to be shared, so it keeps the usual umask mode, unlike the
+/// run outputs.
+pub fn write_doc(path: &Path, text: &str) -> Result<(), CliError> {
     fs::write(path, text).map_err(|e| CliError::failed(format!("writing {}: {e}", path.display())))
+}
+
+/// Writes text to a file (mode 0600).
+pub fn write_text(path: &Path, text: &str) -> Result<(), CliError> {
+    private_fs::write(path, text)
+        .map_err(|e| CliError::failed(format!("writing {}: {e}", path.display())))
 }
 
 /// Prints a JSON value to stdout.

@@ -420,6 +420,178 @@ fn bad_run_flags_exit_2_naming_the_flag() {
     }
 }
 
+// ---- access: owner-only shared memory and run files ----
+
+fn mode(p: &Path) -> u32 {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::metadata(p).unwrap().permissions().mode() & 0o777
+}
+
+/// Every file under `dir` is 0600 and every directory 0700 (`dir` too).
+fn assert_owner_only_tree(dir: &Path) {
+    assert_eq!(mode(dir), 0o700, "{}", dir.display());
+    let mut files = 0;
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            assert_owner_only_tree(&p);
+        } else {
+            assert_eq!(mode(&p), 0o600, "{}", p.display());
+            files += 1;
+        }
+    }
+    assert!(
+        files > 0 || dir.read_dir().unwrap().next().is_some(),
+        "{} is empty",
+        dir.display()
+    );
+}
+
+#[test]
+fn shared_memory_and_run_files_are_readable_by_the_owner_only() {
+    let s = Scratch::new("access");
+    let plant_out = s.path("plant");
+    // The plant alone waits for a controller: its services exist meanwhile.
+    let mut plant = Watched::spawn(Command::new(sibling("surfvib-plant")).args([
+        "--instance",
+        &s.instance,
+        "--lockstep",
+        "--duration",
+        "0.2",
+        "--wait-for-controller-s",
+        "120",
+        "--out",
+        plant_out.to_str().unwrap(),
+    ]));
+    plant.wait_for("surfvib-plant: ready", Duration::from_secs(60));
+    let prefix = format!("surfvib_{}_", s.instance);
+    let shm: Vec<PathBuf> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .map(|e| e.path())
+        .collect();
+    // Samples, events, commands, ground truth: data and dynamic segments,
+    // and the global management segment iceoryx2 makes 0666.
+    assert!(shm.len() >= 5, "{shm:?}");
+    assert!(
+        shm.iter()
+            .any(|p| p.to_string_lossy().ends_with(".global_mgmt")),
+        "{shm:?}"
+    );
+    for p in &shm {
+        assert_eq!(mode(p) & 0o077, 0, "{} is {:o}", p.display(), mode(p));
+    }
+    // iceoryx2's static service files (under its root path) are owner-only too.
+    let services: Vec<PathBuf> = std::fs::read_dir("/tmp/iceoryx2/services")
+        .map(|d| {
+            d.flatten()
+                .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+                .map(|e| e.path())
+                .collect()
+        })
+        .unwrap_or_default();
+    assert!(
+        !services.is_empty(),
+        "no service files of {prefix} in /tmp/iceoryx2/services"
+    );
+    for p in &services {
+        assert_eq!(mode(p) & 0o077, 0, "{} is {:o}", p.display(), mode(p));
+    }
+    // SAFETY: kill(2) on our own child, not yet reaped.
+    unsafe { libc::kill(plant.pid(), libc::SIGINT) };
+    let (st, err) = plant.finish(Duration::from_secs(30));
+    assert!(st.success(), "{err}");
+    assert_owner_only_tree(&plant_out);
+    assert!(plant_out.join("recording.mcap").is_file());
+
+    // The launcher's files (config, survey copy, reports) and an export.
+    let run = s.path("run");
+    let out = run_surfvib(&[
+        "run",
+        "--lockstep",
+        "--duration",
+        "0.5",
+        "--controller",
+        "fixed",
+        "--instance",
+        &s.instance_n(1),
+        "--out",
+        run.to_str().unwrap(),
+        "--survey",
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/configs/surveys/3d-build-turn.csv"
+        ),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let csv = run.join("csv");
+    let out = run_surfvib(&[
+        "export",
+        run.join("recording.mcap").to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(run.join("survey.csv").is_file() && csv.join("samples.csv").is_file());
+    assert_owner_only_tree(&run);
+}
+
+// ---- load: 10 kHz ticks, a 50k-node string ----
+
+/// A short real-time run under load: it completes, and the report counts
+/// the ticks, the overruns and the real-time factor (whatever they are on
+/// this machine; docs/reliability.md has measured ones).
+fn load_run(name: &str, extra: &[&str]) -> (Value, Value) {
+    let s = Scratch::new(name);
+    let dir = s.path("run");
+    let mut args = vec![
+        "run",
+        "--real-time",
+        "--controller",
+        "fixed",
+        "--instance",
+        &s.instance,
+        "--out",
+        dir.to_str().unwrap(),
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    let r = run_ok(&args);
+    (r, json_file(&dir.join("plant-report.json")))
+}
+
+fn assert_load_reported(r: &Value, plant: &Value, ticks: u64) {
+    assert_eq!(plant["ticks"].as_u64(), Some(ticks), "{plant}");
+    assert!(r["overruns"].is_u64() && r["slipped_ticks"].is_u64(), "{r}");
+    assert!(f(plant, "realtime_factor") > 0.0);
+    let computed = plant["latency_us"]["tick_compute"]["count"]
+        .as_u64()
+        .unwrap();
+    assert!(computed == ticks || computed == ticks + 1, "{plant}");
+    // Every tick (0..=ticks) is in the recording, or counted as dropped.
+    let recorded = plant["recorded"]["samples"].as_u64().unwrap();
+    let dropped = plant["dropped_records"].as_u64().unwrap();
+    assert!(recorded + dropped > ticks, "{plant}");
+}
+
+#[test]
+fn ten_khz_ticks_run_and_report_their_overruns() {
+    let (r, plant) = load_run(
+        "10khz",
+        &["--tick-ms", "0.1", "--dt", "5e-5", "--duration", "0.3"],
+    );
+    assert!((f(&plant, "tick_s") - 1e-4).abs() < 1e-12, "{plant}");
+    assert_load_reported(&r, &plant, 3000);
+}
+
+#[test]
+fn a_50k_node_string_runs_and_reports_its_realtime_factor() {
+    // 4200 m / 0.084 m = 50,000 segments.
+    let (r, plant) = load_run("50k", &["--dx", "0.084", "--duration", "0.05"]);
+    assert_load_reported(&r, &plant, 50);
+}
+
 // ---- the controller loop allocates nothing per sample ----
 
 mod counting {

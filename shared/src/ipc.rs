@@ -5,10 +5,20 @@
 //! Isolation: every run has an instance id; it becomes the iceoryx2
 //! `global.prefix` *and* part of each service name, so two runs (or two
 //! parallel tests) never open each other's shared memory.
+//!
+//! Access: iceoryx2 0.10 (built without its `dev_permissions` feature)
+//! creates the service segments 0600 and its static files 0400, but the
+//! per-prefix global management segment (`*.global_mgmt`, a node counter)
+//! world-readable and writable (0666, not configurable); [`Instance::node`]
+//! takes it back to 0600 right after creating the node. See
+//! docs/reliability.md for what that does and does not protect.
 
 use iceoryx2::config::Config;
 use iceoryx2::node::{NodeCreationFailure, NodeView};
 use iceoryx2::prelude::*;
+
+/// Where iceoryx2 puts POSIX shared memory on Linux.
+pub const SHM_DIR: &str = "/dev/shm";
 
 /// Longest instance id accepted (it becomes part of file names).
 pub const MAX_INSTANCE_LEN: usize = 40;
@@ -93,6 +103,36 @@ impl Instance {
             // The processes handle signals themselves (the launcher stops them).
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
+            .inspect(|_| {
+                self.restrict_shm();
+            })
+    }
+
+    /// Takes group and other permissions off this instance's files in
+    /// /dev/shm (iceoryx2 makes the global management segment 0666); returns
+    /// how many files were changed. Files of another owner are left alone
+    /// (chmod fails on them).
+    pub fn restrict_shm(&self) -> usize {
+        use std::os::unix::fs::PermissionsExt;
+        let prefix = format!("surfvib_{}_", self.id);
+        let Ok(dir) = std::fs::read_dir(SHM_DIR) else {
+            return 0;
+        };
+        let mut changed = 0;
+        for entry in dir.flatten() {
+            if !entry.file_name().to_string_lossy().starts_with(&prefix) {
+                continue;
+            }
+            let Ok(meta) = entry.metadata() else { continue };
+            let mode = meta.permissions().mode();
+            if mode & 0o077 != 0 {
+                let owner_only = std::fs::Permissions::from_mode(mode & 0o700);
+                if std::fs::set_permissions(entry.path(), owner_only).is_ok() {
+                    changed += 1;
+                }
+            }
+        }
+        changed
     }
 
     /// Removes the resources of dead nodes of this instance; returns how many

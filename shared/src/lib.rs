@@ -14,6 +14,8 @@
 //!   depth, the expected outcome; inheritance from a base config file;
 //! - [`ipc`]: iceoryx2 configuration in code, per-run isolation (instance
 //!   prefix), service names, stale-resource clean-up;
+//! - [`private_fs`]: files (0600) and directories (0700) only the running
+//!   user can read, for everything a run writes;
 //! - [`units`]: the few conversions between SI (used everywhere inside) and the
 //!   units people read at the edges (kN, m/h, deg, g).
 //!
@@ -28,6 +30,7 @@ pub mod config;
 pub mod flags;
 pub mod grade;
 pub mod ipc;
+pub mod private_fs;
 pub mod scenario;
 pub mod units;
 pub mod wire;

@@ -20,7 +20,7 @@ use surfvib_shared::ipc::{Instance, Service};
 use surfvib_shared::scenario::{Action, ControllerLaw, RunMode};
 
 use crate::error::{CliError, CliResult};
-use crate::input::{non_negative, positive, Loaded, Source};
+use crate::input::{non_negative, positive, Loaded, Overrides, Source};
 use crate::output::{prepare_dir, print_json, write_text};
 use crate::plot;
 use crate::run::logging;
@@ -35,6 +35,10 @@ const EXTERNAL_WAIT_S: f64 = 300.0;
 /// each control boundary nobody answers, so a dead controller does not
 /// stretch a lockstep run to many minutes.
 pub const EVENT_LOCKSTEP_TIMEOUT_MS: f64 = 50.0;
+
+/// Longest plant tick, ms (a tick is one sample: longer than a second is no
+/// longer a real-time plant).
+const MAX_TICK_MS: f64 = 1000.0;
 
 /// Sim time when neither `--duration` nor a scenario gives one, s.
 const DEFAULT_DURATION_S: f64 = 30.0;
@@ -84,7 +88,12 @@ pub struct Args {
         allow_negative_numbers = true
     )]
     pub period_ms: f64,
-    /// Plant tick, ms (a whole number of solver steps).
+    /// The model's numerics and operating point (`--dx`, `--dt`,
+    /// `--nominal-wob`, `--normal-force`), over the config's; the run
+    /// directory's config.toml has them.
+    #[command(flatten)]
+    pub overrides: Overrides,
+    /// Plant tick, ms (a whole number of solver steps; 0.1 is 10 kHz).
     #[arg(
         long,
         value_name = "MS",
@@ -128,6 +137,11 @@ pub fn run(args: Args) -> CliResult {
         .transpose()?;
     let period_ms = positive("--period-ms", args.period_ms, "ms")?;
     let tick_ms = positive("--tick-ms", args.tick_ms, "ms")?;
+    if tick_ms > MAX_TICK_MS {
+        return Err(CliError::usage(format!(
+            "--tick-ms {tick_ms} is not allowed: a tick is at most {MAX_TICK_MS} ms"
+        )));
+    }
     // Some(None) is `--controller external`.
     let law_flag = match args.controller.as_deref() {
         None => None,
@@ -162,7 +176,8 @@ pub fn run(args: Args) -> CliResult {
         config: args.scenario.clone(),
         survey: args.survey.clone(),
     };
-    let loaded = source.load()?;
+    let mut loaded = source.load()?;
+    args.overrides.apply(&mut loaded.config)?;
 
     // The flags, else the scenario, else the defaults.
     let scenario = loaded.config.scenario.as_ref();
@@ -483,7 +498,7 @@ fn write_config(
             let dst = out.join("survey.csv");
             let same = std::fs::canonicalize(&src).ok() == std::fs::canonicalize(&dst).ok();
             if !same {
-                std::fs::copy(&src, &dst).map_err(|e| {
+                surfvib_shared::private_fs::copy(&src, &dst).map_err(|e| {
                     CliError::failed(format!(
                         "copying the survey {} to {}: {e}",
                         src.display(),

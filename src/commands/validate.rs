@@ -19,7 +19,7 @@ use surfvib_plant::validation::{
 use surfvib_shared::config::{Config, FrictionModel, NormalForce};
 
 use crate::error::{CliError, CliResult};
-use crate::output::{print_json, write_text};
+use crate::output::{print_json, write_doc};
 use crate::parallel;
 
 #[derive(clap::Args, Debug)]
@@ -68,7 +68,7 @@ pub fn run(args: Args) -> CliResult {
         println!("{}", summary_line(&t));
     }
     if let Some(path) = &args.markdown {
-        write_text(path, &markdown(&entries, &t, quality))?;
+        write_doc(path, &markdown(&entries, &t, quality))?;
         if !args.json {
             println!("wrote {}", path.display());
         }

@@ -157,6 +157,7 @@ pub fn build(
         "commands_sent": c("commands_sent"),
         "commands_applied": num(plant, "commands_applied"),
         "commands_rejected": num(plant, "commands_rejected"),
+        "commands_rejected_by_reason": plant["commands_rejected_by_reason"].clone(),
         "commands_stale": num(plant, "commands_stale"),
         "samples_seen": c("samples_seen"),
         "samples_missed": c("samples_missed"),
@@ -449,6 +450,16 @@ pub fn text(r: &Value) -> String {
         opt(r, "samples_seen"),
         opt(r, "samples_missed")
     ));
+    let why = &r["commands_rejected_by_reason"];
+    if r["commands_rejected"].as_u64().unwrap_or(0) > 0 && why.is_object() {
+        line(format!(
+            "  rejected commands: {} not finite, {} amplitude out of range, {} frequency out of range, {} wrong protocol version",
+            opt(why, "not_finite"),
+            opt(why, "amplitude_out_of_range"),
+            opt(why, "frequency_out_of_range"),
+            opt(why, "wrong_version")
+        ));
+    }
     let kills = r["controller_kills"].as_u64().unwrap_or(0);
     let hangs = r["controller_hangs"].as_u64().unwrap_or(0);
     if kills > 0 || hangs > 0 {

@@ -172,7 +172,7 @@ fn main() -> ExitCode {
         };
         let law = by_name(&args.law, &law_args).map_err(|e| format!("--law: {e}"))?;
         if let Some(dir) = &args.out {
-            std::fs::create_dir_all(dir).map_err(|e| {
+            surfvib_shared::private_fs::create_dir_all(dir).map_err(|e| {
                 format!("--out {}: cannot create the directory: {e}", dir.display())
             })?;
         }
@@ -249,7 +249,7 @@ fn main() -> ExitCode {
     if let Some(dir) = &args.out {
         let path = dir.join("controller-report.json");
         let text = serde_json::to_string_pretty(&report).expect("JSON values serialize");
-        if let Err(e) = std::fs::write(&path, text + "\n") {
+        if let Err(e) = surfvib_shared::private_fs::write(&path, text + "\n") {
             eprintln!("{NAME}: failed: writing {}: {e}", path.display());
             return ExitCode::from(1);
         }

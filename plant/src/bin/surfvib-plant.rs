@@ -231,7 +231,7 @@ fn main() -> ExitCode {
         Err(e) => return usage(e),
     };
     if let Some(dir) = &args.out {
-        if let Err(e) = std::fs::create_dir_all(dir) {
+        if let Err(e) = surfvib_shared::private_fs::create_dir_all(dir) {
             return usage(format!(
                 "--out {}: cannot create the directory: {e}",
                 dir.display()
@@ -304,7 +304,7 @@ fn main() -> ExitCode {
     let recorded = recorder.finish(Some(serde_json::to_string_pretty(&json).expect("JSON")));
     if let Some(dir) = &args.out {
         let write = |name: &str, text: &str| {
-            std::fs::write(dir.join(name), text)
+            surfvib_shared::private_fs::write(&dir.join(name), text)
                 .map_err(|e| eprintln!("surfvib-plant: writing {name}: {e}"))
                 .is_ok()
         };
@@ -428,6 +428,12 @@ fn report_json(
         "controller_outage_longest_s": r.outages.longest_ns as f64 * 1e-9,
         "commands_applied": r.commands_applied,
         "commands_rejected": r.commands_rejected,
+        "commands_rejected_by_reason": {
+            "not_finite": r.rejections.not_finite,
+            "amplitude_out_of_range": r.rejections.amplitude_out_of_range,
+            "frequency_out_of_range": r.rejections.frequency_out_of_range,
+            "wrong_version": r.commands_wrong_version,
+        },
         "commands_stale": r.commands_stale,
         "commands_wrong_version": r.commands_wrong_version,
         "lockstep_timeouts": r.lockstep_timeouts,

@@ -60,7 +60,29 @@ pub enum ModelError {
     /// The time step is not a positive finite number.
     #[error("dt = {0} s is not allowed: the time step must be a positive number of seconds")]
     BadTimeStep(f64),
+    /// The time step is so small that the scheme's coefficients lose all
+    /// precision (and a second of simulation would take years).
+    #[error("dt = {0:e} s is not allowed: the time step must be at least {MIN_DT_S:e} s")]
+    TimeStepTooSmall(f64),
+    /// dx makes more nodes than the model will hold in memory.
+    #[error(
+        "dx = {dx:e} m on a {length} m string makes {nodes:.3e} nodes; at most {MAX_NODES} are allowed: \
+         use a dx of at least {min_dx:.3e} m"
+    )]
+    TooManyNodes {
+        dx: f64,
+        length: f64,
+        nodes: f64,
+        min_dx: f64,
+    },
 }
+
+/// Most nodes a model may have (a 50k-node string is a load test; a
+/// million nodes take about 150 MB).
+pub const MAX_NODES: usize = 1_000_000;
+
+/// Smallest time step accepted, s.
+pub const MIN_DT_S: f64 = 1e-9;
 
 /// What the sensors at surface and bit read now (SI).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -176,6 +198,23 @@ impl Model {
     /// Builds the grid, checks the time step, and puts the string in its
     /// static equilibrium under static friction (eq. 14).
     pub fn new(spec: &ModelSpec) -> Result<Model, ModelError> {
+        // Checked before anything is allocated: a tiny dx from a config or
+        // a flag must be an error, not an out-of-memory abort.
+        let length = spec.length();
+        let nodes = (length / spec.dx).round() + 1.0;
+        if nodes.is_nan() || nodes > MAX_NODES as f64 {
+            return Err(ModelError::TooManyNodes {
+                dx: spec.dx,
+                length,
+                nodes,
+                min_dx: length / (MAX_NODES - 1) as f64,
+            });
+        }
+        if let Some(dt) = spec.dt {
+            if dt.is_finite() && dt > 0.0 && dt < MIN_DT_S {
+                return Err(ModelError::TimeStepTooSmall(dt));
+            }
+        }
         let grid = Grid::new(spec);
         let limit = grid.stability_limit();
         let tau = match spec.dt {

@@ -1,10 +1,10 @@
 //! [`export_csv`]: the channels of a recording as CSV files (for
 //! `surfvib export RECORDING --csv DIR`).
 
-use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+use surfvib_shared::private_fs;
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
 
 use super::channels::JsonMessage;
@@ -39,7 +39,7 @@ pub fn export_csv(mcap_path: &Path, out_dir: &Path) -> Result<Vec<PathBuf>, Expo
 
 /// [`export_csv`] of a recording already read.
 pub fn export_recording_csv(rec: &Recording, out_dir: &Path) -> Result<Vec<PathBuf>, ExportError> {
-    std::fs::create_dir_all(out_dir).map_err(|source| ExportError::Write {
+    surfvib_shared::private_fs::create_dir_all(out_dir).map_err(|source| ExportError::Write {
         path: out_dir.to_path_buf(),
         source,
     })?;
@@ -70,7 +70,7 @@ fn write_channel<T: JsonMessage>(
 ) -> Result<PathBuf, ExportError> {
     let path = dir.join(T::CSV_FILE);
     let write = || -> std::io::Result<()> {
-        let mut w = BufWriter::with_capacity(1 << 16, File::create(&path)?);
+        let mut w = BufWriter::with_capacity(1 << 16, private_fs::create_file(&path)?);
         writeln!(w, "{}", T::csv_header())?;
         let mut line = String::with_capacity(512);
         for m in &rec.messages {

@@ -91,10 +91,11 @@ impl McapRecorder {
     /// Creates (or truncates) `path` and writes schemas, channels, the
     /// metadata and the start attachments, flushed to the file.
     pub fn create(path: &Path, meta: &RunMeta) -> Result<McapRecorder, WriteError> {
-        let file = File::create(path).map_err(|source| WriteError::Create {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let file =
+            surfvib_shared::private_fs::create_file(path).map_err(|source| WriteError::Create {
+                path: path.to_path_buf(),
+                source,
+            })?;
         let opts = WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .chunk_size(Some(CHUNK_MAX_BYTES))

@@ -24,7 +24,7 @@ use surfvib_shared::scenario::{self, Action, FaultSpec, Sensor, Trigger};
 use surfvib_shared::units::{kn_to_n, STANDARD_GRAVITY};
 use surfvib_shared::wire::{self, Command, GroundTruth, PlantSample, PROTOCOL_VERSION};
 
-use super::actuator::Actuator;
+use super::actuator::{Actuator, Rejection};
 use super::metrics::Running;
 use super::surface::RunningRms;
 use super::watchdog::Watchdog;
@@ -65,11 +65,37 @@ pub enum CommandOutcome {
 /// one tick are applied all the same, but not listed).
 pub const MAX_FIRED_PER_TICK: usize = 16;
 
+/// Commands the actuator refused, by reason (their sum plus the
+/// wrong-version ones is [`CoreStats::commands_rejected`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Rejections {
+    /// NaN or infinite amplitude or frequency.
+    pub not_finite: u64,
+    /// Amplitude negative or above the limit.
+    pub amplitude_out_of_range: u64,
+    /// Frequency outside the limits (only checked when enabled).
+    pub frequency_out_of_range: u64,
+}
+
+impl Rejections {
+    fn count(&mut self, r: Rejection) {
+        match r {
+            Rejection::NotFinite => self.not_finite += 1,
+            Rejection::AmplitudeOutOfRange => self.amplitude_out_of_range += 1,
+            Rejection::FrequencyOutOfRange => self.frequency_out_of_range += 1,
+        }
+    }
+}
+
 /// Counters and statistics of a run.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CoreStats {
     pub commands_applied: u64,
+    /// Refused: out of the actuator's limits, not finite, or of another
+    /// protocol version.
     pub commands_rejected: u64,
+    /// The actuator's refusals by reason.
+    pub rejections: Rejections,
     pub commands_wrong_version: u64,
     pub commands_stale: u64,
     /// Commands lost to a `command_loss` window.
@@ -586,8 +612,9 @@ impl PlantCore {
                 self.watchdog.feed(self.last_tick * self.s.tick_ns);
                 CommandOutcome::Applied
             }
-            Err(_) => {
+            Err(why) => {
                 self.stats.commands_rejected += 1;
+                self.stats.rejections.count(why);
                 CommandOutcome::Rejected
             }
         }

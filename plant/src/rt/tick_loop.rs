@@ -32,7 +32,7 @@ use surfvib_shared::wire::{Command, GroundTruth, PlantSample, PROTOCOL_VERSION};
 
 use super::actuator::Actuator;
 use super::clock::{nap, now_ns, sleep_until};
-use super::core::{CommandOutcome, CoreSettings, PlantCore};
+use super::core::{CommandOutcome, CoreSettings, PlantCore, Rejections};
 use super::metrics::{Latency, Running};
 use super::recorder::{Record, RecordSink};
 use super::watchdog::Outages;
@@ -82,6 +82,8 @@ pub struct LoopReport {
     pub outages: Outages,
     pub commands_applied: u64,
     pub commands_rejected: u64,
+    /// The actuator's refusals by reason (not finite, out of range).
+    pub rejections: Rejections,
     pub commands_stale: u64,
     pub commands_wrong_version: u64,
     pub lockstep_timeouts: u64,
@@ -300,6 +302,7 @@ pub fn run(
     report.dropped_records = plant.sink.dropped;
     report.commands_applied = stats.commands_applied;
     report.commands_rejected = stats.commands_rejected;
+    report.rejections = stats.rejections;
     report.commands_stale = stats.commands_stale;
     report.commands_wrong_version = stats.commands_wrong_version;
     report.commands_lost = stats.commands_lost;
