@@ -53,6 +53,12 @@ pub fn write(path: &Path, data: impl AsRef<[u8]>) -> io::Result<()> {
     f.flush()
 }
 
+/// Takes a file written by a library that opens it itself (e.g. the
+/// plotters backends) to mode 0600.
+pub fn restrict(path: &Path) -> io::Result<()> {
+    fs::set_permissions(path, Permissions::from_mode(FILE_MODE))
+}
+
 /// Copies `from` to `to` (mode 0600, not the source's mode).
 pub fn copy(from: &Path, to: &Path) -> io::Result<u64> {
     let mut src = File::open(from)?;

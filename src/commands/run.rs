@@ -464,7 +464,7 @@ pub fn run(args: Args) -> CliResult {
 /// a by-product: a failure is a warning, never a failed run.
 fn run_plots(out: &Path, recording: &Path, loaded: &Loaded) -> Option<PathBuf> {
     let dir = out.join("plots");
-    let result = std::fs::create_dir_all(&dir)
+    let result = surfvib_shared::private_fs::create_dir_all(&dir)
         .map_err(|e| e.to_string())
         .and_then(|()| read_recording(recording).map_err(|e| e.to_string()))
         .and_then(|rec| {

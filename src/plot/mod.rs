@@ -33,6 +33,7 @@ use std::sync::Once;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use surfvib_shared::private_fs;
 
 /// A figure could not be drawn or written.
 #[derive(Debug, Clone, PartialEq)]
@@ -89,6 +90,8 @@ fn save(dir: &Path, stem: &str, fig: &impl Figure) -> PlotResult<Vec<PathBuf>> {
         root.present()
             .map_err(|e| PlotError(format!("writing {}: {e}", svg.display())))?;
     }
+    // Run outputs are the owner's only (plotters creates the files itself).
+    private_fs::restrict(&svg).map_err(|e| PlotError(format!("{}: {e}", svg.display())))?;
     {
         let root = BitMapBackend::new(&png, size).into_drawing_area();
         root.fill(&WHITE)?;
@@ -96,6 +99,7 @@ fn save(dir: &Path, stem: &str, fig: &impl Figure) -> PlotResult<Vec<PathBuf>> {
         root.present()
             .map_err(|e| PlotError(format!("writing {}: {e}", png.display())))?;
     }
+    private_fs::restrict(&png).map_err(|e| PlotError(format!("{}: {e}", png.display())))?;
     Ok(vec![svg, png])
 }
 
