@@ -398,7 +398,8 @@ fn controller_hung_and_resumed_its_stale_command_is_counted_never_applied() {
     // ...and never applied: no sample ever shows it as the last applied.
     assert!(samples.iter().all(|x| x.last_command_seq != HELD));
     assert!(samples.iter().any(|x| x.last_command_seq == HELD - 1));
-    assert!(samples.iter().any(|x| x.last_command_seq == HELD + 1));
+    // (Its successors may arrive in one tick: the newest shows.)
+    assert!(samples.iter().any(|x| x.last_command_seq > HELD));
     let o = outage(&samples);
     check_trip_and_ramp(&o);
     let resumed = o.resumed.expect("resumed");

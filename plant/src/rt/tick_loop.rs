@@ -123,6 +123,12 @@ struct Ports {
     command_publishers: Box<dyn Fn() -> usize>,
 }
 
+/// Commands the plant's subscriber holds between two ticks. iceoryx2's
+/// default (2) with safe overflow silently replaces the oldest: a
+/// controller waking from a hang sends its held (stale) command and at once
+/// answers the newest samples, and the stale one vanished uncounted.
+pub const COMMAND_BUFFER: usize = 16;
+
 /// A publish-subscribe service could not be opened: with another payload
 /// type (a peer of another protocol version made it), say which.
 fn pubsub<'a, T: ZeroCopySend + ?Sized>(
@@ -167,6 +173,7 @@ fn open_ports(node: &Node<ipc::Service>, instance: &Instance) -> Result<Ports, L
     let commands = node
         .service_builder(&instance.service_name(SvService::Commands))
         .publish_subscribe::<Command>()
+        .subscriber_max_buffer_size(COMMAND_BUFFER)
         .open_or_create()
         .map_err(pubsub::<Command>(
             instance,
@@ -193,6 +200,7 @@ fn open_ports(node: &Node<ipc::Service>, instance: &Instance) -> Result<Ports, L
             .map_err(ipc("sample notifier"))?,
         commands: commands
             .subscriber_builder()
+            .buffer_size(COMMAND_BUFFER)
             .create()
             .map_err(ipc("command subscriber"))?,
         truth: truth
