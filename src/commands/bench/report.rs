@@ -7,7 +7,7 @@ use std::process::{Command, ExitCode, Stdio};
 
 use serde_json::Value;
 
-use super::{paper, provenance, provenance_line};
+use super::{latency, paper, provenance, provenance_line, solver};
 use crate::error::{CliError, CliResult};
 use crate::output::{prepare_dir, write_text};
 
@@ -159,6 +159,35 @@ pub fn run(args: Args) -> CliResult {
     let quick = args.quick;
     let mut sections: Vec<String> = Vec::new();
 
+    // Control laws over the scenario library.
+    let control_dir = out.join("control");
+    let mut control_args = strings(&["bench", "control", "--json", "--out"]);
+    control_args.push(path_str(&control_dir));
+    if quick {
+        control_args.extend(strings(&["--seeds", "1"]));
+    }
+    let control = surfvib_json(&control_args)?;
+    sections.push(crate::bench_control::report::markdown(&control));
+
+    // Transport latency and tick lateness.
+    let latency_dir = out.join("latency");
+    let mut latency_args = strings(&["bench", "latency", "--json", "--out"]);
+    latency_args.push(path_str(&latency_dir));
+    if quick {
+        latency_args.extend(strings(&["--samples", "2000", "--duration", "2"]));
+    }
+    let lat = surfvib_json(&latency_args)?;
+    let mut lat_md = String::from(
+        "## Latency
+
+",
+    );
+    for pic in pictures(&latency_dir, "", &md_dir) {
+        lat_md.push_str(&format!("![]({pic})\n\n"));
+    }
+    lat_md.push_str(&latency::markdown(&lat));
+    sections.push(lat_md);
+
     // Plant and controller processes.
     let lockstep = run_report(
         &["run", "--lockstep", "--duration", "30"],
@@ -197,6 +226,14 @@ pub fn run(args: Args) -> CliResult {
         &provenance_line(&sweep_prov),
         &pictures(&sweep_dir, "", &md_dir),
     ));
+
+    // Solver throughput.
+    let mut solver_args = strings(&["bench", "solver", "--json"]);
+    if quick {
+        solver_args.push("--quick".into());
+    }
+    let sol = surfvib_json(&solver_args)?;
+    sections.push(format!("## Solver\n\n{}", solver::markdown(&sol)));
 
     let mut md = String::from(
         "# Benchmarks\n\nEvery number and picture here is written by one command, \
