@@ -14,7 +14,6 @@ use super::{draw_legend, relative, save, Figure, PlotResult};
 /// series (e.g. law) with its value written above it; `reference` draws a
 /// labelled horizontal line (e.g. `(95.0, "target 95%")`). Non-finite values
 /// leave a gap.
-#[allow(dead_code)] // for `bench control`, which is being built in parallel
 pub fn grouped_bars(
     dir: &Path,
     stem: &str,

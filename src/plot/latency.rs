@@ -19,7 +19,6 @@ const PER_DECADE: usize = 40;
 /// **nanoseconds** (as every surfvib latency histogram does); plotted in µs.
 /// Each curve runs to the percentile its sample count resolves (1 - 1/n),
 /// at most 99.9999%.
-#[allow(dead_code)] // for `bench latency`, which is being built in parallel
 pub fn latency_percentiles(
     dir: &Path,
     stem: &str,

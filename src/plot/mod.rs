@@ -20,10 +20,9 @@ pub mod sources;
 mod style;
 mod timeseries;
 
-#[allow(unused_imports)] // `bench control` and `bench latency` call these
 pub use bars::grouped_bars;
 pub use heatmap::{grade_map, value_map, GradeColumn, GradePanel, ValueGrid};
-#[allow(unused_imports)]
+#[allow(unused_imports)] // the points form is for percentile data read back from JSON or .hgrm
 pub use latency::{latency_percentile_points, latency_percentiles};
 pub use profile::{depth_profile, DepthProfile, ProfileLine};
 pub use timeseries::{stacked_panels, Line, Panel};

@@ -234,6 +234,7 @@ pub fn write_outputs(
             write_csv(&dir.join("bench-control.csv"), &header, |w| {
                 lines.iter().try_for_each(|l| writeln!(w, "{l}"))
             })?;
+            write_score_plot(dir, report);
         }
     }
     if let Some(path) = markdown {
@@ -257,6 +258,62 @@ pub fn write_outputs(
         );
     }
     Ok(())
+}
+
+/// WOB as % of each scenario's oracle, one bar per law. A picture that
+/// fails is reported and skipped: the numbers are in the JSON and CSV.
+fn write_score_plot(dir: &Path, report: &Value) {
+    let scenarios: Vec<&Value> = report["scenarios"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .collect();
+    let groups: Vec<&str> = scenarios
+        .iter()
+        .map(|sc| sc["name"].as_str().unwrap_or("?"))
+        .collect();
+    let mut laws: Vec<&str> = Vec::new();
+    for sc in &scenarios {
+        for row in sc["laws"].as_array().into_iter().flatten() {
+            let law = row["law"].as_str().unwrap_or("?");
+            if !laws.contains(&law) {
+                laws.push(law);
+            }
+        }
+    }
+    let values: Vec<Vec<f64>> = laws
+        .iter()
+        .map(|law| {
+            scenarios
+                .iter()
+                .map(|sc| {
+                    sc["laws"]
+                        .as_array()
+                        .into_iter()
+                        .flatten()
+                        .find(|r| r["law"].as_str() == Some(law))
+                        .and_then(|r| r["wob_of_oracle_percent"].as_f64())
+                        .unwrap_or(f64::NAN)
+                })
+                .collect()
+        })
+        .collect();
+    let series: Vec<(&str, &[f64])> = laws
+        .iter()
+        .zip(&values)
+        .map(|(l, v)| (*l, v.as_slice()))
+        .collect();
+    if let Err(e) = crate::plot::grouped_bars(
+        dir,
+        "bench-control-wob-of-oracle",
+        "Mean WOB against the best safe fixed setting (oracle)",
+        "WOB, % of oracle",
+        &groups,
+        &series,
+        Some((95.0, "adaptive target 95%")),
+    ) {
+        eprintln!("surfvib bench control: warning: plot not written: {e}");
+    }
 }
 
 /// This process's command line, for the provenance.

@@ -126,6 +126,7 @@ pub fn run(args: Args) -> CliResult {
     let mut report = report(&command, &plan, &measured);
     if let Some(dir) = &out {
         report["files"] = json!(write_hgrm(dir, &measured)?);
+        report["plots"] = json!(write_plots(dir, &measured));
     }
     if args.json {
         print_json(&report);
@@ -308,6 +309,68 @@ fn tick_name(c: &TickCase) -> String {
             "nospin"
         }
     )
+}
+
+/// Draws the percentile curves (one line per transport, one per tick case);
+/// returns the files written. A picture that fails is reported and skipped:
+/// the numbers are already in the report and the `.hgrm` files.
+fn write_plots(dir: &Path, m: &Measured) -> Vec<String> {
+    let transports =
+        |pick: fn(&Exchange) -> &Latency| -> Vec<(&str, &hdrhistogram::Histogram<u64>)> {
+            m.transports
+                .iter()
+                .filter(|e| !pick(e).histogram().is_empty())
+                .map(|e| (e.transport.name(), pick(e).histogram()))
+                .collect()
+        };
+    let tick_labels: Vec<String> = m
+        .ticks
+        .iter()
+        .map(|r| {
+            format!(
+                "{:.0} kHz, spin guard {:.0} us",
+                r.case.rate_hz / 1e3,
+                r.case.spin_guard_s * 1e6
+            )
+        })
+        .collect();
+    let ticks: Vec<(&str, &hdrhistogram::Histogram<u64>)> = m
+        .ticks
+        .iter()
+        .zip(&tick_labels)
+        .filter(|(r, _)| !r.lateness.histogram().is_empty())
+        .map(|(r, l)| (l.as_str(), r.lateness.histogram()))
+        .collect();
+    let pictures = [
+        (
+            "latency_round_trip",
+            "Round trip: sample sent -> its command received",
+            transports(|e| &e.round_trip),
+        ),
+        (
+            "latency_sample_one_way",
+            "One way: plant sample -> controller",
+            transports(|e| &e.sample),
+        ),
+        (
+            "ticks_lateness",
+            "Plant tick lateness after the deadline",
+            ticks,
+        ),
+    ];
+    let mut files = Vec::new();
+    for (stem, title, series) in pictures {
+        match crate::plot::latency_percentiles(dir, stem, title, &series) {
+            Ok(paths) => files.extend(
+                paths
+                    .iter()
+                    .filter_map(|p| p.file_name())
+                    .map(|n| n.to_string_lossy().into_owned()),
+            ),
+            Err(e) => eprintln!("surfvib bench latency: warning: plot {stem} not written: {e}"),
+        }
+    }
+    files
 }
 
 /// Writes one `.hgrm` per histogram; returns the file names.
