@@ -5,7 +5,7 @@
 //! `cargo test --workspace --release` builds them). Every test uses its own
 //! instance id and removes that instance's files from /dev/shm at the end.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
