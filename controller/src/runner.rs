@@ -199,6 +199,7 @@ pub fn observation(s: &PlantSample) -> Observation {
         applied_amplitude_n: s.applied_amplitude_n,
         applied_frequency_hz: s.applied_frequency_hz,
         watchdog_tripped: s.flags & FLAG_WATCHDOG != 0,
+        rejected_commands: s.rejected_commands,
     }
 }
 

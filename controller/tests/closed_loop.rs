@@ -76,12 +76,19 @@ fn adaptive_mud_pulse_telemetry() {
     assert_safe_and_better(&r, 175e3);
     // The first evaluation needs a WOB sample measured after the governor
     // settled; with 30.5 s frames and 27.5 s of age it arrives after ~60 s.
+    // It is made at the initial frequency (the drive slews there from its
+    // idle frequency first).
+    let f0 = adaptive::Params::default().initial_frequency_hz;
     let (score, f) = law.last_score().expect("one evaluation in 120 s");
-    assert!(score > 170e3 && f == 10.0, "{score} N at {f} Hz");
-    let first_move = r
+    assert!(score > 170e3 && f == f0, "{score} N at {f} Hz");
+    let reached = r
         .rows
         .iter()
-        .find(|row| row.applied.frequency_hz != 10.0)
+        .position(|row| row.applied.frequency_hz == f0)
+        .expect("the drive reaches the initial frequency");
+    let first_move = r.rows[reached..]
+        .iter()
+        .find(|row| row.applied.frequency_hz != f0)
         .unwrap();
     assert!(
         first_move.t > 60.0,
@@ -131,9 +138,11 @@ fn adaptive_rides_out_a_dropout_and_a_watchdog_trip() {
     // Off while the watchdog holds, then a soft restart.
     let held = r.rows.iter().filter(|row| (170.2..175.0).contains(&row.t));
     assert!(held.clone().all(|row| row.applied.amplitude_n == 0.0));
+    // Soft: no more than two control periods of the law's rise rate.
     let back = r.rows.iter().find(|row| row.t > 175.05).unwrap();
+    let soft = 2.0 * 0.1 * adaptive::Params::default().rise_rate_n_per_s;
     assert!(
-        back.applied.amplitude_n <= 500.0 + 1e-6,
+        back.applied.amplitude_n <= soft + 1e-6,
         "{:?}",
         back.applied
     );

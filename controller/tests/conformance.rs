@@ -82,6 +82,7 @@ impl Toy {
             applied_amplitude_n: self.applied.amplitude_n,
             applied_frequency_hz: self.applied.frequency_hz,
             watchdog_tripped: watchdog,
+            rejected_commands: 0,
         }
     }
 
@@ -240,6 +241,7 @@ fn hostile_observations(seed: u64, n: usize) -> Vec<Observation> {
             applied_amplitude_n: rng.hostile(30e3),
             applied_frequency_hz: rng.hostile(20.0),
             watchdog_tripped: rng.next() % 50 == 0,
+            rejected_commands: rng.next() % 4,
         })
         .collect()
 }

@@ -3,7 +3,7 @@
 //! Two loops on two time scales:
 //!
 //! - **Amplitude governor** (fast, every call): keeps an RMS estimate at
-//!   `target_rms_m_s2` (default 0.65 g, grade 1) with an incremental PI law.
+//!   `target_rms_m_s2` (default 0.8 g, the upper part of grade 1) with an incremental PI law.
 //!   The estimate is the surface running RMS (every tick; on the paper case
 //!   it matches the largest RMS along the string within a few percent up to
 //!   20 Hz) times `surface_factor`, or a fresh downhole RMS when that is
@@ -11,7 +11,7 @@
 //!   per newton of amplitude), so one tuning fits every frequency. Being
 //!   incremental (the state is the amplitude itself, clamped to the limits)
 //!   it cannot wind up. Increases are limited to `rise_rate_n_per_s`, which is
-//!   also the soft start from 0. Above `ceiling_rms_m_s2` (0.85 g) it backs
+//!   also the soft start from 0. Above `ceiling_rms_m_s2` (0.9 g) it backs
 //!   off at once towards `amplitude * target / estimate` at the actuator
 //!   rate; at `trip_rms_m_s2` (1.5 g, still grade 2) it switches off and
 //!   waits `trip_hold_s` before a soft restart. An RMS that cannot be
@@ -29,6 +29,12 @@
 //!   mud pulse (a WOB refresh every ~30 s, ~27 s old) one step takes about a
 //!   minute; with wired or ideal telemetry about 20 s.
 //!
+//! A derated vibrator refuses setpoints above its reduced limit (the plant
+//! keeps the last good one, and its watchdog, fed only by accepted
+//! commands, would trip): a rise in the plant's refused-command count
+//! halves the amplitude ceiling at once, which then creeps back up at
+//! 1 kN/s to just under the lowest amplitude refused.
+//!
 //! The frequency search stays within `es_min_frequency_hz..es_max_frequency_hz`
 //! (default 3..20 Hz, where axial oscillation tools run and where the surface
 //! RMS is a good proxy of the string's maximum). After a trip the frequency
@@ -42,10 +48,10 @@ use surfvib_shared::units::g_to_m_per_s2;
 /// Parameters of [`Adaptive`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Params {
-    /// RMS the governor holds, m/s^2. Default 0.65 g (grade 1; grade 2
+    /// RMS the governor holds, m/s^2. Default 0.8 g (grade 1; grade 2
     /// starts at 1 g).
     pub target_rms_m_s2: f64,
-    /// RMS above which the governor backs off at once, m/s^2. Default 0.85 g.
+    /// RMS above which the governor backs off at once, m/s^2. Default 0.9 g.
     pub ceiling_rms_m_s2: f64,
     /// RMS at which the vibrator is switched off, m/s^2. Default 1.5 g (grade
     /// 3 starts at 2 g).
@@ -69,11 +75,15 @@ pub struct Params {
     pub gain_min: f64,
     pub gain_max: f64,
     /// Fastest amplitude increase the governor asks for, N/s: the soft start
-    /// and every climb. Default 2 kN/s. Decreases use the actuator rate.
+    /// and every climb. Default 5 kN/s (full amplitude in 10 s). Decreases use
+    /// the actuator rate.
     pub rise_rate_n_per_s: f64,
     /// Time off after a trip, s. Default 5.
     pub trip_hold_s: f64,
-    /// Frequency at the start, Hz. Default 10.
+    /// Frequency at the start, Hz. Default 5: on every well of the scenario
+    /// library the safe fixed setting with most WOB is 50 kN at 5 Hz
+    /// (`surfvib bench control`), and the search needs about 20 s a step
+    /// (a minute with mud pulse), so where it starts matters.
     pub initial_frequency_hz: f64,
     /// Frequency search on (default) or off (amplitude governor only).
     pub es_enabled: bool,
@@ -105,8 +115,8 @@ impl Default for Params {
     fn default() -> Self {
         let g_per_kn = |x: f64| g_to_m_per_s2(x) / 1e3;
         Params {
-            target_rms_m_s2: g_to_m_per_s2(0.65),
-            ceiling_rms_m_s2: g_to_m_per_s2(0.85),
+            target_rms_m_s2: g_to_m_per_s2(0.8),
+            ceiling_rms_m_s2: g_to_m_per_s2(0.9),
             trip_rms_m_s2: g_to_m_per_s2(1.5),
             band_m_s2: g_to_m_per_s2(0.08),
             surface_factor: 1.0,
@@ -115,9 +125,9 @@ impl Default for Params {
             ki_per_s: 0.5,
             gain_min: g_per_kn(0.005),
             gain_max: g_per_kn(0.2),
-            rise_rate_n_per_s: 2e3,
+            rise_rate_n_per_s: 5e3,
             trip_hold_s: 5.0,
-            initial_frequency_hz: 10.0,
+            initial_frequency_hz: 5.0,
             es_enabled: true,
             es_step_hz: 2.0,
             es_min_step_hz: 0.5,
@@ -245,7 +255,22 @@ pub struct Adaptive {
     wob: SampleTracker,
     downhole: SampleTracker,
     estimate: f64,
+    /// The plant's refused-command count at the last call.
+    rejected_seen: Option<u64>,
+    /// Amplitude ceiling learnt from refusals (a derated vibrator), N, and
+    /// the lowest amplitude refused so far.
+    ceiling_n: f64,
+    refused_n: f64,
 }
+
+/// A refused setpoint halves the ceiling: the next command is accepted
+/// within a control period or two, well inside the plant's watchdog time
+/// (the plant keeps an older, higher setting meanwhile).
+const REFUSED_CUT: f64 = 0.5;
+/// The ceiling then creeps back up at this rate, N/s, to this fraction of
+/// the lowest amplitude refused.
+const CEILING_CREEP_N_PER_S: f64 = 1e3;
+const REFUSED_MARGIN: f64 = 0.98;
 
 /// Time constant of the lagged amplitude, s (a 1 s moving window lags ~0.5 s).
 const AMPLITUDE_LAG_S: f64 = 0.5;
@@ -279,6 +304,9 @@ impl Adaptive {
             wob: SampleTracker::default(),
             downhole: SampleTracker::default(),
             estimate: 0.0,
+            rejected_seen: None,
+            ceiling_n: p.limits.max_amplitude_n,
+            refused_n: f64::INFINITY,
             p,
         }
     }
@@ -342,6 +370,26 @@ impl Adaptive {
         }
         self.last_score = None;
         self.search = Search::Settling { since: None };
+    }
+
+    /// A rise in the plant's refused-command count while vibrating means
+    /// the vibrator cannot take our amplitude (derated): halve the ceiling
+    /// and drop to it at once, then let it creep back towards just under
+    /// the lowest amplitude refused.
+    fn learn_ceiling(&mut self, rejected: u64, dt: f64) {
+        let refused = self.rejected_seen.is_some_and(|r| rejected > r);
+        self.rejected_seen = Some(rejected);
+        let max = self.p.limits.max_amplitude_n;
+        if refused && self.last.enable && self.last.amplitude_n > 0.0 {
+            self.refused_n = self.refused_n.min(self.last.amplitude_n);
+            self.ceiling_n = REFUSED_CUT * self.last.amplitude_n;
+            self.last.amplitude_n = self.ceiling_n;
+            self.amplitude_lagged = self.amplitude_lagged.min(self.ceiling_n);
+        } else {
+            self.ceiling_n = (self.ceiling_n + CEILING_CREEP_N_PER_S * dt)
+                .min(REFUSED_MARGIN * self.refused_n)
+                .min(max);
+        }
     }
 
     /// The amplitude the governor wants now.
@@ -474,6 +522,7 @@ impl ControlLaw for Adaptive {
         let new_wob = self.wob.observe(now, &obs.wob);
         self.downhole.observe(now, &obs.downhole_rms);
         let p = self.p;
+        self.learn_ceiling(obs.rejected_commands, dt);
 
         if obs.watchdog_tripped {
             self.governor = Governor::Tripped;
@@ -500,13 +549,13 @@ impl ControlLaw for Adaptive {
             return self.off();
         }
 
-        let amplitude = self.govern(est, dt);
+        let amplitude = self.govern(est, dt).min(self.ceiling_n);
         let a = self.amplitude();
         let steady = self.governor == Governor::Regulating
             && a > 0.0
             && est.is_some_and(|e| {
                 (e - p.target_rms_m_s2).abs() <= p.band_m_s2
-                    || (a >= p.limits.max_amplitude_n - 1.0 && e < p.target_rms_m_s2)
+                    || (a >= self.ceiling_n - 1.0 && e < p.target_rms_m_s2)
             });
         self.seek(now, dt, steady, new_wob);
 
@@ -520,5 +569,48 @@ impl ControlLaw for Adaptive {
         let lag = (dt / AMPLITUDE_LAG_S).min(1.0);
         self.amplitude_lagged += lag * (self.amplitude() - self.amplitude_lagged);
         self.last
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn obs(t: f64, rejected: u64) -> Observation {
+        Observation {
+            time_s: t,
+            surface_accel_m_s2: 0.1,
+            surface_rms_m_s2: 0.1,
+            rejected_commands: rejected,
+            ..Observation::default()
+        }
+    }
+
+    #[test]
+    fn a_refused_setpoint_halves_the_ceiling_which_creeps_back_below_the_refusal() {
+        let mut law = Adaptive::new(Params {
+            es_enabled: false,
+            ..Params::default()
+        });
+        let mut t = 0.0;
+        let mut step = |law: &mut Adaptive, rejected| {
+            let s = law.update(&obs(t, rejected));
+            t += 0.1;
+            s
+        };
+        // A quiet string: the governor climbs to the actuator's 50 kN.
+        let mut last = Setpoint::default();
+        for _ in 0..150 {
+            last = step(&mut law, 0);
+        }
+        let before = last.amplitude_n;
+        assert!(before > 45e3, "{before}");
+        let cut = step(&mut law, 1);
+        assert!(cut.amplitude_n <= 0.5 * before + 1e-9, "{cut:?}");
+        for _ in 0..600 {
+            last = step(&mut law, 1);
+            assert!(last.amplitude_n <= 0.98 * before + 1e-6, "{last:?}");
+        }
+        assert!(last.amplitude_n > 0.95 * before, "crept back: {last:?}");
     }
 }

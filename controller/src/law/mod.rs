@@ -73,6 +73,10 @@ pub struct Observation {
     pub applied_frequency_hz: f64,
     /// True while the plant's watchdog holds the vibrator in its safe state.
     pub watchdog_tripped: bool,
+    /// Commands the plant has refused so far (outside the actuator's
+    /// limits, e.g. a derated vibrator): a rise means the last setpoint was
+    /// refused and the plant kept an older one.
+    pub rejected_commands: u64,
 }
 
 /// The vibrator setting a law asks for.

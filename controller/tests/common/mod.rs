@@ -256,6 +256,7 @@ impl Rig {
             applied_amplitude_n: self.applied.amplitude_n,
             applied_frequency_hz: self.applied.frequency_hz,
             watchdog_tripped: self.watchdog,
+            rejected_commands: 0,
         }
     }
 
