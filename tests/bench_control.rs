@@ -1,6 +1,7 @@
 //! `surfvib bench control` and `surfvib bench merge` end to end: the
 //! in-process harness against a real lockstep run of the two processes,
-//! a merge of two shards against the unsharded run, and bad flags.
+//! a merge of two shards against the unsharded run, an external
+//! controller process against the same law in-process, and bad flags.
 //!
 //! Run with `cargo test --release --test bench_control` (tiny durations and
 //! grids: a few seconds in all).
@@ -132,6 +133,113 @@ fn bench_control_matches_a_lockstep_run() {
     assert!(wob(ours) > 60.0, "vibration raised the WOB: {}", wob(ours));
 }
 
+/// `--external CMD`: a controller in another process, here the built-in
+/// adaptive law's own binary started by the command, scores to the bit as
+/// the same law in-process (so the external path adds nothing of its own);
+/// a scenario with controller events says the external law did not run;
+/// a controller that dies is an error naming it, not a hang.
+#[test]
+fn an_external_controller_scores_as_the_same_law_in_process() {
+    let s = Scratch::new("external");
+    let controller = std::path::Path::new(env!("CARGO_BIN_EXE_surfvib")).with_file_name(format!(
+        "surfvib-controller{}",
+        std::env::consts::EXE_SUFFIX
+    ));
+    assert!(
+        controller.is_file(),
+        "{} (cargo test --workspace builds it)",
+        controller.display()
+    );
+    let cmd = format!(
+        "{} --instance {{instance}} --law adaptive --wait event",
+        controller.display()
+    );
+    let bench = ok_json(&[
+        "bench",
+        "control",
+        "--scenarios",
+        "configs/scenarios/07-wired-pipe.toml",
+        "configs/scenarios/09-controller-crash.toml",
+        "--duration",
+        "4",
+        "--laws",
+        "adaptive",
+        "--external",
+        &cmd,
+        "--amplitudes",
+        "20",
+        "--frequencies",
+        "10",
+        "--json",
+        "--out",
+        &s.path("out"),
+    ]);
+    let sc = &bench["scenarios"][0];
+    let row = |law: &str| {
+        sc["laws"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["law"] == law)
+            .unwrap_or_else(|| panic!("no {law} row: {sc}"))
+            .clone()
+    };
+    let (ours, theirs) = (row("adaptive"), row("external"));
+    for key in [
+        "wob_mean_kn",
+        "rop_mean_m_per_h",
+        "grade2_s",
+        "grade3plus_s",
+        "rms_peak_g",
+        "settle_s",
+        "tv_amplitude_kn",
+        "tv_frequency_hz",
+    ] {
+        assert_eq!(
+            ours[key], theirs[key],
+            "{key}: in-process {ours} external {theirs}"
+        );
+    }
+    assert!(theirs["wob_mean_kn"].as_f64().unwrap() > 60.0, "{theirs}");
+    // Its run's files are kept under --out.
+    let run_dir = s.0.join("out/external/wired-pipe/run");
+    assert!(
+        run_dir.join("recording.mcap").is_file(),
+        "{}",
+        run_dir.display()
+    );
+    let crash = &bench["scenarios"][1];
+    assert!(crash["laws"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|r| r["law"] != "external"));
+    assert_eq!(crash["laws_not_run"][0]["law"], "external", "{crash}");
+
+    let o = surfvib(&[
+        "bench",
+        "control",
+        "--scenarios",
+        "configs/scenarios/01-paper-baseline.toml",
+        "--duration",
+        "2",
+        "--laws",
+        "fixed",
+        "--external",
+        "echo no such controller >&2; exit 3",
+        "--amplitudes",
+        "20",
+        "--frequencies",
+        "10",
+    ]);
+    assert_eq!(o.code, Some(1), "{}", o.stderr);
+    assert!(
+        o.stderr.contains("exit status: 3") && o.stderr.contains("no such controller"),
+        "{}",
+        o.stderr
+    );
+}
+
 /// `bench merge` of shards 1/2 and 2/2 gives the unsharded report (all but
 /// provenance and wall time), on two scenarios, one of them seeded; and
 /// `--out`, `--markdown` write their files.
@@ -245,6 +353,11 @@ fn bad_flags_exit_2_naming_the_flag() {
             "--frequencies",
         ),
         (vec!["--scenarios", "configs/paper.toml"], "not a scenario"),
+        (
+            vec!["--scenarios", file, "--laws", "external"],
+            "--laws external needs --external CMD",
+        ),
+        (vec!["--scenarios", file, "--external", " "], "--external"),
     ] {
         let all: Vec<&str> = ["bench", "control"]
             .into_iter()

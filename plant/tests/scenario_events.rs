@@ -78,6 +78,31 @@ fn nominal_wob_resets_the_hook_load_at_its_tick() {
 }
 
 #[test]
+fn nominal_wob_with_ramp_s_slacks_off_linearly_in_time() {
+    let mut core = core_with(&event(
+        "at_s = 0.5",
+        "nominal_wob",
+        "nominal_wob_kn = 80.0\nramp_s = 2.0",
+    ));
+    let before = core.model().hook_static();
+    run(&mut core, 0, 500);
+    assert_eq!(core.model().hook_static(), before);
+    // Tick 500 is t = 0.5 s: the ramp starts there, at its first value.
+    core.tick(500, false);
+    assert_eq!(core.fired(), &[0]);
+    assert_eq!(core.model().nominal_wob(), 60e3);
+    // Halfway (t = 1.5 s): 10 of the 20 kN.
+    run(&mut core, 501, 1501);
+    let half = core.model().nominal_wob();
+    assert!((half - 70e3).abs() < 1e-6, "{half}");
+    assert!((core.model().hook_static() - (before - 10e3)).abs() < 1e-6);
+    // At t = 2.5 s it is there, and stays.
+    run(&mut core, 1501, 3000);
+    assert_eq!(core.model().nominal_wob(), 80e3);
+    assert!((core.model().hook_static() - (before - 20e3)).abs() < 1e-6);
+}
+
+#[test]
 fn a_friction_interval_changes_only_the_nodes_in_it() {
     let keys = "from_md_m = 3900.0\nto_md_m = 4200.0\nmu_static = 0.35\nmu_dynamic = 0.30";
     let mut with = core_with(&event("at_s = 0.0", "friction", keys));

@@ -76,7 +76,7 @@
 //!
 //! | kind | keys | effect |
 //! |------|------|--------|
-//! | `nominal_wob` | `nominal_wob_kn` (>= 0) | the driller's setpoint changes: the hook load is reset for this nominal WOB (a step, like `operation.nominal_wob_kn` at the start) |
+//! | `nominal_wob` | `nominal_wob_kn` (>= 0), optional `ramp_s` (in (0, 86400]) | the driller's setpoint changes: the hook load is reset for this nominal WOB, linearly over `ramp_s` seconds (a driller slacking off), or as a step without it (like `operation.nominal_wob_kn` at the start) |
 //! | `friction` | `from_md_m`, `to_md_m`, `mu_static`, `mu_dynamic` | wall friction coefficients of the string between the two MDs (of the hole; `0 <= from < to <= TD`) change (a lubricant pill, a new formation); other friction parameters stay; a later event overrides an earlier one where they overlap |
 //! | `rop_law` | any of `rop_coefficient_m_per_s_per_kn`, `wob_critical_kn`, `wob_exponent` (at least one) | the given constants of the bit's ROP law replace the current ones (harder rock); the others stay |
 //! | `telemetry` | `mode` (required) and any `[telemetry]` key | the channel is replaced by the one this table describes, exactly as `[telemetry]` would (keys not given take their defaults for the new mode, not the old channel's values); what was in flight in the old channel is lost; the last delivered values keep their age |
@@ -294,6 +294,10 @@ pub enum Action {
     NominalWob {
         /// New nominal WOB, kN, >= 0.
         nominal_wob_kn: f64,
+        /// Time the driller takes to slack off (or pick up) to it, s, in
+        /// (0, 86400]; absent: a step.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        ramp_s: Option<f64>,
     },
     /// Friction coefficients change over an MD interval.
     Friction {
@@ -870,7 +874,10 @@ impl Scenario {
     fn check_action(&self, c: &mut Checks, p: &str, a: &Action, td: Option<&KnownTd>) {
         let f = |key: &str| format!("{p}.{key}");
         match a {
-            Action::NominalWob { nominal_wob_kn } => {
+            Action::NominalWob {
+                nominal_wob_kn,
+                ramp_s,
+            } => {
                 c.number(
                     &f("nominal_wob_kn"),
                     *nominal_wob_kn,
@@ -878,6 +885,9 @@ impl Scenario {
                     " kN",
                     "",
                 );
+                if let Some(r) = ramp_s {
+                    c.number(&f("ramp_s"), *r, DURATION, " s", "");
+                }
             }
             Action::Friction {
                 from_md_m,
@@ -1298,7 +1308,8 @@ mod tests {
         assert_eq!(
             s.events[0].action,
             Action::NominalWob {
-                nominal_wob_kn: 80.0
+                nominal_wob_kn: 80.0,
+                ramp_s: None
             }
         );
         assert_eq!(
@@ -1546,6 +1557,12 @@ mod tests {
     fn every_value_is_checked() {
         for (event, field, value, also) in [
             ("kind = \"nominal_wob\"\nnominal_wob_kn = -1", "nominal_wob_kn", "-1", ">= 0 kN"),
+            (
+                "kind = \"nominal_wob\"\nnominal_wob_kn = 80\nramp_s = 0",
+                "ramp_s",
+                "0",
+                "(0, 86400] s",
+            ),
             ("kind = \"rop_law\"", "", "(kind = \"rop_law\" with no constant)", "at least one"),
             ("kind = \"rop_law\"\nwob_exponent = 6", "wob_exponent", "6", "(0, 5]"),
             ("kind = \"rop_law\"\nrop_coefficient_m_per_s_per_kn = -1e-5", "rop_coefficient_m_per_s_per_kn", "-1e-5", ">= 0"),

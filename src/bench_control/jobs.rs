@@ -26,14 +26,22 @@ pub struct ScenarioEntry {
     pub noisy: bool,
     /// FNV-1a of the resolved config (TOML), so shards can prove they ran the same thing.
     pub config_digest: String,
+    /// It has controller events (`controller_kill`, `controller_hang`),
+    /// which the launcher cannot apply to an external controller: the
+    /// external law does not run on it.
+    #[serde(default)]
+    pub controller_events: bool,
 }
 
 /// Everything that decides the job list and the runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Settings {
     pub scenarios: Vec<ScenarioEntry>,
-    /// The laws scored (built-in names).
+    /// The laws scored (built-in names, and `external` with `--external`).
     pub laws: Vec<String>,
+    /// `--external`: the shell command that starts the external controller.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub external: Option<String>,
     /// The oracle's sweep grid.
     pub amplitudes_kn: Vec<f64>,
     pub frequencies_hz: Vec<f64>,
@@ -98,7 +106,12 @@ pub fn jobs(s: &Settings) -> Vec<Job> {
                 });
             }
         }
-        cases.extend(s.laws.iter().map(|l| Case::Law { law: l.clone() }));
+        cases.extend(
+            s.laws
+                .iter()
+                .filter(|l| !(sc.controller_events && l.as_str() == super::external::LAW))
+                .map(|l| Case::Law { law: l.clone() }),
+        );
         let seeds: Vec<Option<u64>> = if sc.noisy {
             (0..s.seeds.max(1)).map(Some).collect()
         } else {
@@ -269,10 +282,12 @@ mod tests {
             duration_s: 1.0,
             noisy,
             config_digest: "0".into(),
+            controller_events: false,
         };
         Settings {
             scenarios: vec![sc("a", false), sc("b", true)],
             laws: vec!["fixed".into(), "adaptive".into()],
+            external: None,
             amplitudes_kn: vec![10.0, 20.0],
             frequencies_hz: vec![5.0],
             seeds: 3,

@@ -4,6 +4,8 @@
 //!
 //! - [`harness`]: one run in-process, the plant core and the law in
 //!   lockstep (no processes, no I/O);
+//! - [`external`]: one run of a law in another process (`--external CMD`),
+//!   a real lockstep `surfvib run` scored from its report and recording;
 //! - [`jobs`]: the settings of a benchmark, its (scenario, case, seed) jobs
 //!   in a fixed order, shards of them, and the runs as JSON;
 //! - [`score`]: safety, settle time, total variation, seed aggregation,
@@ -14,6 +16,7 @@
 //! runs are written to JSON and scored from it, so `merge` of the shards
 //! gives the same report as one unsharded run.
 
+pub mod external;
 pub mod harness;
 pub mod jobs;
 pub mod report;

@@ -9,10 +9,26 @@ use super::jobs::{Case, RunRecord, Settings};
 use super::score::{self, Summary};
 
 /// What the harness is, as the report states it.
-pub const HARNESS_NOTE: &str = "in-process lockstep: the plant's per-tick core and the law stepped together on surfvib run --lockstep's schedule (commands every control period, applied at the next tick, same telemetry); controller_kill/controller_hang are modelled on simulated time at the first control boundary at or after their trigger";
+pub const HARNESS_NOTE: &str = "in-process lockstep: the plant's per-tick core and the law stepped together on surfvib run --lockstep's schedule (commands every control period, applied at the next tick, same telemetry); controller_kill/controller_hang are modelled on simulated time at the first control boundary at or after their trigger; the law `external` (--external CMD) runs as real processes instead, a surfvib run --lockstep --controller external with CMD connected over iceoryx2, scored from its plant report and recording";
 
 /// The adaptive law's target, in words.
 pub const TARGET_DEFINITION: &str = "adaptive law: WOB >= 95% of the oracle's, zero time at grade >= 3, under 1% of the time at grade 2, on every scenario";
+
+/// "law X not run: why", for each law a scenario has no rows of.
+fn not_run_lines(sc: &Value) -> Vec<String> {
+    sc["laws_not_run"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|n| {
+            format!(
+                "law {} not run: {}",
+                n["law"].as_str().unwrap_or("?"),
+                n["why"].as_str().unwrap_or("")
+            )
+        })
+        .collect()
+}
 
 /// The scored report. `runs` must be complete (see [`super::jobs::complete`]).
 pub fn build(provenance: Value, settings: &Settings, runs: &[RunRecord]) -> Value {
@@ -42,9 +58,22 @@ pub fn build(provenance: Value, settings: &Settings, runs: &[RunRecord]) -> Valu
         }
         let oracle = score::oracle(&grid.iter().map(|g| &g.2).collect::<Vec<_>>());
         let oracle_wob = oracle.map(|o| grid[o].2.wob_mean_n);
+        let has_runs = |l: &String| {
+            runs.iter()
+                .any(|r| r.job.scenario == i && r.job.case == Case::Law { law: l.clone() })
+        };
+        let not_run: Vec<Value> = settings
+            .laws
+            .iter()
+            .filter(|l| !has_runs(l))
+            .map(|l| {
+                json!({"law": l, "why": "the scenario has controller events (kill, hang), which the launcher cannot apply to an external controller"})
+            })
+            .collect();
         let laws: Vec<(String, Summary)> = settings
             .laws
             .iter()
+            .filter(|l| has_runs(l))
             .map(|l| {
                 let want = Case::Law { law: l.clone() };
                 (l.clone(), of(&|c| *c == want))
@@ -98,6 +127,7 @@ pub fn build(provenance: Value, settings: &Settings, runs: &[RunRecord]) -> Valu
             },
             "no_vibration": metrics_json(&baseline, oracle_wob, baseline.wob_mean_n),
             "laws": rows,
+            "laws_not_run": not_run,
             "adaptive_target": target,
             "sweep": {
                 "amplitudes_kn": settings.amplitudes_kn,
@@ -265,6 +295,9 @@ pub fn text(report: &Value) -> String {
             }
             out.push_str(&format!("{line}\n"));
         }
+        for n in not_run_lines(sc) {
+            out.push_str(&format!("  {n}\n"));
+        }
         if let Some(t) = target_line(sc) {
             out.push_str(&format!("  {t}\n"));
         }
@@ -348,6 +381,9 @@ pub fn markdown(report: &Value) -> String {
                 md.push_str(&format!(" {} |", cell(row, key, *d)));
             }
             md.push('\n');
+        }
+        for n in not_run_lines(sc) {
+            md.push_str(&format!("\n{n}.\n"));
         }
         if let Some(t) = target_line(sc) {
             md.push_str(&format!("\n{t}.\n"));

@@ -231,6 +231,7 @@ pub fn baseline(
     if settle_steps == 0 {
         model.arm_sensors();
     }
+    let mut wob_ramp: Option<(f64, f64, f64, f64)> = None;
     'steps: for k in 1..=total_steps {
         if !pending.is_empty() {
             let o = model.outputs();
@@ -246,8 +247,15 @@ pub fn baseline(
                 }
                 let (_, action) = pending.remove(i);
                 match action {
-                    Action::NominalWob { nominal_wob_kn } => {
-                        model.set_nominal_wob(kn_to_n(nominal_wob_kn));
+                    Action::NominalWob {
+                        nominal_wob_kn,
+                        ramp_s,
+                    } => {
+                        let to = kn_to_n(nominal_wob_kn);
+                        match ramp_s {
+                            Some(r) => wob_ramp = Some((model.nominal_wob(), to, o.time, r)),
+                            None => model.set_nominal_wob(to),
+                        }
                         note(&mut applied, "nominal_wob");
                     }
                     Action::Friction {
@@ -277,6 +285,14 @@ pub fn baseline(
                     }
                     _ => {}
                 }
+            }
+        }
+        // As the plant does it (PlantCore): linear in time from the event.
+        if let Some((from, to, start, ramp)) = wob_ramp {
+            let done = ((model.outputs().time - start) / ramp).clamp(0.0, 1.0);
+            model.set_nominal_wob(from + done * (to - from));
+            if done >= 1.0 {
+                wob_ramp = None;
             }
         }
         model.step();

@@ -21,9 +21,10 @@
 //!   `es_settle_s`, then collect WOB samples *measured* after that instant
 //!   (measurement time = now - age) until they span `es_observe_s` or, for
 //!   sparse telemetry, `es_min_samples` have arrived. The mean is compared
-//!   with the previous setting's: better keeps the direction, worse or
-//!   within `es_deadband_n` reverses it and halves the step (down to
-//!   `es_min_step_hz`). Frequency moves at `es_rate_hz_per_s` and is frozen
+//!   with the previous setting's: better keeps the direction and steps on;
+//!   worse or within `es_deadband_n` goes back to the previous setting,
+//!   measures it again, then probes the other side with half the step
+//!   (down to `es_min_step_hz`). Frequency moves at `es_rate_hz_per_s` and is frozen
 //!   while the governor backs off, so the governor can follow it; nothing
 //!   moves again until a sample measured after the move has arrived. With
 //!   mud pulse (a WOB refresh every ~30 s, ~27 s old) one step takes about a
@@ -87,7 +88,8 @@ pub struct Params {
     pub initial_frequency_hz: f64,
     /// Frequency search on (default) or off (amplitude governor only).
     pub es_enabled: bool,
-    /// First frequency step, Hz. Default 2.
+    /// First frequency step, Hz. Default 1 (20% of the initial 5 Hz: a probe
+    /// to the worse side costs its evaluation time at that setting).
     pub es_step_hz: f64,
     /// Smallest frequency step, Hz. Default 0.5.
     pub es_min_step_hz: f64,
@@ -129,7 +131,7 @@ impl Default for Params {
             trip_hold_s: 5.0,
             initial_frequency_hz: 5.0,
             es_enabled: true,
-            es_step_hz: 2.0,
+            es_step_hz: 1.0,
             es_min_step_hz: 0.5,
             es_rate_hz_per_s: 0.5,
             es_settle_s: 10.0,
@@ -488,13 +490,22 @@ impl Adaptive {
     }
 
     /// Perturb and observe: compares the new score with the last and picks
-    /// the next frequency.
+    /// the next frequency. A probe that did no better is abandoned: the
+    /// search goes back to the setting it came from (measured afresh there,
+    /// since the well may have changed meanwhile) and will probe the other
+    /// side with half the step. Stepping on from the worse probe instead
+    /// would spend the next evaluation at a setting already known to be
+    /// worse (on the library's wells: 6 Hz after 7 Hz lost to 5 Hz).
     fn decide(&mut self, score: f64) {
         let p = self.p;
-        if let Some((previous, _)) = self.last_score {
+        if let Some((previous, f_previous)) = self.last_score {
             if score < previous + p.es_deadband_n {
                 self.direction = -self.direction;
                 self.step_hz = (0.5 * self.step_hz).max(p.es_min_step_hz);
+                self.last_score = None;
+                self.f_goal = f_previous;
+                self.search = Search::Moving;
+                return;
             }
         }
         self.last_score = Some((score, self.f_ref));

@@ -789,6 +789,10 @@ impl Model {
     pub fn exciter(&self) -> Exciter {
         self.exciter
     }
+    /// The nominal WOB the hook load is set for, N.
+    pub fn nominal_wob(&self) -> f64 {
+        self.nominal_wob
+    }
     /// Hook load constant part of eq. (12), N.
     pub fn hook_static(&self) -> f64 {
         self.hook_static

@@ -147,7 +147,10 @@ struct RmsReadings {
 
 /// What a scenario event does, made ready to apply without allocating.
 enum Prepared {
-    NominalWob(f64),
+    NominalWob {
+        wob: f64,
+        ramp_s: Option<f64>,
+    },
     Friction {
         from_md: f64,
         to_md: f64,
@@ -249,12 +252,23 @@ struct Timeline {
     /// The last reading of each sensor (what a stuck sensor keeps).
     last_reading: [f64; 4],
     dropout_until: Option<f64>,
+    /// The driller slacking off to a new nominal WOB.
+    wob_ramp: Option<WobRamp>,
     loss_from: f64,
     loss_until: f64,
     carried: Option<Carried>,
     ended: bool,
     fired: [u32; MAX_FIRED_PER_TICK],
     fired_len: usize,
+}
+
+/// A nominal WOB changing linearly in time (N, s).
+#[derive(Debug, Clone, Copy)]
+struct WobRamp {
+    from: f64,
+    to: f64,
+    start: f64,
+    duration: f64,
 }
 
 impl Timeline {
@@ -264,6 +278,7 @@ impl Timeline {
             faults: [None; 4],
             last_reading: [0.0; 4],
             dropout_until: None,
+            wob_ramp: None,
             loss_from: f64::INFINITY,
             loss_until: f64::NEG_INFINITY,
             carried: None,
@@ -356,9 +371,13 @@ impl PlantCore {
         let mut friction = 0;
         for (i, e) in events.iter().enumerate() {
             let action = match &e.action {
-                Action::NominalWob { nominal_wob_kn } => {
-                    Prepared::NominalWob(kn_to_n(*nominal_wob_kn))
-                }
+                Action::NominalWob {
+                    nominal_wob_kn,
+                    ramp_s,
+                } => Prepared::NominalWob {
+                    wob: kn_to_n(*nominal_wob_kn),
+                    ramp_s: *ramp_s,
+                },
                 Action::Friction {
                     from_md_m,
                     to_md_m,
@@ -418,6 +437,8 @@ impl PlantCore {
                 self.telemetry.set_dropout(false);
             }
         }
+        self.ramp_nominal_wob(t);
+        let tl = &mut self.timeline;
         if tl.events.iter().all(|e| e.done) {
             return;
         }
@@ -444,10 +465,37 @@ impl PlantCore {
         }
     }
 
+    /// Moves the nominal WOB along a running ramp to its value at `t`.
+    fn ramp_nominal_wob(&mut self, t: f64) {
+        let Some(r) = self.timeline.wob_ramp else {
+            return;
+        };
+        let done = (t - r.start) / r.duration;
+        if done >= 1.0 {
+            self.model.set_nominal_wob(r.to);
+            self.timeline.wob_ramp = None;
+        } else {
+            self.model
+                .set_nominal_wob(r.from + done.max(0.0) * (r.to - r.from));
+        }
+    }
+
     fn apply(&mut self, i: usize, t: f64) {
         let tl = &mut self.timeline;
         match &mut tl.events[i].action {
-            Prepared::NominalWob(w) => self.model.set_nominal_wob(*w),
+            Prepared::NominalWob { wob, ramp_s: None } => self.model.set_nominal_wob(*wob),
+            Prepared::NominalWob {
+                wob,
+                ramp_s: Some(ramp),
+            } => {
+                tl.wob_ramp = Some(WobRamp {
+                    from: self.model.nominal_wob(),
+                    to: *wob,
+                    start: t,
+                    duration: *ramp,
+                });
+                self.ramp_nominal_wob(t);
+            }
             Prepared::Friction {
                 from_md,
                 to_md,

@@ -15,6 +15,7 @@ use surfvib_plant::model::ModelSpec;
 use surfvib_shared::config::Config;
 use surfvib_shared::scenario::{Action, FaultKind};
 
+use crate::bench_control::external::{self, ExternalRun};
 use crate::bench_control::harness::{self, RunSpec, BLOCK_S};
 use crate::bench_control::jobs::{self, Job, RunRecord, ScenarioEntry, Settings, Shard};
 use crate::bench_control::report;
@@ -31,7 +32,7 @@ pub struct Args {
     /// Scenario files (default: every configs/scenarios/*.toml, in name order).
     #[arg(long, value_name = "FILE", num_args = 1..)]
     pub scenarios: Vec<PathBuf>,
-    /// Laws to score, comma-separated.
+    /// Laws to score, comma-separated (`external` is added by --external).
     #[arg(
         long,
         value_name = "LAW,...",
@@ -39,6 +40,13 @@ pub struct Args {
         default_value = "fixed,scan,adaptive"
     )]
     pub laws: Vec<String>,
+    /// Also score a controller of your own, started by this shell command
+    /// for each run, with `{instance}` replaced by the run's iceoryx2
+    /// instance id (also in $SURFVIB_INSTANCE); each run is a real
+    /// `surfvib run --lockstep --controller external`. Its rows are law
+    /// `external`. Not run on scenarios with controller events.
+    #[arg(long, value_name = "CMD")]
+    pub external: Option<String>,
     /// The oracle's sweep: fixed amplitudes, kN, comma-separated.
     #[arg(
         long,
@@ -112,12 +120,28 @@ pub fn run(args: Args) -> CliResult {
         .map(Shard::parse)
         .transpose()
         .map_err(CliError::usage)?;
-    for l in &args.laws {
-        if !LAW_NAMES.contains(&l.as_str()) {
+    let mut laws = args.laws.clone();
+    for l in &laws {
+        if l == external::LAW && args.external.is_none() {
+            return Err(CliError::usage(
+                "--laws external needs --external CMD (the command that starts your controller)",
+            ));
+        }
+        if !LAW_NAMES.contains(&l.as_str()) && l != external::LAW {
             return Err(CliError::usage(format!(
-                "--laws: unknown law {l:?}: use one of {}",
+                "--laws: unknown law {l:?}: use one of {} (or give --external CMD)",
                 LAW_NAMES.join(", ")
             )));
+        }
+    }
+    if let Some(cmd) = &args.external {
+        if cmd.trim().is_empty() {
+            return Err(CliError::usage(
+                "--external \"\" is not allowed: give the shell command that starts your controller, e.g. --external 'python3 controller/python/surfvib_controller.py --instance {instance}'",
+            ));
+        }
+        if !laws.iter().any(|l| l == external::LAW) {
+            laws.push(external::LAW.to_string());
         }
     }
     for &a in &args.amplitudes {
@@ -155,7 +179,8 @@ pub fn run(args: Args) -> CliResult {
     let out = args.out.as_deref().map(prepare_dir).transpose()?;
     let settings = Settings {
         scenarios: entries,
-        laws: args.laws.clone(),
+        laws,
+        external: args.external.clone(),
         amplitudes_kn: args.amplitudes.clone(),
         frequencies_hz: args.frequencies.clone(),
         seeds: args.seeds,
@@ -183,9 +208,34 @@ pub fn run(args: Args) -> CliResult {
             s.index, s.count
         ))
     );
+    // The external law's runs keep their files: under --out, or in a
+    // scratch directory removed when every run succeeded.
+    let (external_dir, scratch) = match &out {
+        Some(dir) => (dir.join("external"), false),
+        None => (
+            std::env::temp_dir().join(format!("surfvib-bench-external-{}", std::process::id())),
+            true,
+        ),
+    };
+    let position = |job: &Job| all.iter().position(|j| j == job).unwrap_or(0);
     let results = parallel::map(&mine, args.jobs, |job| {
-        run_job(&settings, &loaded[job.scenario], job)
+        let ext = settings.external.as_deref().map(|command| ExternalRun {
+            command,
+            scenario_dir: Path::new(&settings.scenarios[job.scenario].file)
+                .parent()
+                .unwrap_or(Path::new(".")),
+            dir: external_dir.join(format!(
+                "{}{}",
+                settings.scenarios[job.scenario].name,
+                job.seed.map_or(String::new(), |s| format!("-seed{s}"))
+            )),
+            instance: format!("bx{}j{}", std::process::id(), position(job)),
+        });
+        run_job(&settings, &loaded[job.scenario], job, ext.as_ref())
     });
+    if scratch && results.iter().all(Result::is_ok) {
+        let _ = std::fs::remove_dir_all(&external_dir);
+    }
     let mut runs = Vec::with_capacity(results.len());
     for (job, r) in mine.iter().zip(results) {
         let m =
@@ -388,6 +438,12 @@ fn load(
         duration_s: duration.unwrap_or(scenario.duration_s),
         noisy,
         config_digest: format!("{:016x}", fnv1a(l.config.to_toml().as_bytes())),
+        controller_events: scenario.events.iter().any(|e| {
+            matches!(
+                e.action,
+                Action::ControllerKill { .. } | Action::ControllerHang { .. }
+            )
+        }),
     };
     Ok((
         entry,
@@ -403,6 +459,7 @@ fn run_job(
     settings: &Settings,
     l: &Loaded,
     job: &Job,
+    external: Option<&ExternalRun>,
 ) -> Result<crate::bench_control::RunMetrics, String> {
     let mut config = l.config.clone();
     if let (Some(seed), Some(sc)) = (job.seed, config.scenario.as_mut()) {
@@ -415,7 +472,7 @@ fn run_job(
         }
     }
     let (law, amplitude_n, frequency_hz) = job.law();
-    harness::run(&RunSpec {
+    let spec = RunSpec {
         config: &config,
         spec: &l.spec,
         law,
@@ -424,7 +481,11 @@ fn run_job(
         duration_s: settings.scenarios[job.scenario].duration_s,
         tick_ms: settings.tick_ms,
         period_ms: settings.period_ms,
-    })
+    };
+    match external {
+        Some(x) if law == external::LAW => external::run(&spec, x),
+        _ => harness::run(&spec),
+    }
 }
 
 /// FNV-1a, 64 bit.

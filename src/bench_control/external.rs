@@ -1,0 +1,271 @@
+//! A law outside this process: `bench control --external CMD`.
+//!
+//! Each run of the external law is a real `surfvib run --lockstep
+//! --controller external` of the job's scenario (this executable, so the
+//! plant is the one every other row ran in-process), with `CMD` started
+//! beside it through `sh -c` to connect over iceoryx2. `{instance}` in
+//! `CMD` is replaced by the run's instance id, which is also in the
+//! environment as `SURFVIB_INSTANCE` (with `SURFVIB_PERIOD_MS` and
+//! `SURFVIB_TICK_MS`). The run is scored from the files it leaves: the
+//! plant report (WOB, ROP, time at grade, watchdog trips, as the harness
+//! reads them from [`PlantCore`](surfvib_plant::rt::core::PlantCore)) and
+//! the recording (ground truth per tick for the peak RMS and the WOB
+//! blocks; the commands received for their count and total variation).
+//!
+//! A built-in law run this way (`CMD` = `surfvib-controller --law ...`)
+//! scores exactly as its in-process row: the test
+//! `an_external_controller_scores_as_the_same_law_in_process` checks it.
+
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+use surfvib_plant::recording::{read_recording, FILE_NAME};
+use surfvib_shared::grade;
+use surfvib_shared::units::kn_to_n;
+
+use super::harness::{RunSpec, BLOCK_S};
+use super::{score, RunMetrics};
+
+/// The law name of the external controller's rows.
+pub const LAW: &str = "external";
+
+/// How long the external controller may take to exit after the run ended
+/// before it is killed, s.
+const EXIT_GRACE_S: f64 = 5.0;
+
+/// What an external run needs besides the [`RunSpec`].
+pub struct ExternalRun<'a> {
+    /// The shell command (`{instance}` is replaced).
+    pub command: &'a str,
+    /// The directory of the scenario file (a survey path is relative to it).
+    pub scenario_dir: &'a Path,
+    /// This run's own directory (config, run output, logs); kept.
+    pub dir: PathBuf,
+    /// The run's instance id ([a-z0-9], unique among concurrent runs).
+    pub instance: String,
+}
+
+/// Runs the job as two processes plus the user's, and scores it.
+pub fn run(r: &RunSpec, x: &ExternalRun) -> Result<RunMetrics, String> {
+    surfvib_shared::private_fs::create_dir_all(&x.dir)
+        .map_err(|e| format!("creating {}: {e}", x.dir.display()))?;
+    let mut config = r.config.clone();
+    if let Some(s) = config.well.survey.as_mut() {
+        let abs = x.scenario_dir.join(&*s);
+        *s = abs.display().to_string();
+    }
+    let config_path = x.dir.join("scenario.toml");
+    write(&config_path, &config.to_toml())?;
+    let out = x.dir.join("run");
+    let exe = std::env::current_exe().map_err(|e| format!("locating surfvib: {e}"))?;
+    let log = |name: &str| -> Result<std::fs::File, String> {
+        let p = x.dir.join(name);
+        surfvib_shared::private_fs::create_file(&p).map_err(|e| format!("{}: {e}", p.display()))
+    };
+    let mut launcher = Command::new(exe)
+        .arg("run")
+        .arg(&config_path)
+        .args(["--lockstep", "--controller", "external", "--instance"])
+        .arg(&x.instance)
+        .arg("--duration")
+        .arg(r.duration_s.to_string())
+        .arg("--tick-ms")
+        .arg(r.tick_ms.to_string())
+        .arg("--period-ms")
+        .arg(r.period_ms.to_string())
+        .arg("--out")
+        .arg(&out)
+        .stdin(Stdio::null())
+        .stdout(log("run-stdout.txt")?)
+        .stderr(log("run-stderr.txt")?)
+        .spawn()
+        .map_err(|e| format!("starting surfvib run: {e}"))?;
+    let command = x.command.replace("{instance}", &x.instance);
+    let controller = Command::new("sh")
+        .args(["-c", &command])
+        .process_group(0)
+        .env("SURFVIB_INSTANCE", &x.instance)
+        .env("SURFVIB_PERIOD_MS", r.period_ms.to_string())
+        .env("SURFVIB_TICK_MS", r.tick_ms.to_string())
+        .stdin(Stdio::null())
+        .stdout(log("external-stdout.txt")?)
+        .stderr(log("external-stderr.txt")?)
+        .spawn();
+    let mut controller = match controller {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = launcher.kill();
+            let _ = launcher.wait();
+            return Err(format!("starting the external controller `{command}`: {e}"));
+        }
+    };
+    let ended = supervise(&mut launcher, &mut controller);
+    let why = match ended {
+        Ended::Run(status) if status.success() => None,
+        Ended::Run(status) => Some(format!(
+            "`surfvib run` of the external controller failed ({status}); the external controller {}",
+            finish(&mut controller)
+        )),
+        Ended::ControllerFirst(status) => Some(format!(
+            "the external controller `{command}` ended ({status}) before the run did; the run was stopped"
+        )),
+    };
+    if let Some(why) = why {
+        return Err(format!(
+            "{why}; last lines of {}: {}; of {}: {}",
+            x.dir.join("external-stderr.txt").display(),
+            tail(&x.dir.join("external-stderr.txt")),
+            x.dir.join("run-stderr.txt").display(),
+            tail(&x.dir.join("run-stderr.txt"))
+        ));
+    }
+    finish(&mut controller);
+    metrics(&out)
+}
+
+/// How an external run ended.
+enum Ended {
+    /// The launcher ended (the controller may still run).
+    Run(ExitStatus),
+    /// The controller ended first and the launcher did not follow within
+    /// [`EXIT_GRACE_S`] (a lockstep plant waits for commands): it was stopped.
+    ControllerFirst(ExitStatus),
+}
+
+/// Waits for the launcher; a controller that ends while the run goes on
+/// gets the launcher [`EXIT_GRACE_S`] to finish (a controller may leave
+/// at the final sample), then the launcher is interrupted (SIGINT: it
+/// stops its plant cleanly and removes the shared memory).
+fn supervise(launcher: &mut Child, controller: &mut Child) -> Ended {
+    let mut controller_done: Option<(ExitStatus, Instant)> = None;
+    loop {
+        if let Ok(Some(s)) = launcher.try_wait() {
+            return Ended::Run(s);
+        }
+        if controller_done.is_none() {
+            if let Ok(Some(s)) = controller.try_wait() {
+                controller_done = Some((s, Instant::now()));
+            }
+        }
+        if let Some((s, at)) = controller_done {
+            if at.elapsed() > Duration::from_secs_f64(EXIT_GRACE_S) {
+                stop(launcher);
+                return Ended::ControllerFirst(s);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// SIGINT, then SIGKILL if the launcher has not ended after 10 s.
+fn stop(launcher: &mut Child) {
+    // SAFETY: kill(2) on our own child's pid; no memory is touched.
+    unsafe {
+        libc::kill(launcher.id() as libc::pid_t, libc::SIGINT);
+    }
+    let until = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < until {
+        if let Ok(Some(_)) = launcher.try_wait() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = launcher.kill();
+    let _ = launcher.wait();
+}
+
+/// Waits up to [`EXIT_GRACE_S`] for the controller, then kills its whole
+/// process group (the shell and what it started); says how it ended.
+fn finish(c: &mut Child) -> String {
+    let until = Instant::now() + Duration::from_secs_f64(EXIT_GRACE_S);
+    loop {
+        match c.try_wait() {
+            Ok(Some(s)) => return format!("exited ({s})"),
+            Ok(None) if Instant::now() < until => std::thread::sleep(Duration::from_millis(20)),
+            Ok(None) => {
+                // SAFETY: kill(2) on the process group we created for it.
+                unsafe {
+                    libc::kill(-(c.id() as libc::pid_t), libc::SIGKILL);
+                }
+                let _ = c.wait();
+                return format!("was still running {EXIT_GRACE_S} s after the run: killed");
+            }
+            Err(e) => return format!("is in an unknown state ({e})"),
+        }
+    }
+}
+
+/// The run's metrics from its plant report and recording.
+fn metrics(out: &Path) -> Result<RunMetrics, String> {
+    let report_path = out.join("plant-report.json");
+    let report: Value = std::fs::read_to_string(&report_path)
+        .map_err(|e| e.to_string())
+        .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
+        .map_err(|e| format!("{}: {e}", report_path.display()))?;
+    let num = |key: &str| {
+        report[key]
+            .as_f64()
+            .ok_or_else(|| format!("{}: no number {key}", report_path.display()))
+    };
+    let time_in_grade_s = (0..grade::COUNT)
+        .map(|g| {
+            report["time_in_grade_s"][g.to_string()]
+                .as_f64()
+                .unwrap_or(0.0)
+        })
+        .collect();
+    let recording = read_recording(&out.join(FILE_NAME)).map_err(|e| e.to_string())?;
+    let mut m = RunMetrics {
+        sim_time_s: num("sim_time_s")?,
+        wob_mean_n: kn_to_n(num("wob_mean_kn")?),
+        rop_mean_m_s: num("rop_mean_m_per_h")? / 3600.0,
+        time_in_grade_s,
+        watchdog_trips: report["watchdog_trips"].as_u64().unwrap_or(0),
+        ..RunMetrics::default()
+    };
+    // The WOB blocks as the harness builds them: ticks 1.. in blocks of BLOCK_S.
+    let tick_s = num("tick_s")?;
+    let block_ticks = (BLOCK_S / tick_s).round().max(1.0) as u64;
+    let (mut sum, mut n) = (0.0, 0u64);
+    for t in recording.truths() {
+        m.rms_peak_m_s2 = m.rms_peak_m_s2.max(t.rms_max_m_s2);
+        if t.tick > 0 {
+            sum += t.wob_n;
+            n += 1;
+            if n == block_ticks {
+                m.wob_blocks_n.push(sum / n as f64);
+                (sum, n) = (0.0, 0);
+            }
+        }
+    }
+    let (mut amplitudes, mut frequencies) = (Vec::new(), Vec::new());
+    for c in recording.commands() {
+        amplitudes.push(if c.enable != 0 { c.amplitude_n } else { 0.0 });
+        frequencies.push(c.frequency_hz);
+    }
+    m.commands = amplitudes.len() as u64;
+    m.tv_amplitude_n = score::total_variation(&amplitudes);
+    m.tv_frequency_hz = score::total_variation(&frequencies);
+    if recording.truths().next().is_none() {
+        return Err(format!(
+            "{}: no ground truth recorded",
+            out.join(FILE_NAME).display()
+        ));
+    }
+    Ok(m)
+}
+
+fn write(path: &Path, text: &str) -> Result<(), String> {
+    surfvib_shared::private_fs::write(path, text)
+        .map_err(|e| format!("writing {}: {e}", path.display()))
+}
+
+/// The last few lines of a log, for an error message.
+fn tail(path: &Path) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let lines: Vec<&str> = text.lines().collect();
+    lines[lines.len().saturating_sub(3)..].join(" | ")
+}
