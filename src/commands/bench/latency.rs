@@ -170,6 +170,16 @@ pub fn measure(plan: &Plan) -> Result<Measured, String> {
 /// One transport: starts the peer, exchanges, collects both sides.
 fn exchange(exe: &Path, t: Transport, plan: &Plan) -> Result<Exchange, String> {
     let listening = transport::Listening::open(t)?;
+    // Once both ends are gone, the instance's files in /dev/shm go too
+    // (iceoryx2 leaves a management file per instance behind).
+    let release = |address: &str| {
+        if matches!(t, Transport::IoxBusy | Transport::IoxEvent) {
+            if let Ok(i) = surfvib_shared::ipc::Instance::new(address) {
+                crate::run::release_shared_memory(&i);
+            }
+        }
+    };
+    let address = listening.address.clone();
     let mut child = std::process::Command::new(exe)
         .args(["bench", "latency", "--peer", t.name(), "--peer-addr"])
         .arg(&listening.address)
@@ -206,6 +216,7 @@ fn exchange(exe: &Path, t: Transport, plan: &Plan) -> Result<Exchange, String> {
     if let Err(e) = result.and_then(|r| r) {
         let _ = child.kill();
         let out = child.wait_with_output();
+        release(&address);
         let stderr = out
             .map(|o| String::from_utf8_lossy(&o.stderr).trim().to_string())
             .unwrap_or_default();
@@ -218,6 +229,7 @@ fn exchange(exe: &Path, t: Transport, plan: &Plan) -> Result<Exchange, String> {
     let out = child
         .wait_with_output()
         .map_err(|e| format!("waiting for the peer: {e}"))?;
+    release(&address);
     if !out.status.success() {
         return Err(format!(
             "the peer failed ({}): {}",

@@ -113,7 +113,7 @@ pub fn run(case: TickCase, duration_s: f64) -> Result<TickRun, String> {
             .map_err(|_| "the tick thread panicked".to_string())
     })?;
     let _ = drain.join();
-    instance.remove_stale();
+    crate::run::release_shared_memory(&instance);
     let report = result.map_err(|e| e.to_string())?;
     Ok(TickRun {
         case,
