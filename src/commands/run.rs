@@ -15,7 +15,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use surfvib_controller::laws::LAW_NAMES;
-use surfvib_plant::recording::read_recording;
+use surfvib_plant::recording::scan_recording;
 use surfvib_shared::ipc::{Instance, Service};
 use surfvib_shared::scenario::{Action, ControllerLaw, RunMode};
 
@@ -466,10 +466,19 @@ fn run_plots(out: &Path, recording: &Path, loaded: &Loaded) -> Option<PathBuf> {
     let dir = out.join("plots");
     let result = surfvib_shared::private_fs::create_dir_all(&dir)
         .map_err(|e| e.to_string())
-        .and_then(|()| read_recording(recording).map_err(|e| e.to_string()))
-        .and_then(|rec| {
+        .and_then(|()| {
+            let mut series = plot::sources::RunSeries::default();
+            scan_recording(recording, |m| {
+                series.push(&m);
+                Ok(())
+            })
+            .map(|_| series)
+            .map_err(|e| e.to_string())
+        })
+        .and_then(|series| {
             let spec = loaded.spec().ok();
-            plot::sources::recording_pictures(&dir, &rec, spec.as_ref()).map_err(|e| e.to_string())
+            plot::sources::recording_pictures(&dir, &series, spec.as_ref())
+                .map_err(|e| e.to_string())
         });
     match result {
         Ok(_) => Some(dir),

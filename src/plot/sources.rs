@@ -1,15 +1,17 @@
 //! The pictures of a run: from an offline `simulate` result, or from a
 //! `run` recording (what the rig saw, the ground truth and the commands).
 
-use std::collections::HashMap;
+use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 
 use surfvib_plant::model::ModelSpec;
 use surfvib_plant::offline::RunResult;
-use surfvib_plant::recording::Recording;
+use surfvib_plant::recording::RecordedMessage;
+use surfvib_plant::rt::recorder::Record;
 use surfvib_shared::units::{m_per_s2_to_g, m_per_s_to_m_per_h, n_to_kn};
+use surfvib_shared::wire::{GroundTruth, PlantSample};
 
-use super::scale::running_mean;
+use super::scale::{running_mean, MinMaxStream};
 use super::{depth_profile, stacked_panels, DepthProfile, Line, Panel, PlotResult, ProfileLine};
 
 /// File stems of the two run pictures.
@@ -149,42 +151,174 @@ fn setting_text(s: Setting) -> String {
     }
 }
 
-/// `run`: the pictures from a recording. The recording holds the running
-/// RMS as the largest per section (and where the string's largest is), not
-/// per node, so the profile is drawn at that resolution.
+/// Points kept per series of a run picture while reading the recording
+/// (the picture draws at most [`super::timeseries`]' 1600 per line).
+const KEPT_BUCKETS: usize = 4000;
+/// Most "where the peak was" markers kept; their spacing doubles past it.
+const MAX_PEAK_MARKERS: usize = 8000;
+
+/// What the run pictures need of a recording, gathered one message at a
+/// time ([`surfvib_plant::recording::scan_recording`]) in memory that does
+/// not grow with the run: every series decimated on the fly to its
+/// envelope ([`MinMaxStream`]); only the commands (a few per second) are
+/// kept whole, for their staircase.
+#[derive(Debug, Clone)]
+pub struct RunSeries {
+    wob_true: MinMaxStream,
+    wob_telemetry: MinMaxStream,
+    rop: MinMaxStream,
+    hook: MinMaxStream,
+    hook_mean: MinMaxStream,
+    amplitude_applied: MinMaxStream,
+    frequency_applied: MinMaxStream,
+    /// The 1 s trailing mean of the hook load: the window's values, sum, length.
+    hook_window: VecDeque<f64>,
+    hook_sum: f64,
+    hook_window_len: usize,
+    first_sample_t: Option<f64>,
+    /// (answers tick, enabled, amplitude kN, frequency Hz).
+    commands: Vec<(u64, bool, f64, f64)>,
+    /// Tick length, s (from a sample), and the last sample's time.
+    tick_s: Option<f64>,
+    samples: u64,
+    t_end: f64,
+    truths: u64,
+    section_peak: [f64; 3],
+    bit_md_m: f64,
+    /// (MD of the string's largest RMS, that RMS in g) every `peak_step_s`.
+    where_peak: Vec<(f64, f64)>,
+    peak_step_s: f64,
+    next_peak_t: f64,
+}
+
+impl Default for RunSeries {
+    fn default() -> Self {
+        let stream = || MinMaxStream::new(KEPT_BUCKETS);
+        RunSeries {
+            wob_true: stream(),
+            wob_telemetry: stream(),
+            rop: stream(),
+            hook: stream(),
+            hook_mean: stream(),
+            amplitude_applied: stream(),
+            frequency_applied: stream(),
+            hook_window: VecDeque::new(),
+            hook_sum: 0.0,
+            hook_window_len: 1,
+            first_sample_t: None,
+            commands: Vec::new(),
+            tick_s: None,
+            samples: 0,
+            t_end: 0.0,
+            truths: 0,
+            section_peak: [0.0; 3],
+            bit_md_m: 0.0,
+            where_peak: Vec::new(),
+            peak_step_s: 0.1,
+            next_peak_t: 0.0,
+        }
+    }
+}
+
+impl RunSeries {
+    /// Takes in one recorded message.
+    pub fn push(&mut self, m: &RecordedMessage) {
+        match &m.record {
+            Record::Sample(x) => self.sample(x),
+            Record::Truth(x) => self.truth(x),
+            Record::Command(c) => self.commands.push((
+                c.answers_tick,
+                c.enable != 0,
+                n_to_kn(c.amplitude_n),
+                c.frequency_hz,
+            )),
+            Record::Event(_) => {}
+        }
+    }
+
+    fn sample(&mut self, x: &PlantSample) {
+        let t = x.sim_time_s;
+        if self.tick_s.is_none() && x.tick > 0 {
+            self.tick_s = Some(t / x.tick as f64);
+        }
+        match self.first_sample_t {
+            None => self.first_sample_t = Some(t),
+            // As `with_mean`: a window of 1 s in samples of the first step.
+            Some(t0) if self.samples == 1 => {
+                self.hook_window_len = (1.0 / (t - t0).max(1e-9)).round().max(1.0) as usize;
+            }
+            Some(_) => {}
+        }
+        self.samples += 1;
+        self.t_end = t;
+        self.wob_telemetry.push(t, n_to_kn(x.wob_n));
+        let hook = n_to_kn(x.hook_load_n);
+        self.hook.push(t, hook);
+        self.hook_window.push_back(hook);
+        self.hook_sum += hook;
+        while self.hook_window.len() > self.hook_window_len {
+            self.hook_sum -= self.hook_window.pop_front().unwrap_or(0.0);
+        }
+        self.hook_mean
+            .push(t, self.hook_sum / self.hook_window.len() as f64);
+        self.amplitude_applied
+            .push(t, n_to_kn(x.applied_amplitude_n));
+        self.frequency_applied.push(t, x.applied_frequency_hz);
+    }
+
+    fn truth(&mut self, x: &GroundTruth) {
+        let t = x.sim_time_s;
+        self.truths += 1;
+        self.wob_true.push(t, n_to_kn(x.wob_n));
+        self.rop.push(t, m_per_s_to_m_per_h(x.rop_m_s));
+        self.bit_md_m = x.bit_depth_m;
+        for (p, v) in self.section_peak.iter_mut().zip(x.section_rms_max_m_s2) {
+            if v.is_finite() {
+                *p = p.max(m_per_s2_to_g(v));
+            }
+        }
+        if t >= self.next_peak_t {
+            self.where_peak
+                .push((x.rms_max_md_m, m_per_s2_to_g(x.rms_max_m_s2)));
+            self.next_peak_t = t + self.peak_step_s;
+            if self.where_peak.len() > MAX_PEAK_MARKERS {
+                let kept = self.where_peak.iter().copied().step_by(2).collect();
+                self.where_peak = kept;
+                self.peak_step_s *= 2.0;
+            }
+        }
+    }
+}
+
+/// `run`: the pictures from a recording's [`RunSeries`]. The recording
+/// holds the running RMS as the largest per section (and where the
+/// string's largest is), not per node, so the profile is drawn at that
+/// resolution.
 pub fn recording_pictures(
     dir: &Path,
-    rec: &Recording,
+    run: &RunSeries,
     spec: Option<&ModelSpec>,
 ) -> PlotResult<Vec<PathBuf>> {
-    let samples: Vec<_> = rec.samples().collect();
-    let truths: Vec<_> = rec.truths().collect();
-    if samples.is_empty() {
+    if run.samples == 0 {
         return Err(super::PlotError("the recording holds no samples".into()));
     }
-    let time_of: HashMap<u64, f64> = samples.iter().map(|s| (s.tick, s.sim_time_s)).collect();
-    let t_end = samples.last().map_or(0.0, |s| s.sim_time_s);
+    let t_end = run.t_end;
+    let tick_s = run.tick_s.unwrap_or(0.0);
     let mut amp_cmd = Vec::new();
     let mut freq_cmd = Vec::new();
-    for c in rec.commands() {
+    for &(answers, on, amplitude_kn, frequency_hz) in &run.commands {
         // A command takes effect after the sample it answers.
-        let Some(&t) = time_of.get(&c.answers_tick) else {
+        let t = answers as f64 * tick_s;
+        if t > t_end {
             continue;
-        };
-        let on = c.enable != 0;
-        amp_cmd.push((t, if on { n_to_kn(c.amplitude_n) } else { 0.0 }));
-        freq_cmd.push((t, if on { c.frequency_hz } else { f64::NAN }));
+        }
+        amp_cmd.push((t, if on { amplitude_kn } else { 0.0 }));
+        freq_cmd.push((t, if on { frequency_hz } else { f64::NAN }));
     }
     if let (Some(&(_, a)), Some(&(_, f))) = (amp_cmd.last(), freq_cmd.last()) {
         amp_cmd.push((t_end, a));
         freq_cmd.push((t_end, f));
     }
-    let s = |f: &dyn Fn(&surfvib_shared::wire::PlantSample) -> f64| -> Vec<(f64, f64)> {
-        samples.iter().map(|x| (x.sim_time_s, f(x))).collect()
-    };
-    let g = |f: &dyn Fn(&surfvib_shared::wire::GroundTruth) -> f64| -> Vec<(f64, f64)> {
-        truths.iter().map(|x| (x.sim_time_s, f(x))).collect()
-    };
     let step = |label: &str, points| Line {
         label: label.to_string(),
         points,
@@ -194,33 +328,30 @@ pub fn recording_pictures(
         panel(
             "WOB (kN)",
             vec![
-                line("true WOB", g(&|x| n_to_kn(x.wob_n))),
-                line("WOB via telemetry", s(&|x| n_to_kn(x.wob_n))),
+                line("true WOB", run.wob_true.points()),
+                line("WOB via telemetry", run.wob_telemetry.points()),
             ],
         ),
-        panel(
-            "ROP (m/h)",
-            vec![line("true ROP", g(&|x| m_per_s_to_m_per_h(x.rop_m_s)))],
-        ),
+        panel("ROP (m/h)", vec![line("true ROP", run.rop.points())]),
         panel(
             "hook load (kN)",
-            with_mean("hook load", s(&|x| n_to_kn(x.hook_load_n)), 1.0),
+            vec![
+                line("hook load", run.hook.points()),
+                line("1 s trailing mean", run.hook_mean.points()),
+            ],
         ),
         compact(
             "amplitude (kN)",
             vec![
                 // Applied first, so the commanded staircase draws over it.
-                line(
-                    "applied (rate-limited)",
-                    s(&|x| n_to_kn(x.applied_amplitude_n)),
-                ),
+                line("applied (rate-limited)", run.amplitude_applied.points()),
                 step("commanded", amp_cmd),
             ],
         ),
         compact(
             "frequency (Hz)",
             vec![
-                line("applied (rate-limited)", s(&|x| x.applied_frequency_hz)),
+                line("applied (rate-limited)", run.frequency_applied.points()),
                 step("commanded", freq_cmd),
             ],
         ),
@@ -232,35 +363,21 @@ pub fn recording_pictures(
         "simulated time (s)",
         &panels,
     )?;
-    if truths.is_empty() {
+    if run.truths == 0 {
         return Ok(out);
     }
-    let bit = truths.last().map_or(0.0, |t| t.bit_depth_m);
+    let bit = run.bit_md_m;
     let kickoff_landing = spec.and_then(|s| s.kickoff_landing);
     let bounds = match kickoff_landing {
         Some((k, l)) => [0.0, k, l, bit],
         None => [0.0, bit / 3.0, 2.0 * bit / 3.0, bit],
     };
-    let mut section_peak = [0.0f64; 3];
-    for t in &truths {
-        for (p, v) in section_peak.iter_mut().zip(t.section_rms_max_m_s2) {
-            if v.is_finite() {
-                *p = p.max(m_per_s2_to_g(v));
-            }
-        }
-    }
     let mut steps = Vec::new();
     for i in 0..3 {
-        steps.push((bounds[i], section_peak[i]));
-        steps.push((bounds[i + 1], section_peak[i]));
+        steps.push((bounds[i], run.section_peak[i]));
+        steps.push((bounds[i + 1], run.section_peak[i]));
     }
-    // One marker per 0.1 s of sim time is plenty to show where the peak sits.
-    let every = (truths.len() / (10.0 * t_end.max(0.1)) as usize).max(1);
-    let where_peak: Vec<(f64, f64)> = truths
-        .iter()
-        .step_by(every)
-        .map(|t| (t.rms_max_md_m, m_per_s2_to_g(t.rms_max_m_s2)))
-        .collect();
+    let where_peak = run.where_peak.clone();
     let section_names = if kickoff_landing.is_some() {
         "vertical, build, lateral"
     } else {
@@ -275,7 +392,10 @@ pub fn recording_pictures(
                 markers: false,
             },
             ProfileLine {
-                label: "string's largest, where it was (every 0.1 s)".into(),
+                label: format!(
+                    "string's largest, where it was (every {} s)",
+                    run.peak_step_s
+                ),
                 points: where_peak,
                 markers: true,
             },

@@ -52,7 +52,9 @@ mod writer;
 
 pub use event::{Event, EventDeriver, EventKind};
 pub use export::{export_csv, export_recording_csv, ExportError};
-pub use reader::{read_recording, ReadError, RecordedAttachment, RecordedMessage, Recording};
+pub use reader::{
+    read_recording, scan_recording, ReadError, RecordedAttachment, RecordedMessage, Recording,
+};
 pub use writer::{append_attachment, AppendError, McapRecorder, RunMeta, WriteError};
 
 /// File name of the recording in `--out`.

@@ -1,7 +1,9 @@
 //! [`read_recording`]: reads a recording back from start to end, with the
 //! mcap crate's linear (streaming) reader, so a file without summary and
 //! footer (a run killed by SIGKILL) yields every message of its complete
-//! chunks.
+//! chunks. [`scan_recording`] hands the messages over one at a time
+//! instead of keeping them: what reads an hour-long recording (the run's
+//! pictures, adding the run report) stays within a chunk's memory.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -129,6 +131,9 @@ pub enum ReadError {
         path: PathBuf,
         source: std::io::Error,
     },
+    /// What a [`scan_recording`] caller did with a message failed.
+    #[error("{}: {reason}", path.display())]
+    Visit { path: PathBuf, reason: String },
     /// It does not start with the MCAP magic.
     #[error("{} is not an MCAP file", path.display())]
     NotMcap { path: PathBuf },
@@ -156,6 +161,23 @@ enum Topic {
 /// file) is not an error: [`Recording::incomplete`] says what is missing and
 /// [`Recording::messages`] holds every message of its whole chunks.
 pub fn read_recording(path: &Path) -> Result<Recording, ReadError> {
+    let mut messages = Vec::new();
+    let mut rec = scan_recording(path, |m| {
+        messages.push(m);
+        Ok(())
+    })?;
+    rec.messages = messages;
+    Ok(rec)
+}
+
+/// Reads `path` as [`read_recording`] does, but gives each message to
+/// `on_message` in file order instead of keeping it: the returned
+/// [`Recording`] has no messages. An error from `on_message` stops the
+/// scan and is returned as [`ReadError::Visit`].
+pub fn scan_recording(
+    path: &Path,
+    mut on_message: impl FnMut(RecordedMessage) -> Result<(), String>,
+) -> Result<Recording, ReadError> {
     let io = |source| ReadError::Io {
         path: path.to_path_buf(),
         source,
@@ -225,11 +247,15 @@ pub fn read_recording(path: &Path) -> Result<Recording, ReadError> {
                     }))
                 };
                 match decode() {
-                    Ok(Some(record)) => rec.messages.push(RecordedMessage {
+                    Ok(Some(record)) => on_message(RecordedMessage {
                         log_time_ns: header.log_time,
                         sequence: header.sequence,
                         record,
-                    }),
+                    })
+                    .map_err(|reason| ReadError::Visit {
+                        path: path.to_path_buf(),
+                        reason,
+                    })?,
                     Ok(None) => rec.skipped_messages += 1,
                     Err(reason) => {
                         return Err(ReadError::Message {

@@ -381,7 +381,9 @@ pub fn append_attachment(
     media_type: &str,
     data: &[u8],
 ) -> Result<(), AppendError> {
-    let rec = super::read_recording(path)?;
+    // Two passes, neither keeping the messages: the first for what the new
+    // file starts with (metadata, attachments), the second copies them.
+    let rec = super::scan_recording(path, |_| Ok(()))?;
     if !rec.complete {
         return Err(AppendError::Incomplete(
             rec.incomplete.unwrap_or_else(|| "no summary".into()),
@@ -412,8 +414,21 @@ pub fn append_attachment(
     }
     let tmp = path.with_extension("mcap.tmp");
     let mut w = McapRecorder::create(&tmp, &meta)?;
-    for m in &rec.messages {
-        w.write(&m.record)?;
+    let mut write_error = None;
+    let copied = super::scan_recording(path, |m| {
+        w.write(&m.record).map_err(|e| {
+            let text = e.to_string();
+            write_error = Some(e);
+            text
+        })
+    });
+    if let Some(e) = write_error {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e.into());
+    }
+    if let Err(e) = copied {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e.into());
     }
     let mut extra: Vec<(&str, &str, &[u8])> = closing
         .iter()
