@@ -60,6 +60,16 @@ def col(name):
 plant, ctrl = col("plant_rss_kb"), col("controller_rss_kb")
 ok = (rc == "0" and first == 0 and prev == r["ticks"] and ticks_seen == r["ticks"] + 1
       and gaps == 0 and r["dropped_records"] == 0)
+# Memory after the first minute (start-up: the model, the recorder queue and
+# iceoryx2's segments being touched). The plant may grow by the MCAP
+# writer's chunk index only: about 0.4 kB per 0.5 s chunk, so at most
+# 2 kB per second of run allowed here (a leak of 2 bytes per 1 ms tick
+# would exceed it); the controller by at most 64 kB.
+def growth(v):
+    if len(v) < 8:
+        return None
+    return v[-1] - v[min(6, len(v) - 1)]
+budget = {"plant": 2.0 * max(float(dur) - 60.0, 0.0), "controller": 64.0}
 print(f"soak: {dur} s real time, launcher exit {rc}")
 print(f"ticks run {r['ticks']} (samples 0..={r['ticks']}), samples recorded {ticks_seen} (ticks {first}..={prev}), gaps {gaps}, dropped records {r['dropped_records']}")
 print(f"overruns {r['overruns']}, slipped ticks {r['slipped_ticks']}, wall {r['wall_time_s']:.1f} s, realtime factor {r['realtime_factor']:.4f}")
@@ -71,6 +81,11 @@ for name, v in (("plant", plant), ("controller", ctrl)):
         # iceoryx2 segments) is not a leak.
         later = [x for i, x in enumerate(v) if i >= min(6, len(v) - 1)]
         print(f"{name} VmRSS kB: first {v[0]}, after 60 s {later[0]}, last {v[-1]}, max {max(v)} ({len(v)} samples)")
+    g = growth(v)
+    if g is not None:
+        within = g <= budget[name]
+        print(f"{name} growth after 60 s: {g} kB (allowed {budget[name]:.0f} kB): {'ok' if within else 'TOO MUCH'}")
+        ok = ok and within
 print("PASS" if ok else "FAIL")
 sys.exit(0 if ok else 1)
 PY

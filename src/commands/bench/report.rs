@@ -19,7 +19,7 @@ pub struct Args {
     /// Pictures, JSON and .hgrm files go here; the markdown links them relative to its own directory.
     #[arg(long, value_name = "DIR", default_value = "docs/bench")]
     pub out: PathBuf,
-    /// Shorter runs of every benchmark (minutes instead of an hour), for a quick look.
+    /// Shorter runs of every benchmark (about a minute instead of three), for a quick look.
     #[arg(long)]
     pub quick: bool,
 }
@@ -127,6 +127,45 @@ fn processes_section(lockstep: &Value, realtime: &Value) -> String {
     md
 }
 
+/// A few sentences comparing the transports, from the numbers.
+fn latency_reading(lat: &Value) -> String {
+    let get = |name: &str, path: &str| -> f64 {
+        lat["transports"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .find(|t| t["transport"] == name)
+            .and_then(|t| t.pointer(path))
+            .and_then(Value::as_f64)
+            .unwrap_or(f64::NAN)
+    };
+    let rt = |name: &str, p: &str| get(name, &format!("/round_trip_us/{p}"));
+    let names = [
+        "iceoryx2-busy",
+        "iceoryx2-event",
+        "unix-socket",
+        "udp-loopback",
+    ];
+    let medians: Vec<String> = names
+        .iter()
+        .map(|n| format!("{n} {:.1} us", rt(n, "p50")))
+        .collect();
+    let p999: Vec<String> = names
+        .iter()
+        .map(|n| format!("{n} {:.0} us", rt(n, "p999")))
+        .collect();
+    format!(
+        "\nReading it: round-trip medians {}; the Unix socket's median is {:.1}x iceoryx2 \
+         busy-poll's. At p99.9: {}. Busy-polling keeps both processes spinning on this \
+         machine's 2 cores, so whenever anything else runs one of them is descheduled for a \
+         scheduler slice, most likely where its tail comes from; the event-driven (WaitSet) and \
+         socket variants sleep between messages and pay a wake-up on every one instead.\n",
+        medians.join(", "),
+        rt("unix-socket", "p50") / rt("iceoryx2-busy", "p50"),
+        p999.join(", ")
+    )
+}
+
 fn met(ok: bool) -> &'static str {
     if ok {
         "met"
@@ -186,6 +225,7 @@ pub fn run(args: Args) -> CliResult {
         lat_md.push_str(&format!("![]({pic})\n\n"));
     }
     lat_md.push_str(&latency::markdown(&lat));
+    lat_md.push_str(&latency_reading(&lat));
     sections.push(lat_md);
 
     // Plant and controller processes.
@@ -237,13 +277,14 @@ pub fn run(args: Args) -> CliResult {
 
     let mut md = String::from(
         "# Benchmarks\n\nEvery number and picture here is written by one command, \
-         `surfvib bench report` (about an hour on 2 cores; `--quick` for a short look), which runs \
+         `surfvib bench report` (about 3 minutes on 2 cores; `--quick` for a shorter look), which runs \
          each benchmark below as its own process and says which command, machine and date \
          produced it. Rerun it to reproduce. The machine is a shared 2-core VM and noisy: \
          benchmarks report medians and percentiles, and runs differ by 10-20% between invocations.\n\n",
     );
     for s in sections {
-        md.push_str(&s);
+        md.push_str(s.trim_end());
+        md.push_str("\n\n");
     }
     write_text(&args.markdown, &md)?;
     eprintln!("surfvib bench report: wrote {}", args.markdown.display());
