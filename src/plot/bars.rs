@@ -122,14 +122,18 @@ impl Figure for Bars<'_> {
                 vec![(0.0, y), (ng as f64, y)],
                 style::MARKER.stroke_width(2),
             )))?;
-            let (px, py) = relative(&plot, chart.backend_coord(&(ng as f64, y)));
+            // Its label goes in the legend row, at the right: over the
+            // plot it would collide with the bars' value labels.
             let f: TextStyle = (style::FONT, style::TICK_PX).into();
-            let (tw, _) = plot.estimate_text_size(label, &f)?;
-            plot.draw(&Text::new(
-                label.to_string(),
-                (px - tw as i32 - 4, py - 18),
-                f,
+            let (tw, th) = legend_row.estimate_text_size(label, &f)?;
+            let (w, _) = legend_row.dim_in_pixel();
+            let x_text = w as i32 - 20 - tw as i32;
+            let y_mid = 8 + th as i32 / 2;
+            legend_row.draw(&PathElement::new(
+                vec![(x_text - 36, y_mid), (x_text - 8, y_mid)],
+                style::MARKER.stroke_width(2),
             ))?;
+            legend_row.draw(&Text::new(label.to_string(), (x_text, 8), f))?;
         }
         draw_legend(
             &legend_row,

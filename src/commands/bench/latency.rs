@@ -57,17 +57,28 @@ pub struct Args {
     /// Spin guard of the "with spin guard" tick runs, us.
     #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
     pub spin_us: f64,
+    /// Give the exchanges `surfvib run`'s real-time setup: the plant side
+    /// locked in memory, SCHED_FIFO 80 and pinned to the last CPU, the peer
+    /// pinned to the one before. Off by default: on a 2-vCPU VM the pinned
+    /// peer's wake-ups cost an idle vCPU's wake-up each (tens of us).
+    #[arg(long)]
+    pub rt: bool,
     /// Peer process: answer samples over this transport (internal).
     #[arg(long, hide = true)]
     pub peer: Option<String>,
     /// Peer process: where to connect (internal).
     #[arg(long, hide = true)]
     pub peer_addr: Option<String>,
+    /// Peer process: the CPU to pin itself to (internal).
+    #[arg(long, hide = true)]
+    pub peer_cpu: Option<usize>,
 }
 
 /// Every histogram the bench measured, for reports and plots.
 pub struct Measured {
     pub transports: Vec<Exchange>,
+    /// The real-time setup of the exchanges' plant side and peer, in words.
+    pub transport_setup: Vec<String>,
     pub ticks: Vec<TickRun>,
 }
 
@@ -89,11 +100,13 @@ pub struct Plan {
     pub interval_ns: u64,
     pub tick_duration_s: f64,
     pub tick_cases: Vec<TickCase>,
+    /// `--rt`: the exchanges get the run's real-time setup.
+    pub rt: bool,
 }
 
 pub fn run(args: Args) -> CliResult {
     if let Some(t) = &args.peer {
-        return peer(t, args.peer_addr.as_deref().unwrap_or(""));
+        return peer(t, args.peer_addr.as_deref().unwrap_or(""), args.peer_cpu);
     }
     if args.samples == 0 {
         return Err(CliError::usage(
@@ -108,6 +121,7 @@ pub fn run(args: Args) -> CliResult {
         samples: args.samples,
         interval_ns: (interval * 1e3).round().max(1.0) as u64,
         tick_duration_s: duration,
+        rt: args.rt,
         tick_cases: [1_000.0, 10_000.0]
             .into_iter()
             .flat_map(|rate_hz| {
@@ -119,8 +133,12 @@ pub fn run(args: Args) -> CliResult {
             .collect(),
     };
     let command = format!(
-        "surfvib bench latency --samples {} --interval-us {} --duration {} --spin-us {}",
-        args.samples, args.interval_us, args.duration, args.spin_us
+        "surfvib bench latency --samples {} --interval-us {} --duration {} --spin-us {}{}",
+        args.samples,
+        args.interval_us,
+        args.duration,
+        args.spin_us,
+        if args.rt { " --rt" } else { "" }
     );
     let measured = measure(&plan).map_err(CliError::failed)?;
     let mut report = report(&command, &plan, &measured);
@@ -142,15 +160,48 @@ pub fn run(args: Args) -> CliResult {
 pub fn measure(plan: &Plan) -> Result<Measured, String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?;
     quiet_iceoryx2();
-    let mut transports = Vec::new();
-    for t in transport::ALL {
-        eprintln!(
-            "bench latency: {} ({} exchanges)",
-            t.name(),
-            plan.samples + WARMUP
-        );
-        transports.push(exchange(&exe, t, plan).map_err(|e| format!("{}: {e}", t.name()))?);
-    }
+    // With `--rt` the plant side and the peer get what `surfvib run` gives
+    // the plant's tick thread and the controller in real time; in a thread
+    // of its own either way, so the rest of this process keeps the normal
+    // scheduler.
+    let cpus = surfvib_plant::rt::os::cpus();
+    let peer_cpu = (plan.rt && cpus >= 2).then(|| cpus - 2);
+    let (transports, transport_setup) = std::thread::scope(|s| {
+        s.spawn(|| -> Result<(Vec<Exchange>, Vec<String>), String> {
+            let setup = if plan.rt {
+                surfvib_plant::rt::os::request(true, Some(PLANT_FIFO_PRIORITY), Some(cpus - 1))
+            } else {
+                surfvib_plant::rt::os::RtSetup {
+                    lines: vec![
+                        "normal scheduler, not pinned, memory not locked (--rt not given)".into(),
+                    ],
+                    ..Default::default()
+                }
+            };
+            let mut lines: Vec<String> = setup
+                .lines
+                .iter()
+                .map(|l| format!("plant side: {l}"))
+                .collect();
+            let mut transports = Vec::new();
+            for t in transport::ALL {
+                eprintln!(
+                    "bench latency: {} ({} exchanges)",
+                    t.name(),
+                    plan.samples + WARMUP
+                );
+                let (e, peer_setup) =
+                    exchange(&exe, t, plan, peer_cpu).map_err(|e| format!("{}: {e}", t.name()))?;
+                transports.push(e);
+                if lines.len() == setup.lines.len() {
+                    lines.extend(peer_setup.into_iter().map(|l| format!("peer: {l}")));
+                }
+            }
+            Ok((transports, lines))
+        })
+        .join()
+        .map_err(|_| "the exchange thread panicked".to_string())?
+    })?;
     let mut runs = Vec::new();
     for &case in &plan.tick_cases {
         eprintln!(
@@ -163,12 +214,22 @@ pub fn measure(plan: &Plan) -> Result<Measured, String> {
     }
     Ok(Measured {
         transports,
+        transport_setup,
         ticks: runs,
     })
 }
 
-/// One transport: starts the peer, exchanges, collects both sides.
-fn exchange(exe: &Path, t: Transport, plan: &Plan) -> Result<Exchange, String> {
+/// The plant's SCHED_FIFO priority in real time (`surfvib-plant`'s default).
+const PLANT_FIFO_PRIORITY: i32 = 80;
+
+/// One transport: starts the peer (pinned to `peer_cpu`), exchanges,
+/// collects both sides; also returns the peer's real-time setup in words.
+fn exchange(
+    exe: &Path,
+    t: Transport,
+    plan: &Plan,
+    peer_cpu: Option<usize>,
+) -> Result<(Exchange, Vec<String>), String> {
     let listening = transport::Listening::open(t)?;
     // Once both ends are gone, the instance's files in /dev/shm go too
     // (iceoryx2 leaves a management file per instance behind).
@@ -183,6 +244,7 @@ fn exchange(exe: &Path, t: Transport, plan: &Plan) -> Result<Exchange, String> {
     let mut child = std::process::Command::new(exe)
         .args(["bench", "latency", "--peer", t.name(), "--peer-addr"])
         .arg(&listening.address)
+        .args(peer_cpu.map(|c| format!("--peer-cpu={c}")))
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -238,7 +300,12 @@ fn exchange(exe: &Path, t: Transport, plan: &Plan) -> Result<Exchange, String> {
         ));
     }
     let mut sample = Latency::default();
+    let mut peer_setup = Vec::new();
     for line in String::from_utf8_lossy(&out.stdout).lines() {
+        if let Some(l) = line.strip_prefix("setup ") {
+            peer_setup.push(l.to_string());
+            continue;
+        }
         let parsed = line
             .split_once(' ')
             .and_then(|(k, ns)| Some((k.parse::<u64>().ok()?, ns.parse::<u64>().ok()?)));
@@ -255,17 +322,20 @@ fn exchange(exe: &Path, t: Transport, plan: &Plan) -> Result<Exchange, String> {
             plan.samples
         ));
     }
-    Ok(Exchange {
-        transport: t,
-        sample,
-        command,
-        round_trip,
-    })
+    Ok((
+        Exchange {
+            transport: t,
+            sample,
+            command,
+            round_trip,
+        },
+        peer_setup,
+    ))
 }
 
 /// The peer process: answers every sample at once until the final one,
 /// then prints `tick one-way-ns` per sample on stdout.
-fn peer(name: &str, address: &str) -> CliResult {
+fn peer(name: &str, address: &str, cpu: Option<usize>) -> CliResult {
     let t = Transport::from_name(name).ok_or_else(|| {
         CliError::usage(format!(
             "--peer {name:?} is not allowed: use one of {}",
@@ -273,6 +343,7 @@ fn peer(name: &str, address: &str) -> CliResult {
         ))
     })?;
     quiet_iceoryx2();
+    let setup = surfvib_plant::rt::os::request(false, None, cpu);
     let mut seen: Vec<(u64, u64)> = Vec::with_capacity(16_384);
     transport::connect(t, address, |end| -> Result<(), String> {
         loop {
@@ -290,6 +361,9 @@ fn peer(name: &str, address: &str) -> CliResult {
     .and_then(|r| r)
     .map_err(CliError::failed)?;
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    for l in &setup.lines {
+        writeln!(out, "setup {l}").map_err(|e| CliError::failed(format!("stdout: {e}")))?;
+    }
     for (k, ns) in seen {
         writeln!(out, "{k} {ns}").map_err(|e| CliError::failed(format!("stdout: {e}")))?;
     }
@@ -457,6 +531,7 @@ pub fn report(command: &str, plan: &Plan, m: &Measured) -> Value {
         "interval_us": plan.interval_ns as f64 / 1e3,
         "tick_run_s": plan.tick_duration_s,
         "transports": transports,
+        "transport_setup": m.transport_setup,
         "ticks": ticks,
         "overrun_rule": "a tick whose work ends after the next tick's deadline",
     })
@@ -637,13 +712,21 @@ pub fn markdown(report: &Value) -> String {
     let mut out = format!(
         "{}\n\nTransport latency between two processes, in us: {} exchanges per transport \
          (after {} warm-up), one every {} us; the real payloads (`PlantSample`, {} bytes; \
-         `Command`, {} bytes) over every transport.\n\n",
+         `Command`, {} bytes) over every transport. Real-time setup: {}.\n\n",
         provenance_line(&report["provenance"]),
         report["samples_per_transport"],
         report["warmup_exchanges"],
         us(&report["interval_us"]),
         report["payloads"]["sample_bytes"],
-        report["payloads"]["command_bytes"]
+        report["payloads"]["command_bytes"],
+        report["transport_setup"]
+            .as_array()
+            .map(|l| l
+                .iter()
+                .filter_map(Value::as_str)
+                .collect::<Vec<_>>()
+                .join("; "))
+            .unwrap_or_default()
     );
     out.push_str(&md_table(&transport_head(), &transport_rows(report), 2));
     out.push_str(&format!(
@@ -677,8 +760,10 @@ mod tests {
             interval_ns: 1_000_000,
             tick_duration_s: 1.0,
             tick_cases: vec![],
+            rt: false,
         };
         let m = Measured {
+            transport_setup: vec!["plant side: test".into()],
             transports: transport::ALL
                 .map(|transport| Exchange {
                     transport,
