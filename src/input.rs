@@ -161,6 +161,21 @@ pub fn positive(flag: &str, v: f64, unit: &str) -> Result<f64, CliError> {
     surfvib_shared::flags::positive(flag, v, unit).map_err(CliError::usage)
 }
 
+/// A `--duration` of simulated time: > 0 and at most a day
+/// ([`MAX_DURATION_S`](surfvib_shared::scenario::MAX_DURATION_S), the
+/// scenario files' limit too).
+pub fn duration(flag: &str, v: f64) -> Result<f64, CliError> {
+    let max = surfvib_shared::scenario::MAX_DURATION_S;
+    let d = positive(flag, v, "s")?;
+    if d > max {
+        return Err(CliError::usage(format!(
+            "{flag} {} is not allowed: use a number of seconds in (0, {max}] (one day)",
+            surfvib_shared::flags::shown(v)
+        )));
+    }
+    Ok(d)
+}
+
 /// A flag value that must be a finite number >= 0.
 pub fn non_negative(flag: &str, v: f64, unit: &str) -> Result<f64, CliError> {
     surfvib_shared::flags::non_negative(flag, v, unit).map_err(CliError::usage)

@@ -358,6 +358,15 @@ fn bad_flags_exit_2_naming_the_flag() {
             "--laws external needs --external CMD",
         ),
         (vec!["--scenarios", file, "--external", " "], "--external"),
+        (
+            vec!["--scenarios", file, "--amplitudes", "60"],
+            "--amplitudes 60 is not allowed: the plant's vibrator takes 0 to 50 kN",
+        ),
+        (
+            vec!["--scenarios", file, "--frequencies", "50"],
+            "--frequencies 50 is not allowed: the plant's vibrator takes 0.5 to 40 Hz",
+        ),
+        (vec!["--scenarios", file, "--duration", "1e9"], "(0, 86400]"),
     ] {
         let all: Vec<&str> = ["bench", "control"]
             .into_iter()

@@ -230,13 +230,25 @@ fn bad_bench_flags_are_usage_errors() {
     for (args, needle) in [
         (&["bench", "latency", "--samples", "0"][..], "--samples 0"),
         (
+            &["bench", "latency", "--samples", "18446744073709551615"][..],
+            "use 1 to 10000000 exchanges",
+        ),
+        (
+            &["bench", "latency", "--interval-us", "1e300"][..],
+            "--interval-us 1e300 is not allowed",
+        ),
+        (
+            &["bench", "latency", "--duration", "1e9"][..],
+            "at most 3600 s",
+        ),
+        (
             &["bench", "latency", "--interval-us", "-5"][..],
             "--interval-us -5",
         ),
         (&["bench", "latency", "--duration", "0"][..], "--duration 0"),
         (
             &["bench", "latency", "--spin-us", "nan"][..],
-            "--spin-us NaN",
+            "--spin-us nan",
         ),
         (
             &["bench", "latency", "--peer", "carrier-pigeon"][..],

@@ -608,6 +608,29 @@ fn negative_duration_is_a_usage_error() {
     surfvib(["simulate", "--duration", "-5"]).usage_error(&["--duration"]);
 }
 
+/// A duration too long to hold is refused by name before anything is
+/// allocated (it used to abort allocating the time series, with a
+/// backtrace).
+#[test]
+fn absurd_durations_are_usage_errors() {
+    for cmd in ["simulate", "run"] {
+        surfvib([cmd, "--duration", "1e9"]).usage_error(&["--duration", "(0, 86400]"]);
+    }
+    surfvib([
+        "sweep",
+        "--amplitudes",
+        "10",
+        "--frequencies",
+        "5",
+        "--duration",
+        "1e9",
+    ])
+    .usage_error(&["--duration", "(0, 86400]"]);
+    surfvib(["bench", "control", "--duration", "1e9"]).usage_error(&["--duration", "86400"]);
+    surfvib(["simulate", "--duration", "86400"])
+        .usage_error(&["--sample-interval", "time-series samples"]);
+}
+
 #[test]
 fn settle_not_below_duration_is_a_usage_error() {
     surfvib(["simulate", "--settle", "40", "--duration", "30"])

@@ -176,6 +176,9 @@ pub(crate) fn num(x: f64) -> String {
     }
 }
 
+/// Largest nominal WOB and force amplitude a config may ask for, kN.
+pub const MAX_FORCE_KN: f64 = 10_000.0;
+
 /// A whole run configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -395,11 +398,11 @@ pub enum Excitation {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Operation {
-    /// Weight on bit the hook load is set for, kN, >= 0 (the paper: 60).
+    /// Weight on bit the hook load is set for, kN, in [0, 10000] (the paper: 60).
     pub nominal_wob_kn: f64,
     /// What the vibrator drives (`"force"` or `"displacement"`).
     pub excitation: Excitation,
-    /// Force excitation amplitude, kN, >= 0. Default 0 (no vibration). Used
+    /// Force excitation amplitude, kN, in [0, 10000]. Default 0 (no vibration). Used
     /// when `excitation = "force"`.
     #[serde(default)]
     pub amplitude_kn: f64,
@@ -1087,17 +1090,19 @@ impl Config {
 
     fn check_operation(&self, c: &mut Checks) {
         let o = &self.operation;
+        // 10 MN (1000 t): far above any rig's setting, and low enough that
+        // the solver's sums stay finite.
         c.number(
             "operation.nominal_wob_kn",
             o.nominal_wob_kn,
-            Range::at_least(0.0),
+            Range::closed(0.0, MAX_FORCE_KN),
             " kN",
             "",
         );
         let amp_ok = c.number(
             "operation.amplitude_kn",
             o.amplitude_kn,
-            Range::at_least(0.0),
+            Range::closed(0.0, MAX_FORCE_KN),
             " kN",
             "",
         );
@@ -2041,10 +2046,10 @@ mod tests {
                 c.bit.wob_exponent = 6.0
             }),
             // operation
-            case("operation.nominal_wob_kn", "-60", &[">= 0 kN"], |c| {
+            case("operation.nominal_wob_kn", "-60", &["[0, 10000] kN"], |c| {
                 c.operation.nominal_wob_kn = -60.0
             }),
-            case("operation.amplitude_kn", "-1", &[">= 0 kN"], |c| {
+            case("operation.amplitude_kn", "-1", &["[0, 10000] kN"], |c| {
                 c.operation.amplitude_kn = -1.0
             }),
             case(

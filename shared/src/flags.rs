@@ -1,6 +1,12 @@
 //! Checks of numeric command-line values shared by every surfvib binary, so
 //! that each names the flag, the value and what is allowed in the same words.
 
+/// A value as a message shows it: `1e300`, not three hundred digits
+/// (the config checks' spelling).
+pub fn shown(v: f64) -> String {
+    crate::config::num(v)
+}
+
 fn name(flag: &str) -> String {
     if flag.starts_with("--") {
         flag.to_string()
@@ -15,8 +21,9 @@ pub fn positive(flag: &str, v: f64, unit: &str) -> Result<f64, String> {
         Ok(v)
     } else {
         Err(format!(
-            "{} {v} is not allowed: it must be a positive number ({unit})",
-            name(flag)
+            "{} {} is not allowed: it must be a positive number ({unit})",
+            name(flag),
+            shown(v)
         ))
     }
 }
@@ -27,8 +34,9 @@ pub fn non_negative(flag: &str, v: f64, unit: &str) -> Result<f64, String> {
         Ok(v)
     } else {
         Err(format!(
-            "{} {v} is not allowed: it must be zero or a positive number ({unit})",
-            name(flag)
+            "{} {} is not allowed: it must be zero or a positive number ({unit})",
+            name(flag),
+            shown(v)
         ))
     }
 }

@@ -76,7 +76,7 @@
 //!
 //! | kind | keys | effect |
 //! |------|------|--------|
-//! | `nominal_wob` | `nominal_wob_kn` (>= 0), optional `ramp_s` (in (0, 86400]) | the driller's setpoint changes: the hook load is reset for this nominal WOB, linearly over `ramp_s` seconds (a driller slacking off), or as a step without it (like `operation.nominal_wob_kn` at the start) |
+//! | `nominal_wob` | `nominal_wob_kn` (in [0, 10000]), optional `ramp_s` (in (0, 86400]) | the driller's setpoint changes: the hook load is reset for this nominal WOB, linearly over `ramp_s` seconds (a driller slacking off), or as a step without it (like `operation.nominal_wob_kn` at the start) |
 //! | `friction` | `from_md_m`, `to_md_m`, `mu_static`, `mu_dynamic` | wall friction coefficients of the string between the two MDs (of the hole; `0 <= from < to <= TD`) change (a lubricant pill, a new formation); other friction parameters stay; a later event overrides an earlier one where they overlap |
 //! | `rop_law` | any of `rop_coefficient_m_per_s_per_kn`, `wob_critical_kn`, `wob_exponent` (at least one) | the given constants of the bit's ROP law replace the current ones (harder rock); the others stay |
 //! | `telemetry` | `mode` (required) and any `[telemetry]` key | the channel is replaced by the one this table describes, exactly as `[telemetry]` would (keys not given take their defaults for the new mode, not the old channel's values); what was in flight in the old channel is lost; the last delivered values keep their age |
@@ -881,7 +881,7 @@ impl Scenario {
                 c.number(
                     &f("nominal_wob_kn"),
                     *nominal_wob_kn,
-                    Range::at_least(0.0),
+                    Range::closed(0.0, crate::config::MAX_FORCE_KN),
                     " kN",
                     "",
                 );
@@ -1556,7 +1556,7 @@ mod tests {
     #[test]
     fn every_value_is_checked() {
         for (event, field, value, also) in [
-            ("kind = \"nominal_wob\"\nnominal_wob_kn = -1", "nominal_wob_kn", "-1", ">= 0 kN"),
+            ("kind = \"nominal_wob\"\nnominal_wob_kn = -1", "nominal_wob_kn", "-1", "[0, 10000] kN"),
             (
                 "kind = \"nominal_wob\"\nnominal_wob_kn = 80\nramp_s = 0",
                 "ramp_s",

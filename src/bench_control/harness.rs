@@ -45,6 +45,16 @@ const PLANT_MAX_FREQUENCY_HZ: f64 = 40.0;
 const PLANT_AMPLITUDE_RATE_N_PER_S: f64 = 10e3;
 const PLANT_FREQUENCY_RATE_HZ_PER_S: f64 = 5.0;
 
+/// The plant's vibrator limits: most amplitude (kN) and the frequency
+/// range (Hz).
+pub fn plant_limits() -> (f64, f64, f64) {
+    (
+        PLANT_MAX_AMPLITUDE_N / 1e3,
+        PLANT_MIN_FREQUENCY_HZ,
+        PLANT_MAX_FREQUENCY_HZ,
+    )
+}
+
 /// Length of the WOB blocks kept for the settle time, s.
 pub const BLOCK_S: f64 = 1.0;
 

@@ -133,7 +133,7 @@ pub fn run(args: Args) -> CliResult {
     let started = Instant::now();
     let duration_flag = args
         .duration
-        .map(|d| positive("--duration", d, "s"))
+        .map(|d| crate::input::duration("--duration", d))
         .transpose()?;
     let period_ms = positive("--period-ms", args.period_ms, "ms")?;
     let tick_ms = positive("--tick-ms", args.tick_ms, "ms")?;

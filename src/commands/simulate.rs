@@ -60,13 +60,26 @@ pub struct Args {
     pub json: bool,
 }
 
+/// Most time-series samples `simulate` keeps in memory.
+const MAX_SAMPLES: f64 = 1e7;
+
 pub fn run(args: Args) -> CliResult {
-    let duration = positive("--duration", args.duration, "s")?;
+    let duration = crate::input::duration("--duration", args.duration)?;
     let settle = match args.settle {
         Some(s) => non_negative("--settle", s, "s")?,
         None => (duration / 3.0).min(10.0),
     };
     let sample_interval = positive("--sample-interval", args.sample_interval, "s")?;
+    // The time series is kept in memory (the outputs and every probe's
+    // reading per sample): refuse what would not fit rather than fail
+    // allocating it.
+    let samples = duration / sample_interval;
+    if samples > MAX_SAMPLES {
+        return Err(CliError::usage(format!(
+            "--duration {duration} s at --sample-interval {} s is {samples:.3e} time-series samples; at most {MAX_SAMPLES:.0e} are kept: raise --sample-interval or shorten --duration",
+            surfvib_shared::flags::shown(sample_interval)
+        )));
+    }
     if settle >= duration {
         return Err(CliError::usage(format!(
             "--settle {settle} s must be less than --duration {duration} s (statistics start after the settle time)"

@@ -73,7 +73,7 @@ struct Case {
 }
 
 pub fn run(args: Args) -> CliResult {
-    let duration = positive("--duration", args.duration, "s")?;
+    let duration = crate::input::duration("--duration", args.duration)?;
     let settle = match args.settle {
         Some(s) => non_negative("--settle", s, "s")?,
         None => (duration / 3.0).min(10.0),

@@ -144,18 +144,34 @@ pub fn run(args: Args) -> CliResult {
             laws.push(external::LAW.to_string());
         }
     }
+    // The grid must be what the plant's vibrator accepts: outside its
+    // limits every command would be refused and the row would score the
+    // watchdog, not the setting.
+    let (max_kn, f_lo, f_hi) = harness::plant_limits();
     for &a in &args.amplitudes {
-        non_negative("--amplitudes", a, "kN")?;
+        let a = non_negative("--amplitudes", a, "kN")?;
+        if a > max_kn {
+            return Err(CliError::usage(format!(
+                "--amplitudes {} is not allowed: the plant's vibrator takes 0 to {max_kn} kN",
+                surfvib_shared::flags::shown(a)
+            )));
+        }
     }
     for &f in &args.frequencies {
-        positive("--frequencies", f, "Hz")?;
+        let f = positive("--frequencies", f, "Hz")?;
+        if !(f_lo..=f_hi).contains(&f) {
+            return Err(CliError::usage(format!(
+                "--frequencies {} is not allowed: the plant's vibrator takes {f_lo} to {f_hi} Hz",
+                surfvib_shared::flags::shown(f)
+            )));
+        }
     }
     if args.seeds == 0 {
         return Err(CliError::usage("--seeds 0 is not allowed: use 1 or more"));
     }
     let duration = args
         .duration
-        .map(|d| positive("--duration", d, "s"))
+        .map(|d| crate::input::duration("--duration", d))
         .transpose()?;
     let tick_ms = positive("--tick-ms", args.tick_ms, "ms")?;
     let period_ms = positive("--period-ms", args.period_ms, "ms")?;

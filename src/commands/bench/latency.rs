@@ -113,8 +113,26 @@ pub fn run(args: Args) -> CliResult {
             "--samples 0 is not allowed: it must be a whole number of exchanges >= 1",
         ));
     }
+    if args.samples > MAX_SAMPLES {
+        return Err(CliError::usage(format!(
+            "--samples {} is not allowed: use 1 to {MAX_SAMPLES} exchanges",
+            args.samples
+        )));
+    }
     let interval = positive("interval-us", args.interval_us, "us").map_err(CliError::usage)?;
+    if interval > 1e6 {
+        return Err(CliError::usage(format!(
+            "--interval-us {} is not allowed: use at most 1000000 us (one exchange a second)",
+            surfvib_shared::flags::shown(interval)
+        )));
+    }
     let duration = positive("duration", args.duration, "s").map_err(CliError::usage)?;
+    if duration > 3600.0 {
+        return Err(CliError::usage(format!(
+            "--duration {} is not allowed: use at most 3600 s per tick run",
+            surfvib_shared::flags::shown(duration)
+        )));
+    }
     let spin = non_negative("spin-us", args.spin_us, "us").map_err(CliError::usage)?;
     let out = args.out.as_deref().map(prepare_dir).transpose()?;
     let plan = Plan {
@@ -218,6 +236,10 @@ pub fn measure(plan: &Plan) -> Result<Measured, String> {
         ticks: runs,
     })
 }
+
+/// Most exchanges per transport (`--samples`): the peer keeps one record
+/// per sample until the end.
+const MAX_SAMPLES: u64 = 10_000_000;
 
 /// The plant's SCHED_FIFO priority in real time (`surfvib-plant`'s default).
 const PLANT_FIFO_PRIORITY: i32 = 80;
