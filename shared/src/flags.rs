@@ -41,6 +41,25 @@ pub fn non_negative(flag: &str, v: f64, unit: &str) -> Result<f64, String> {
     }
 }
 
+/// A value already checked by [`positive`] or [`non_negative`] that must
+/// also be at most `max`: what a run can hold (a day of simulated time, a
+/// force no rig makes), so a typo of 1e300 is refused, not run.
+pub fn at_most(flag: &str, v: f64, max: f64, unit: &str) -> Result<f64, String> {
+    if v <= max {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{} {} is not allowed: at most {} {unit}",
+            name(flag),
+            shown(v),
+            shown(max)
+        ))
+    }
+}
+
+/// A day, s: the longest duration or timeout a flag takes.
+pub const DAY_S: f64 = 86_400.0;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -58,5 +77,14 @@ mod tests {
         assert!(non_negative("--settle", f64::INFINITY, "s")
             .unwrap_err()
             .contains("zero or a positive number"));
+        assert_eq!(at_most("--duration", 86_400.0, DAY_S, "s"), Ok(86_400.0));
+        assert_eq!(
+            at_most("duration", 1e300, DAY_S, "s").unwrap_err(),
+            "--duration 1e300 is not allowed: at most 86400 s"
+        );
+        assert_eq!(
+            positive("--x", -1e300, "s").unwrap_err(),
+            "--x -1e300 is not allowed: it must be a positive number (s)"
+        );
     }
 }

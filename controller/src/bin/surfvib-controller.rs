@@ -13,7 +13,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
-use surfvib_shared::flags::{non_negative, positive};
+use surfvib_shared::config::MAX_FORCE_KN;
+use surfvib_shared::flags::{at_most, non_negative, positive, DAY_S};
 
 use clap::{Parser, ValueEnum};
 use serde_json::json;
@@ -155,18 +156,38 @@ fn main() -> ExitCode {
     let args = Args::parse();
     let checked = (|| {
         let instance = Instance::new(&args.instance).map_err(|e| format!("--instance: {e}"))?;
-        let period_s = positive("--period-ms", args.period_ms, "ms")? * 1e-3;
-        let plant_timeout = positive("--plant-timeout-s", args.plant_timeout_s, "s")?;
-        let startup = positive("--startup-timeout-s", args.startup_timeout_s, "s")?;
+        let day = |flag: &str, v: f64| at_most(flag, positive(flag, v, "s")?, DAY_S, "s");
+        let period_s = at_most(
+            "--period-ms",
+            positive("--period-ms", args.period_ms, "ms")?,
+            DAY_S * 1e3,
+            "ms",
+        )? * 1e-3;
+        let plant_timeout = day("--plant-timeout-s", args.plant_timeout_s)?;
+        let startup = day("--startup-timeout-s", args.startup_timeout_s)?;
         let law_args = LawArgs {
             amplitude_n: args
                 .amplitude_kn
-                .map(|a| non_negative("--amplitude-kn", a, "kN"))
+                .map(|a| {
+                    at_most(
+                        "--amplitude-kn",
+                        non_negative("--amplitude-kn", a, "kN")?,
+                        MAX_FORCE_KN,
+                        "kN",
+                    )
+                })
                 .transpose()?
                 .map(|a| a * 1e3),
             frequency_hz: args
                 .frequency_hz
-                .map(|f| non_negative("--frequency-hz", f, "Hz"))
+                .map(|f| {
+                    at_most(
+                        "--frequency-hz",
+                        non_negative("--frequency-hz", f, "Hz")?,
+                        1e3,
+                        "Hz",
+                    )
+                })
                 .transpose()?,
             period_s,
         };

@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
-use surfvib_shared::flags::{non_negative, positive};
+use surfvib_shared::flags::{at_most, non_negative, positive, DAY_S};
 
 use clap::Parser;
 use serde_json::json;
@@ -20,7 +20,7 @@ use surfvib_plant::replay::{RecordedSettings, PLANT_SETTINGS_KEY};
 use surfvib_plant::rt::actuator::{Actuator, Limits};
 use surfvib_plant::rt::tick_loop::{self, LoopReport, Settings};
 use surfvib_plant::rt::{os, recorder};
-use surfvib_shared::config::{Config, PAPER_ORIGIN, PAPER_TOML};
+use surfvib_shared::config::{Config, MAX_FORCE_KN, PAPER_ORIGIN, PAPER_TOML};
 use surfvib_shared::ipc::Instance;
 use surfvib_shared::scenario::Event as ScenarioEvent;
 use surfvib_shared::units::{kn_to_n, m_per_s_to_m_per_h, n_to_kn, STANDARD_GRAVITY};
@@ -127,9 +127,19 @@ struct Prepared {
 }
 
 fn prepare(a: &Args) -> Result<Prepared, String> {
-    let duration = positive("duration", a.duration, "s")?;
-    let tick_s = positive("tick-ms", a.tick_ms, "ms")? * 1e-3;
-    let control_s = positive("control-period-ms", a.control_period_ms, "ms")? * 1e-3;
+    let duration = at_most(
+        "duration",
+        positive("duration", a.duration, "s")?,
+        DAY_S,
+        "s",
+    )?;
+    let tick_s = at_most("tick-ms", positive("tick-ms", a.tick_ms, "ms")?, 1e3, "ms")? * 1e-3;
+    let control_s = at_most(
+        "control-period-ms",
+        positive("control-period-ms", a.control_period_ms, "ms")?,
+        DAY_S * 1e3,
+        "ms",
+    )? * 1e-3;
     let config = match &a.config {
         Some(p) => Config::from_file(p).map_err(|e| e.to_string())?,
         None => Config::from_toml_str(PAPER_TOML, PAPER_ORIGIN).map_err(|e| e.to_string())?,
@@ -166,9 +176,24 @@ fn prepare(a: &Args) -> Result<Prepared, String> {
     let control_ticks = (control_s / tick_s).round().max(1.0) as u64;
     let ticks = (duration / tick_s).round() as u64;
     let limits = Limits {
-        max_amplitude: kn_to_n(non_negative("max-amplitude-kn", a.max_amplitude_kn, "kN")?),
-        min_frequency: positive("min-frequency-hz", a.min_frequency_hz, "Hz")?,
-        max_frequency: positive("max-frequency-hz", a.max_frequency_hz, "Hz")?,
+        max_amplitude: kn_to_n(at_most(
+            "max-amplitude-kn",
+            non_negative("max-amplitude-kn", a.max_amplitude_kn, "kN")?,
+            MAX_FORCE_KN,
+            "kN",
+        )?),
+        min_frequency: at_most(
+            "min-frequency-hz",
+            positive("min-frequency-hz", a.min_frequency_hz, "Hz")?,
+            1e3,
+            "Hz",
+        )?,
+        max_frequency: at_most(
+            "max-frequency-hz",
+            positive("max-frequency-hz", a.max_frequency_hz, "Hz")?,
+            1e3,
+            "Hz",
+        )?,
         amplitude_rate: kn_to_n(positive(
             "amplitude-rate-kn-per-s",
             a.amplitude_rate_kn_per_s,
@@ -188,15 +213,29 @@ fn prepare(a: &Args) -> Result<Prepared, String> {
         ticks,
         control_ticks,
         lockstep: a.lockstep,
-        lockstep_timeout_ns: ns(
-            positive("lockstep-timeout-ms", a.lockstep_timeout_ms, "ms")? * 1e-3,
-        ),
-        watchdog_ns: ns(positive("watchdog-ms", a.watchdog_ms, "ms")? * 1e-3),
-        spin_guard_ns: ns(non_negative("spin-us", a.spin_us, "us")? * 1e-6),
+        lockstep_timeout_ns: ns(at_most(
+            "lockstep-timeout-ms",
+            positive("lockstep-timeout-ms", a.lockstep_timeout_ms, "ms")?,
+            DAY_S * 1e3,
+            "ms",
+        )? * 1e-3),
+        watchdog_ns: ns(at_most(
+            "watchdog-ms",
+            positive("watchdog-ms", a.watchdog_ms, "ms")?,
+            DAY_S * 1e3,
+            "ms",
+        )? * 1e-3),
+        spin_guard_ns: ns(at_most(
+            "spin-us",
+            non_negative("spin-us", a.spin_us, "us")?,
+            1e6,
+            "us",
+        )? * 1e-6),
         max_catchup_ticks: 10,
-        wait_for_controller_ns: ns(non_negative(
+        wait_for_controller_ns: ns(at_most(
             "wait-for-controller-s",
-            a.wait_for_controller_s,
+            non_negative("wait-for-controller-s", a.wait_for_controller_s, "s")?,
+            DAY_S,
             "s",
         )?),
         settle_ticks: ((duration / 3.0).min(10.0) / tick_s).round() as u64,
