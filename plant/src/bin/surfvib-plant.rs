@@ -208,23 +208,22 @@ fn prepare(a: &Args) -> Result<Prepared, String> {
         ));
     }
     let ns = |s: f64| (s * 1e9).round() as u64;
+    // A timeout in ms, > 0 and at most a day, as ns.
+    let timeout_ns = |flag: &str, ms: f64| -> Result<u64, String> {
+        Ok(ns(at_most(
+            flag,
+            positive(flag, ms, "ms")?,
+            DAY_S * 1e3,
+            "ms",
+        )? * 1e-3))
+    };
     let settings = Settings {
         tick_ns: ns(tick_s),
         ticks,
         control_ticks,
         lockstep: a.lockstep,
-        lockstep_timeout_ns: ns(at_most(
-            "lockstep-timeout-ms",
-            positive("lockstep-timeout-ms", a.lockstep_timeout_ms, "ms")?,
-            DAY_S * 1e3,
-            "ms",
-        )? * 1e-3),
-        watchdog_ns: ns(at_most(
-            "watchdog-ms",
-            positive("watchdog-ms", a.watchdog_ms, "ms")?,
-            DAY_S * 1e3,
-            "ms",
-        )? * 1e-3),
+        lockstep_timeout_ns: timeout_ns("lockstep-timeout-ms", a.lockstep_timeout_ms)?,
+        watchdog_ns: timeout_ns("watchdog-ms", a.watchdog_ms)?,
         spin_guard_ns: ns(at_most(
             "spin-us",
             non_negative("spin-us", a.spin_us, "us")?,
