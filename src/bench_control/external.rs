@@ -26,8 +26,8 @@ use surfvib_plant::recording::{read_recording, FILE_NAME};
 use surfvib_shared::grade;
 use surfvib_shared::units::kn_to_n;
 
-use super::harness::{RunSpec, BLOCK_S};
-use super::{score, RunMetrics};
+use super::harness::RunSpec;
+use super::{Gatherer, RunMetrics};
 
 /// The law name of the external controller's rows.
 pub const LAW: &str = "external";
@@ -218,37 +218,21 @@ fn metrics(out: &Path) -> Result<RunMetrics, String> {
         })
         .collect();
     let recording = read_recording(&out.join(FILE_NAME)).map_err(|e| e.to_string())?;
-    let mut m = RunMetrics {
+    let mut gathered = Gatherer::new(num("tick_s")?);
+    for t in recording.truths() {
+        gathered.truth(t.tick, t.wob_n, t.rms_max_m_s2);
+    }
+    for c in recording.commands() {
+        gathered.command(c);
+    }
+    let m = RunMetrics {
         sim_time_s: num("sim_time_s")?,
         wob_mean_n: kn_to_n(num("wob_mean_kn")?),
         rop_mean_m_s: num("rop_mean_m_per_h")? / 3600.0,
         time_in_grade_s,
         watchdog_trips: report["watchdog_trips"].as_u64().unwrap_or(0),
-        ..RunMetrics::default()
+        ..gathered.finish()
     };
-    // The WOB blocks as the harness builds them: ticks 1.. in blocks of BLOCK_S.
-    let tick_s = num("tick_s")?;
-    let block_ticks = (BLOCK_S / tick_s).round().max(1.0) as u64;
-    let (mut sum, mut n) = (0.0, 0u64);
-    for t in recording.truths() {
-        m.rms_peak_m_s2 = m.rms_peak_m_s2.max(t.rms_max_m_s2);
-        if t.tick > 0 {
-            sum += t.wob_n;
-            n += 1;
-            if n == block_ticks {
-                m.wob_blocks_n.push(sum / n as f64);
-                (sum, n) = (0.0, 0);
-            }
-        }
-    }
-    let (mut amplitudes, mut frequencies) = (Vec::new(), Vec::new());
-    for c in recording.commands() {
-        amplitudes.push(if c.enable != 0 { c.amplitude_n } else { 0.0 });
-        frequencies.push(c.frequency_hz);
-    }
-    m.commands = amplitudes.len() as u64;
-    m.tv_amplitude_n = score::total_variation(&amplitudes);
-    m.tv_frequency_hz = score::total_variation(&frequencies);
     if recording.truths().next().is_none() {
         return Err(format!(
             "{}: no ground truth recorded",

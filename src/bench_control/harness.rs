@@ -34,7 +34,7 @@ use surfvib_shared::config::Config;
 use surfvib_shared::grade;
 use surfvib_shared::scenario::{Action, Trigger};
 
-use super::{score, RunMetrics};
+use super::{Gatherer, RunMetrics};
 
 /// `surfvib-plant`'s defaults (its flags of the same names), which
 /// `surfvib run` leaves as they are.
@@ -134,23 +134,12 @@ pub fn run(r: &RunSpec) -> Result<RunMetrics, String> {
         .collect();
     let (mut hung_until, mut restart_at): (Option<f64>, Option<f64>) = (None, None);
 
-    let block_ticks = (BLOCK_S / tick_s).round().max(1.0) as u64;
-    let mut m = RunMetrics::default();
-    let (mut block_sum, mut block_n) = (0.0, 0u64);
-    let (mut amplitudes, mut frequencies) = (Vec::new(), Vec::new());
+    let mut gathered = Gatherer::new(tick_s);
     let mut k = 0u64;
     loop {
         let last = k == ticks;
         let (sample, truth) = core.tick(k, last);
-        m.rms_peak_m_s2 = m.rms_peak_m_s2.max(truth.rms_max_m_s2);
-        if k > 0 {
-            block_sum += truth.wob_n;
-            block_n += 1;
-            if block_n == block_ticks {
-                m.wob_blocks_n.push(block_sum / block_n as f64);
-                (block_sum, block_n) = (0.0, 0);
-            }
-        }
+        gathered.truth(k, truth.wob_n, truth.rms_max_m_s2);
         if last || core.ended() {
             break;
         }
@@ -189,14 +178,7 @@ pub fn run(r: &RunSpec) -> Result<RunMetrics, String> {
                     // A monotonic send time, as the process's clock gives:
                     // the plant tells a restarted controller from a repeat by it.
                     c.send_time_ns = (k + 1) * settings.tick_ns;
-                    let set = if c.enable != 0 {
-                        (c.amplitude_n, c.frequency_hz)
-                    } else {
-                        (0.0, c.frequency_hz)
-                    };
-                    amplitudes.push(set.0);
-                    frequencies.push(set.1);
-                    m.commands += 1;
+                    gathered.command(&c);
                     core.command(&c);
                 }
             }
@@ -204,13 +186,12 @@ pub fn run(r: &RunSpec) -> Result<RunMetrics, String> {
         k += 1;
     }
     let stats = core.stats();
+    let mut m = gathered.finish();
     m.sim_time_s = k as f64 * tick_s;
     m.wob_mean_n = stats.wob.mean();
     m.rop_mean_m_s = stats.rop.mean();
     m.time_in_grade_s = stats.time_in_grade_s.to_vec();
     debug_assert_eq!(m.time_in_grade_s.len(), grade::COUNT);
     m.watchdog_trips = core.watchdog().trips;
-    m.tv_amplitude_n = score::total_variation(&amplitudes);
-    m.tv_frequency_hz = score::total_variation(&frequencies);
     Ok(m)
 }

@@ -22,6 +22,60 @@ pub mod jobs;
 pub mod report;
 pub mod score;
 
+/// The per-tick and per-command figures of a run that [`RunMetrics`]
+/// keeps, gathered the same way by the in-process harness and from an
+/// external run's recording (so the two give the same numbers).
+#[derive(Debug, Clone, Default)]
+pub struct Gatherer {
+    block_ticks: u64,
+    block_sum: f64,
+    block_n: u64,
+    amplitudes: Vec<f64>,
+    frequencies: Vec<f64>,
+    metrics: RunMetrics,
+}
+
+impl Gatherer {
+    /// For a run of `tick_s` ticks.
+    pub fn new(tick_s: f64) -> Gatherer {
+        Gatherer {
+            block_ticks: (harness::BLOCK_S / tick_s).round().max(1.0) as u64,
+            ..Gatherer::default()
+        }
+    }
+
+    /// The ground truth of tick `tick`: the peak RMS, and the WOB into
+    /// blocks of [`harness::BLOCK_S`] from tick 1 on.
+    pub fn truth(&mut self, tick: u64, wob_n: f64, rms_max_m_s2: f64) {
+        let m = &mut self.metrics;
+        m.rms_peak_m_s2 = m.rms_peak_m_s2.max(rms_max_m_s2);
+        if tick > 0 {
+            self.block_sum += wob_n;
+            self.block_n += 1;
+            if self.block_n == self.block_ticks {
+                m.wob_blocks_n.push(self.block_sum / self.block_n as f64);
+                (self.block_sum, self.block_n) = (0.0, 0);
+            }
+        }
+    }
+
+    /// A command the law sent (a disabled one counts as amplitude 0).
+    pub fn command(&mut self, c: &surfvib_shared::wire::Command) {
+        let on = c.enable != 0;
+        self.amplitudes.push(if on { c.amplitude_n } else { 0.0 });
+        self.frequencies.push(c.frequency_hz);
+        self.metrics.commands += 1;
+    }
+
+    /// The metrics so far, with the commands' total variation; the caller
+    /// fills in the plant's statistics.
+    pub fn finish(mut self) -> RunMetrics {
+        self.metrics.tv_amplitude_n = score::total_variation(&self.amplitudes);
+        self.metrics.tv_frequency_hz = score::total_variation(&self.frequencies);
+        self.metrics
+    }
+}
+
 /// What one run measured (SI; ground truth unless named otherwise).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RunMetrics {
