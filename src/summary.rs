@@ -2,6 +2,7 @@
 //! (kN, m/h, g), shared by `simulate`, `sweep` and `validate`.
 
 use serde_json::{json, Value};
+use surfvib_plant::model::vibrator::VibratorSaturation;
 use surfvib_plant::offline::RunResult;
 use surfvib_shared::units::{m_per_s_to_m_per_h, n_to_kn};
 
@@ -31,7 +32,77 @@ pub fn run_json(r: &RunResult) -> Value {
         "max_grade": max_grade,
         "grade_intervals": intervals,
         "steps": r.steps,
+        "vibrator": vibrator_json(r),
     })
+}
+
+/// The envelope and how it bound after the settle time (`null` for an
+/// ideal force source): the fraction of the statistics time each limit cut
+/// the force, the peaks reached and the limit that bound longest.
+fn vibrator_json(r: &RunResult) -> Value {
+    let Some((spec, sat)) = r.vibrator else {
+        return Value::Null;
+    };
+    let t = r.stats.time.max(f64::MIN_POSITIVE);
+    json!({
+        "stroke_m": spec.stroke,
+        "max_piston_speed_m_s": spec.max_speed,
+        "max_force_kn": n_to_kn(spec.max_force),
+        "max_power_kw": spec.max_power * 1e-3,
+        "bound_fraction": {
+            "stroke": sat.stroke_s / t,
+            "speed": sat.speed_s / t,
+            "force": sat.force_s / t,
+            "power": sat.power_s / t,
+            "any": sat.any_s / t,
+            "overrun": sat.overrun_s / t,
+        },
+        "limited_by": limited_by(&sat),
+        "peak_stroke_m": sat.peak_stroke,
+        "peak_piston_speed_m_s": sat.peak_speed,
+        "peak_force_kn": n_to_kn(sat.peak_force),
+        "peak_power_kw": sat.peak_power * 1e-3,
+    })
+}
+
+/// The limit that cut the force longest, if any did.
+pub fn limited_by(sat: &VibratorSaturation) -> Option<&'static str> {
+    [
+        ("stroke", sat.stroke_s),
+        ("speed", sat.speed_s),
+        ("force", sat.force_s),
+        ("power", sat.power_s),
+    ]
+    .into_iter()
+    .filter(|&(_, s)| s > 0.0)
+    .max_by(|a, b| a.1.total_cmp(&b.1))
+    .map(|(name, _)| name)
+}
+
+/// One line on the envelope for text output: the fraction of the time it
+/// cut the force and by which limit, and the stroke used; `None` for an
+/// ideal force source.
+pub fn vibrator_text(r: &RunResult) -> Option<String> {
+    let (spec, sat) = r.vibrator?;
+    let t = r.stats.time.max(f64::MIN_POSITIVE);
+    let bound = match limited_by(&sat) {
+        Some(name) => format!(
+            "envelope cut the force {:.1}% of the time (mostly {name})",
+            100.0 * sat.any_s / t
+        ),
+        None => "envelope never bound".to_string(),
+    };
+    Some(format!(
+        "{bound}; peak stroke {:.1} of {:.1} mm, piston speed {:.3} of {:.3} m/s, force {:.1} of {:.1} kN, power {:.1} of {:.1} kW",
+        sat.peak_stroke * 1e3,
+        spec.stroke * 1e3,
+        sat.peak_speed,
+        spec.max_speed,
+        n_to_kn(sat.peak_force),
+        n_to_kn(spec.max_force),
+        sat.peak_power * 1e-3,
+        spec.max_power * 1e-3,
+    ))
 }
 
 /// Grade intervals as the paper's Table 2 writes them: "0~1230 g0, ~1755 g1, ...".

@@ -7,6 +7,7 @@ use crate::model::solver::Divergence;
 use surfvib_shared::grade::Grade;
 use surfvib_shared::units::{m_per_s2_to_g, STANDARD_GRAVITY};
 
+use crate::model::vibrator::{VibratorSaturation, VibratorSpec};
 use crate::model::{Model, Outputs, ProbeReading};
 
 /// Near-bit sensors are taken as the nodes within this distance of the bit, m.
@@ -131,6 +132,8 @@ pub struct Stats {
     pub drilled: f64,
     /// Steps counted.
     pub samples: u64,
+    /// Simulated time counted (steps times the step), s.
+    pub time: f64,
 }
 
 /// The result of an offline run.
@@ -142,6 +145,10 @@ pub struct RunResult {
     pub steps: u64,
     /// Set when the state stopped being finite: the run ended there.
     pub diverged: Option<Divergence>,
+    /// The vibrator's envelope and how it bound over the statistics period
+    /// (times and peaks after the settle time); `None` for an ideal force
+    /// source.
+    pub vibrator: Option<(VibratorSpec, VibratorSaturation)>,
 }
 
 /// Steps between two checks that the state is finite (one pass over the
@@ -189,7 +196,7 @@ impl Accumulator {
         self.end_depth = o.bit_depth;
     }
 
-    fn stats(&self) -> Stats {
+    fn stats(&self, dt: f64) -> Stats {
         let n = self.n.max(1) as f64;
         Stats {
             wob_mean: self.mean,
@@ -203,6 +210,7 @@ impl Accumulator {
             off_bottom_fraction: self.off_bottom as f64 / n,
             drilled: self.end_depth - self.start_depth,
             samples: self.n,
+            time: self.n as f64 * dt,
         }
     }
 }
@@ -233,6 +241,7 @@ pub fn run(model: &mut Model, opts: &RunOptions, progress: &mut dyn FnMut(f64)) 
     let start_step = model.steps();
     if settle_steps == 0 {
         model.arm_sensors();
+        model.reset_vibrator_saturation();
     }
     let mut diverged = None;
     for k in 1..=total_steps {
@@ -243,6 +252,7 @@ pub fn run(model: &mut Model, opts: &RunOptions, progress: &mut dyn FnMut(f64)) 
         }
         if k == settle_steps {
             model.arm_sensors();
+            model.reset_vibrator_saturation();
         }
         if k > settle_steps {
             let o = model.outputs();
@@ -266,9 +276,10 @@ pub fn run(model: &mut Model, opts: &RunOptions, progress: &mut dyn FnMut(f64)) 
     };
     RunResult {
         series,
-        stats: acc.stats(),
+        stats: acc.stats(dt),
         profile,
         steps: model.steps() - start_step,
         diverged,
+        vibrator: model.vibrator_spec().zip(model.vibrator_saturation()),
     }
 }

@@ -134,6 +134,41 @@ impl Vibrator {
     }
 }
 
+/// The largest force amplitude (N) an envelope allows at `frequency_hz` on
+/// a wave (resistive) load `F = Z v` at the top, `z` = A sqrt(E rho)
+/// (N s/m): `min(F_max, Z omega X_max, Z v_max, sqrt(P_max Z))`. On a wave
+/// load the top moves `F / (Z omega)` (the stroke term), at `F / Z` (the
+/// flow term), and the power peaks at `F^2 / Z`. Standing waves on a finite
+/// string make the real motion larger or smaller than this, so it is an
+/// estimate; the plant applies the envelope on the real motion. A term
+/// whose numbers are not finite and positive does not cap.
+pub fn wave_load_force_cap(
+    stroke_m: f64,
+    max_speed_m_s: f64,
+    max_force_n: f64,
+    max_power_w: f64,
+    z: f64,
+    frequency_hz: f64,
+) -> f64 {
+    let ok = |x: f64| x.is_finite() && x > 0.0;
+    let mut cap = f64::INFINITY;
+    if ok(max_force_n) {
+        cap = cap.min(max_force_n);
+    }
+    if ok(z) {
+        if ok(stroke_m) && ok(frequency_hz) {
+            cap = cap.min(z * std::f64::consts::TAU * frequency_hz * stroke_m);
+        }
+        if ok(max_speed_m_s) {
+            cap = cap.min(z * max_speed_m_s);
+        }
+        if ok(max_power_w) {
+            cap = cap.min((max_power_w * z).sqrt());
+        }
+    }
+    cap
+}
+
 #[cfg(test)]
 mod tests {
     use crate::config::{Config, ConfigError, PAPER_TOML};

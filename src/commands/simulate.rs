@@ -18,7 +18,7 @@ use crate::error::{CliError, CliResult};
 use crate::input::{non_negative, positive, Overrides, Source};
 use crate::output::{prepare_dir, print_json, write_csv, write_text, Progress};
 use crate::plot;
-use crate::summary::{intervals_text, run_json};
+use crate::summary::{intervals_text, run_json, vibrator_text};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -298,6 +298,9 @@ fn print_text(s: &serde_json::Value, r: &RunResult, out: Option<&std::path::Path
         f("rms_near_bit_g"),
         intervals_text(r)
     );
+    if let Some(line) = vibrator_text(r) {
+        outln!("  vibrator: {line}");
+    }
     if let Some(dir) = out {
         outln!(
             "  wrote {}/timeseries.csv, profile.csv, summary.json, timeseries.svg/.png, profile.svg/.png",

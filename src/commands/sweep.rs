@@ -10,13 +10,15 @@ use surfvib_shared::{out, outln};
 use serde_json::{json, Value};
 use surfvib_plant::offline::{self, RunOptions, RunResult};
 use surfvib_shared::units::{m_per_s_to_m_per_h, n_to_kn};
+use surfvib_shared::vibrator::wave_load_force_cap;
 
 use crate::error::{CliError, CliResult};
 use crate::input::{non_negative, positive, Overrides, Source};
 use crate::output::{prepare_dir, print_json, write_csv};
 use crate::parallel;
 use crate::plot;
-use crate::summary::{intervals_text, run_json};
+use crate::summary::{intervals_text, limited_by, run_json};
+use surfvib_plant::model::vibrator::VibratorSpec;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -171,7 +173,13 @@ pub fn run(args: Args) -> CliResult {
             "cases": rows,
         }));
     } else {
-        print_tables(&cases, &results, &args.amplitudes, &args.frequencies);
+        print_tables(
+            &cases,
+            &results,
+            &args.amplitudes,
+            &args.frequencies,
+            probe.top_impedance(),
+        );
         outln!(
             "{} cases, {nodes} nodes, dt {dt:.3e} s, {duration} s each (statistics after {settle:.2} s), {wall:.1} s wall",
             cases.len()
@@ -202,13 +210,23 @@ fn write_outputs(
 ) -> Result<Vec<&'static str>, CliError> {
     write_csv(
         &dir.join("cases.csv"),
-        "amplitude_kn,frequency_hz,wob_mean_kn,rop_mean_m_per_h,hook_load_mean_kn,rms_max_g,max_grade",
+        "amplitude_kn,frequency_hz,wob_mean_kn,rop_mean_m_per_h,hook_load_mean_kn,rms_max_g,max_grade,envelope_bound_fraction,envelope_limited_by,peak_stroke_m",
         |w: &mut dyn Write| {
             for (c, r) in cases.iter().zip(results) {
                 let max_grade = r.profile.grades().into_iter().max().map_or(0, |g| g.number());
+                // Empty envelope columns for an ideal force source.
+                let envelope = match r.vibrator {
+                    Some((_, sat)) => format!(
+                        "{:.5},{},{:.6}",
+                        bound_fraction(r),
+                        limited_by(&sat).unwrap_or(""),
+                        sat.peak_stroke
+                    ),
+                    None => ",,".to_string(),
+                };
                 writeln!(
                     w,
-                    "{},{},{:.4},{:.4},{:.4},{:.5},{max_grade}",
+                    "{},{},{:.4},{:.4},{:.4},{:.5},{max_grade},{envelope}",
                     c.amplitude_kn,
                     c.frequency_hz,
                     n_to_kn(r.stats.wob_mean),
@@ -282,13 +300,107 @@ fn write_outputs(
             })
             .collect(),
         value_label: "mean WOB (kN)".into(),
+        notes: Vec::new(),
+        outlined: Vec::new(),
     };
     plot::value_map(dir, "wob", &grid).map_err(fail)?;
     written.extend(["grade_by_depth.svg/.png", "wob.svg/.png"]);
+    if let Some((spec, _)) = results[0].vibrator {
+        let region = envelope_figure(cases, results, &amps, freqs, &spec, &grid);
+        plot::value_maps(dir, "envelope", &region).map_err(fail)?;
+        written.push("envelope.svg/.png");
+    }
     Ok(written)
 }
 
-fn print_tables(cases: &[Case], results: &[RunResult], amps: &[f64], freqs: &[f64]) {
+/// Cells where the envelope cut the force for more than this fraction of
+/// the statistics time are drawn as outside the feasible region.
+pub const OUTSIDE_FRACTION: f64 = 0.01;
+
+/// Fraction of the statistics time the envelope cut the force (0 for an
+/// ideal force source).
+fn bound_fraction(r: &RunResult) -> f64 {
+    r.vibrator.map_or(0.0, |(_, sat)| {
+        sat.any_s / r.stats.time.max(f64::MIN_POSITIVE)
+    })
+}
+
+/// The feasible amplitude x frequency region: mean WOB and largest running
+/// RMS over the cases, with the cells where the envelope bound outlined
+/// and labelled with the limit and its share of the time.
+fn envelope_figure(
+    cases: &[Case],
+    results: &[RunResult],
+    amps: &[f64],
+    freqs: &[f64],
+    spec: &VibratorSpec,
+    wob: &plot::ValueGrid,
+) -> plot::ValueGrids {
+    let cell = |a: f64, f: f64| result_of(cases, results, a, f);
+    let per_cell = |g: &dyn Fn(&RunResult) -> String| -> Vec<Vec<String>> {
+        amps.iter()
+            .map(|&a| freqs.iter().map(|&f| g(cell(a, f))).collect())
+            .collect()
+    };
+    let notes = per_cell(
+        &|r| match r.vibrator.and_then(|(_, sat)| limited_by(&sat)) {
+            Some(name) if bound_fraction(r) > 0.0 => {
+                format!("{name} {:.0}%", 100.0 * bound_fraction(r))
+            }
+            _ => String::new(),
+        },
+    );
+    let outlined: Vec<Vec<bool>> = amps
+        .iter()
+        .map(|&a| {
+            freqs
+                .iter()
+                .map(|&f| bound_fraction(cell(a, f)) > OUTSIDE_FRACTION)
+                .collect()
+        })
+        .collect();
+    let wob = plot::ValueGrid {
+        title: "mean WOB (kN)".into(),
+        notes: notes.clone(),
+        outlined: outlined.clone(),
+        ..wob.clone()
+    };
+    let rms = plot::ValueGrid {
+        title: "largest 1 s running RMS along the string (g)".into(),
+        values: amps
+            .iter()
+            .map(|&a| {
+                freqs
+                    .iter()
+                    .map(|&f| cell(a, f).profile.rms_max_g())
+                    .collect()
+            })
+            .collect(),
+        value_label: "RMS (g)".into(),
+        notes,
+        outlined,
+        ..wob.clone()
+    };
+    plot::ValueGrids {
+        title: format!(
+            "Vibrator envelope (stroke {:.0} mm, piston {:.2} m/s, {:.0} kN, {:.0} kW): red cells cut the force > {:.0}% of the time",
+            spec.stroke * 1e3,
+            spec.max_speed,
+            n_to_kn(spec.max_force),
+            spec.max_power * 1e-3,
+            100.0 * OUTSIDE_FRACTION
+        ),
+        grids: vec![wob, rms],
+    }
+}
+
+fn print_tables(
+    cases: &[Case],
+    results: &[RunResult],
+    amps: &[f64],
+    freqs: &[f64],
+    impedance: f64,
+) {
     outln!("Vibration grade by depth interval (m), from the largest 1 s running RMS (paper's Table 2):");
     for (c, r) in cases.iter().zip(results) {
         let label = if c.amplitude_kn == 0.0 {
@@ -330,4 +442,62 @@ fn print_tables(cases: &[Case], results: &[RunResult], amps: &[f64], freqs: &[f6
         }
         outln!();
     }
+    if let Some((spec, _)) = base.vibrator {
+        print_envelope_table(cases, results, amps, freqs, &spec, impedance);
+    }
+}
+
+/// Where the envelope bound: per case the share of the statistics time it
+/// cut the force and the limit that cut it longest, beside the wave-load
+/// estimate of the largest force at each frequency.
+fn print_envelope_table(
+    cases: &[Case],
+    results: &[RunResult],
+    amps: &[f64],
+    freqs: &[f64],
+    spec: &VibratorSpec,
+    impedance: f64,
+) {
+    outln!();
+    outln!(
+        "Vibrator envelope (stroke {:.1} mm, piston speed {:.2} m/s, force {:.1} kN, power {:.1} kW): % of the time it cut the force (limit), after the settle time:",
+        spec.stroke * 1e3,
+        spec.max_speed,
+        n_to_kn(spec.max_force),
+        spec.max_power * 1e-3
+    );
+    out!("  {:>9}", "kN \\ Hz");
+    for f in freqs {
+        out!(" {f:>15.2}");
+    }
+    outln!();
+    out!("  {:>9}", "est. cap");
+    for &f in freqs {
+        let cap = wave_load_force_cap(
+            spec.stroke,
+            spec.max_speed,
+            spec.max_force,
+            spec.max_power,
+            impedance,
+            f,
+        );
+        out!(" {:>15}", format!("{:.1} kN", n_to_kn(cap)));
+    }
+    outln!();
+    for &a in amps.iter().filter(|&&a| a > 0.0) {
+        out!("  {a:>9.1}");
+        for &f in freqs {
+            let r = result_of(cases, results, a, f);
+            let text = match r.vibrator.and_then(|(_, sat)| limited_by(&sat)) {
+                Some(name) => format!("{:.1}% {name}", 100.0 * bound_fraction(r)),
+                None => "-".to_string(),
+            };
+            out!(" {text:>15}");
+        }
+        outln!();
+    }
+    outln!(
+        "  (est. cap: min(F_max, Z omega X_max, Z v_max, sqrt(P_max Z)) on a wave load, Z = {:.1} kN s/m; standing waves move the real boundary)",
+        n_to_kn(impedance)
+    );
 }

@@ -217,12 +217,67 @@ pub struct ValueGrid {
     pub values: Vec<Vec<f64>>,
     /// Name and unit of the colour scale, e.g. "mean WOB (kN)".
     pub value_label: String,
+    /// A second line of text per cell, `notes[row][column]` (empty: none).
+    pub notes: Vec<Vec<String>>,
+    /// Cells drawn with a thick red border, `outlined[row][column]`
+    /// (empty: none), e.g. where the vibrator's envelope cut the force.
+    pub outlined: Vec<Vec<bool>>,
+}
+
+/// Several [`ValueGrid`]s side by side under one title, e.g. mean WOB and
+/// RMS over the same amplitude x frequency cases.
+#[derive(Debug, Clone)]
+pub struct ValueGrids {
+    pub title: String,
+    pub grids: Vec<ValueGrid>,
+}
+
+/// Writes `dir/STEM.svg` and `.png`: the grids side by side.
+pub fn value_maps(dir: &Path, stem: &str, grids: &ValueGrids) -> PlotResult<Vec<PathBuf>> {
+    save(dir, stem, grids)
+}
+
+impl Figure for ValueGrids {
+    fn size(&self) -> (u32, u32) {
+        let sizes: Vec<(u32, u32)> = self.grids.iter().map(Figure::size).collect();
+        let w = sizes.iter().map(|s| s.0).sum::<u32>().max(640);
+        let h = sizes.iter().map(|s| s.1).max().unwrap_or(420) + 40;
+        (w, h)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> PlotResult
+    where
+        DB::ErrorType: 'static,
+    {
+        let root = root.titled(&self.title, (style::FONT, style::TITLE_PX))?;
+        for (area, grid) in root
+            .split_evenly((1, self.grids.len().max(1)))
+            .iter()
+            .zip(&self.grids)
+        {
+            grid.draw(area)?;
+        }
+        Ok(())
+    }
 }
 
 /// Writes `dir/STEM.svg` and `.png`: a heat map with every cell's value
 /// written in it and a colour bar.
 pub fn value_map(dir: &Path, stem: &str, grid: &ValueGrid) -> PlotResult<Vec<PathBuf>> {
     save(dir, stem, grid)
+}
+
+impl ValueGrid {
+    /// Decimals for the cell values: enough to tell small values apart
+    /// (RMS in g), one for large ones (WOB in kN).
+    fn precision(&self) -> usize {
+        let (lo, hi) = finite_range(self.values.iter().flatten().copied()).unwrap_or((0.0, 1.0));
+        if hi.abs().max(lo.abs()) < 10.0 {
+            2
+        } else {
+            1
+        }
+    }
 }
 
 impl Figure for ValueGrid {
@@ -276,8 +331,18 @@ impl Figure for ValueGrid {
                     [(c as f64, r as f64), (c as f64 + 1.0, r as f64 + 1.0)],
                     fill.filled(),
                 )))?;
+                if self.outlined.get(r).and_then(|row| row.get(c)) == Some(&true) {
+                    let inset = 0.04;
+                    chart.draw_series(std::iter::once(Rectangle::new(
+                        [
+                            (c as f64 + inset, r as f64 + inset),
+                            (c as f64 + 1.0 - inset, r as f64 + 1.0 - inset),
+                        ],
+                        RGBColor(200, 0, 0).stroke_width(3),
+                    )))?;
+                }
                 let text = if v.is_finite() {
-                    format!("{v:.1}")
+                    format!("{v:.prec$}", prec = self.precision())
                 } else {
                     "-".into()
                 };
@@ -285,12 +350,27 @@ impl Figure for ValueGrid {
                     &plot,
                     chart.backend_coord(&(c as f64 + 0.5, r as f64 + 0.5)),
                 );
+                let note = self
+                    .notes
+                    .get(r)
+                    .and_then(|row| row.get(c))
+                    .filter(|n| !n.is_empty());
                 let (tw, th) = plot.estimate_text_size(&text, &font)?;
+                let lift = if note.is_some() { th as i32 / 2 + 2 } else { 0 };
                 plot.draw(&Text::new(
                     text,
-                    (cx - tw as i32 / 2, cy - th as i32 / 2),
+                    (cx - tw as i32 / 2, cy - th as i32 / 2 - lift),
                     font.clone().color(&text_on(fill)),
                 ))?;
+                if let Some(note) = note {
+                    let small: TextStyle = (style::FONT, style::TICK_PX).into();
+                    let (nw, _) = plot.estimate_text_size(note, &small)?;
+                    plot.draw(&Text::new(
+                        note.clone(),
+                        (cx - nw as i32 / 2, cy + 2),
+                        small.color(&text_on(fill)),
+                    ))?;
+                }
             }
         }
         // Colour bar: low at the bottom, high at the top.

@@ -21,7 +21,9 @@ mod style;
 mod timeseries;
 
 pub use bars::grouped_bars;
-pub use heatmap::{grade_map, value_map, GradeColumn, GradePanel, ValueGrid};
+pub use heatmap::{
+    grade_map, value_map, value_maps, GradeColumn, GradePanel, ValueGrid, ValueGrids,
+};
 #[allow(unused_imports)] // the points form is for percentile data read back from JSON or .hgrm
 pub use latency::{latency_percentile_points, latency_percentiles};
 pub use profile::{depth_profile, DepthProfile, ProfileLine};

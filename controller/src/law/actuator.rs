@@ -28,24 +28,14 @@ impl Envelope {
     /// A term whose numbers are not finite and positive does not cap; a
     /// frequency that is not finite and positive caps by the rest.
     pub fn max_amplitude_n(&self, frequency_hz: f64) -> f64 {
-        let ok = |x: f64| x.is_finite() && x > 0.0;
-        let z = self.impedance_n_s_m;
-        let mut cap = f64::INFINITY;
-        if ok(self.max_force_n) {
-            cap = cap.min(self.max_force_n);
-        }
-        if ok(z) {
-            if ok(self.stroke_m) && ok(frequency_hz) {
-                cap = cap.min(z * std::f64::consts::TAU * frequency_hz * self.stroke_m);
-            }
-            if ok(self.max_speed_m_s) {
-                cap = cap.min(z * self.max_speed_m_s);
-            }
-            if ok(self.max_power_w) {
-                cap = cap.min((self.max_power_w * z).sqrt());
-            }
-        }
-        cap
+        surfvib_shared::vibrator::wave_load_force_cap(
+            self.stroke_m,
+            self.max_speed_m_s,
+            self.max_force_n,
+            self.max_power_w,
+            self.impedance_n_s_m,
+            frequency_hz,
+        )
     }
 }
 

@@ -933,6 +933,13 @@ impl Model {
     pub fn top_impedance(&self) -> f64 {
         self.top_impedance
     }
+    /// Starts the vibrator's saturation counters afresh (no-op without an
+    /// envelope).
+    pub fn reset_vibrator_saturation(&mut self) {
+        if let Some(e) = self.vibrator.as_mut() {
+            e.reset_saturation();
+        }
+    }
     /// The vibrator's mount (the slow mean of the top's motion), m.
     pub fn vibrator_mount(&self) -> Option<f64> {
         self.vibrator.map(|e| e.mount())

@@ -192,6 +192,11 @@ impl Envelope {
     pub fn saturation(&self) -> VibratorSaturation {
         self.saturation
     }
+    /// Starts the saturation counters and peaks afresh (offline runs count
+    /// them over the statistics period only).
+    pub fn reset_saturation(&mut self) {
+        self.saturation = VibratorSaturation::default();
+    }
     /// The mount's position now, m.
     pub fn mount(&self) -> f64 {
         self.mount
