@@ -231,6 +231,8 @@ fn metrics(out: &Path) -> Result<RunMetrics, String> {
         rop_mean_m_s: num("rop_mean_m_per_h")? / 3600.0,
         time_in_grade_s,
         watchdog_trips: report["watchdog_trips"].as_u64().unwrap_or(0),
+        // null without an envelope (an ideal force source).
+        envelope_bound_s: report["vibrator"]["bound_s"]["any"].as_f64().unwrap_or(0.0),
         ..gathered.finish()
     };
     if recording.truths().next().is_none() {

@@ -196,5 +196,6 @@ pub fn run(r: &RunSpec) -> Result<RunMetrics, String> {
     m.time_in_grade_s = stats.time_in_grade_s.to_vec();
     debug_assert_eq!(m.time_in_grade_s.len(), grade::COUNT);
     m.watchdog_trips = core.watchdog().trips;
+    m.envelope_bound_s = core.model().vibrator_saturation().map_or(0.0, |s| s.any_s);
     Ok(m)
 }

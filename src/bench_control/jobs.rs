@@ -179,6 +179,10 @@ pub struct RunRecord {
     pub tv_amplitude_kn: f64,
     pub tv_frequency_hz: f64,
     pub watchdog_trips: u64,
+    /// Time the vibrator's envelope cut the force, s (absent in shards
+    /// written before the envelope existed: 0).
+    #[serde(default)]
+    pub envelope_bound_s: f64,
 }
 
 impl RunRecord {
@@ -196,6 +200,7 @@ impl RunRecord {
             tv_amplitude_kn: n_to_kn(m.tv_amplitude_n),
             tv_frequency_hz: m.tv_frequency_hz,
             watchdog_trips: m.watchdog_trips,
+            envelope_bound_s: m.envelope_bound_s,
         }
     }
 
@@ -212,6 +217,7 @@ impl RunRecord {
             tv_amplitude_n: kn_to_n(self.tv_amplitude_kn),
             tv_frequency_hz: self.tv_frequency_hz,
             watchdog_trips: self.watchdog_trips,
+            envelope_bound_s: self.envelope_bound_s,
         }
     }
 }

@@ -97,4 +97,7 @@ pub struct RunMetrics {
     pub tv_amplitude_n: f64,
     pub tv_frequency_hz: f64,
     pub watchdog_trips: u64,
+    /// Time the vibrator's envelope cut the commanded force (any limit), s;
+    /// 0 for an ideal force source.
+    pub envelope_bound_s: f64,
 }

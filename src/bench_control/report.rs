@@ -106,6 +106,8 @@ pub fn build(provenance: Value, settings: &Settings, runs: &[RunRecord]) -> Valu
                     "grade3plus_s": s.grade3plus_s,
                     "rms_peak_g": m_per_s2_to_g(s.rms_peak_m_s2),
                     "safe": s.safe(),
+                    "envelope_bound_percent": s.envelope_bound_percent,
+                    "within_envelope": s.within_envelope(),
                 })
             })
             .collect();
@@ -123,7 +125,7 @@ pub fn build(provenance: Value, settings: &Settings, runs: &[RunRecord]) -> Valu
             "seeds": if sc.noisy { settings.seeds.max(1) } else { 1 },
             "oracle": oracle_json,
             "oracle_note": if oracle.is_some() { Value::Null } else {
-                json!("no setting of the grid is safe: no oracle, so no WOB fraction of it")
+                json!("no setting of the grid is safe and within the vibrator's envelope: no oracle, so no WOB fraction of it")
             },
             "no_vibration": metrics_json(&baseline, oracle_wob, baseline.wob_mean_n),
             "laws": rows,
@@ -133,6 +135,7 @@ pub fn build(provenance: Value, settings: &Settings, runs: &[RunRecord]) -> Valu
                 "amplitudes_kn": settings.amplitudes_kn,
                 "frequencies_hz": settings.frequencies_hz,
                 "safe_settings": grid.iter().filter(|g| g.2.safe()).count(),
+                "within_envelope_settings": grid.iter().filter(|g| g.2.within_envelope()).count(),
                 "settings": sweep,
             },
         }));
@@ -142,6 +145,7 @@ pub fn build(provenance: Value, settings: &Settings, runs: &[RunRecord]) -> Valu
         "provenance": provenance,
         "harness": HARNESS_NOTE,
         "safe_definition": score::SAFE_DEFINITION,
+        "within_envelope_definition": score::WITHIN_ENVELOPE_DEFINITION,
         "settle_definition": format!(
             "settle_s = start of the first {} s block after which every block's mean WOB (ground truth) stays within {}% of the final WOB (mean of the last {} s); null if never",
             runs.first().map_or(1.0, |r| r.block_s), 100.0 * score::SETTLE_BAND, score::FINAL_WINDOW_S
@@ -175,6 +179,7 @@ fn metrics_json(s: &Summary, oracle_wob_n: Option<f64>, baseline_wob_n: f64) -> 
         "tv_amplitude_kn": n_to_kn(s.tv_amplitude_n),
         "tv_frequency_hz": s.tv_frequency_hz,
         "watchdog_trips": s.watchdog_trips,
+        "envelope_bound_percent": s.envelope_bound_percent,
         "seeds": s.seeds,
         "sim_time_s": s.sim_time_s,
     })
@@ -252,8 +257,9 @@ fn target_line(sc: &Value) -> Option<String> {
 pub fn text(report: &Value) -> String {
     let mut out = String::new();
     out.push_str(&format!(
-        "{}\n",
-        report["safe_definition"].as_str().unwrap_or("")
+        "{}\n{}\n",
+        report["safe_definition"].as_str().unwrap_or(""),
+        report["within_envelope_definition"].as_str().unwrap_or("")
     ));
     out.push_str(&format!(
         "ranking: {}\n",
@@ -269,10 +275,11 @@ pub fn text(report: &Value) -> String {
         ));
         let sweep = &sc["sweep"];
         out.push_str(&format!(
-            "  oracle sweep: {} amplitudes x {} frequencies, {} safe\n",
+            "  oracle sweep: {} amplitudes x {} frequencies, {} safe, {} within the vibrator's envelope\n",
             sweep["amplitudes_kn"].as_array().map_or(0, Vec::len),
             sweep["frequencies_hz"].as_array().map_or(0, Vec::len),
-            sweep["safe_settings"]
+            sweep["safe_settings"],
+            sweep["within_envelope_settings"]
         ));
         if let Some(n) = sc["oracle_note"].as_str() {
             out.push_str(&format!("  {n}\n"));
@@ -351,9 +358,10 @@ pub fn markdown(report: &Value) -> String {
         crate::commands::bench::provenance_line(&report["provenance"])
     ));
     md.push_str(&format!(
-        "Harness: {}. Definitions: {}; {}. Ranking: {}.\n",
+        "Harness: {}. Definitions: {}; {}; {}. Ranking: {}.\n",
         report["harness"].as_str().unwrap_or(""),
         report["safe_definition"].as_str().unwrap_or(""),
+        report["within_envelope_definition"].as_str().unwrap_or(""),
         report["settle_definition"].as_str().unwrap_or(""),
         report["ranking"].as_str().unwrap_or("")
     ));

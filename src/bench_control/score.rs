@@ -19,6 +19,14 @@ pub const FINAL_WINDOW_S: f64 = 5.0;
 /// The adaptive law's target: this fraction of the oracle's WOB.
 pub const TARGET_ORACLE_FRACTION: f64 = 0.95;
 
+/// A grid setting is within the vibrator's envelope when the envelope cut
+/// the commanded force for at most this fraction of the run (the start-up,
+/// while the mount catches up with the string, may touch the stroke).
+pub const MAX_ENVELOPE_BOUND_FRACTION: f64 = 0.01;
+
+/// The definition of within the envelope, as the reports state it.
+pub const WITHIN_ENVELOPE_DEFINITION: &str = "within the envelope = the vibrator's envelope (stroke, piston speed, force, power) cut the commanded force for at most 1% of the run; the oracle is the safe grid setting within the envelope with the most WOB";
+
 /// The definition of safe, as the reports state it.
 pub const SAFE_DEFINITION: &str = "safe = zero time at grade >= 3 (RMS >= 2 g) and under 1% of the time at grade 2 (1-2 g), of the largest running RMS anywhere along the string (ground truth); with several seeds, every seed";
 
@@ -82,12 +90,19 @@ pub struct Summary {
     pub tv_amplitude_n: f64,
     pub tv_frequency_hz: f64,
     pub watchdog_trips: u64,
+    /// Share of the run the envelope cut the force, % (worst seed).
+    pub envelope_bound_percent: f64,
 }
 
 impl Summary {
     /// [`SAFE_DEFINITION`].
     pub fn safe(&self) -> bool {
         self.grade3plus_s == 0.0 && self.grade2_percent < 100.0 * MAX_GRADE2_FRACTION
+    }
+
+    /// [`WITHIN_ENVELOPE_DEFINITION`]: the vibrator delivered what was set.
+    pub fn within_envelope(&self) -> bool {
+        self.envelope_bound_percent <= 100.0 * MAX_ENVELOPE_BOUND_FRACTION
     }
 }
 
@@ -116,6 +131,7 @@ pub fn summarize(runs: &[&RunMetrics], block_s: f64) -> Summary {
         tv_amplitude_n: mean(&|r| r.tv_amplitude_n),
         tv_frequency_hz: mean(&|r| r.tv_frequency_hz),
         watchdog_trips: runs.iter().map(|r| r.watchdog_trips).max().unwrap_or(0),
+        envelope_bound_percent: worst(&|r| percent(r.envelope_bound_s, r.sim_time_s)),
     }
 }
 
@@ -133,12 +149,13 @@ pub fn ranking(cases: &[&Summary]) -> Vec<usize> {
     order
 }
 
-/// The oracle among the grid's settings: the safe one with the most WOB
-/// (the first of equals). None when no setting is safe.
+/// The oracle among the grid's settings: the safe one within the
+/// vibrator's envelope with the most WOB (the first of equals). None when
+/// no setting is both.
 pub fn oracle(grid: &[&Summary]) -> Option<usize> {
     grid.iter()
         .enumerate()
-        .filter(|(_, s)| s.safe())
+        .filter(|(_, s)| s.safe() && s.within_envelope())
         .fold(None, |best: Option<(usize, f64)>, (i, s)| match best {
             Some((_, w)) if w >= s.wob_mean_n => best,
             _ => Some((i, s.wob_mean_n)),
@@ -212,6 +229,19 @@ mod tests {
         assert!(summary(&run(1.0, &[99.01, 0.0, 0.99])).safe());
         assert!(!summary(&run(1.0, &[99.0, 0.0, 1.0])).safe());
         assert!(!summary(&run(1.0, &[99.999, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.001])).safe());
+    }
+
+    #[test]
+    fn the_oracle_is_within_the_envelope() {
+        let mut cut = run(200.0, &[100.0]);
+        cut.envelope_bound_s = 1.5; // 1.5% of the 100 s run
+        let mut touched = run(180.0, &[100.0]);
+        touched.envelope_bound_s = 1.0; // the start-up's 1%: still within
+        let free = run(170.0, &[100.0]);
+        let (cut, touched, free) = (summary(&cut), summary(&touched), summary(&free));
+        assert!(!cut.within_envelope() && touched.within_envelope());
+        assert_eq!(oracle(&[&cut, &touched, &free]), Some(1));
+        assert_eq!(oracle(&[&cut]), None);
     }
 
     #[test]

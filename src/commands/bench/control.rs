@@ -62,7 +62,7 @@ pub struct Args {
         long,
         value_name = "HZ,...",
         value_delimiter = ',',
-        default_value = "3,5,7.5,10,12.5,15,20",
+        default_value = "1,2,3,5,7.5,10,15,20",
         allow_negative_numbers = true
     )]
     pub frequencies: Vec<f64>,
