@@ -2,7 +2,6 @@
 //! (kN, m/h, g), shared by `simulate`, `sweep` and `validate`.
 
 use serde_json::{json, Value};
-use surfvib_plant::model::vibrator::VibratorSaturation;
 use surfvib_plant::offline::RunResult;
 use surfvib_shared::units::{m_per_s_to_m_per_h, n_to_kn};
 
@@ -57,26 +56,12 @@ fn vibrator_json(r: &RunResult) -> Value {
             "any": sat.any_s / t,
             "overrun": sat.overrun_s / t,
         },
-        "limited_by": limited_by(&sat),
+        "limited_by": sat.longest_binding(),
         "peak_stroke_m": sat.peak_stroke,
         "peak_piston_speed_m_s": sat.peak_speed,
         "peak_force_kn": n_to_kn(sat.peak_force),
         "peak_power_kw": sat.peak_power * 1e-3,
     })
-}
-
-/// The limit that cut the force longest, if any did.
-pub fn limited_by(sat: &VibratorSaturation) -> Option<&'static str> {
-    [
-        ("stroke", sat.stroke_s),
-        ("speed", sat.speed_s),
-        ("force", sat.force_s),
-        ("power", sat.power_s),
-    ]
-    .into_iter()
-    .filter(|&(_, s)| s > 0.0)
-    .max_by(|a, b| a.1.total_cmp(&b.1))
-    .map(|(name, _)| name)
 }
 
 /// One line on the envelope for text output: the fraction of the time it
@@ -85,7 +70,7 @@ pub fn limited_by(sat: &VibratorSaturation) -> Option<&'static str> {
 pub fn vibrator_text(r: &RunResult) -> Option<String> {
     let (spec, sat) = r.vibrator?;
     let t = r.stats.time.max(f64::MIN_POSITIVE);
-    let bound = match limited_by(&sat) {
+    let bound = match sat.longest_binding() {
         Some(name) => format!(
             "envelope cut the force {:.1}% of the time (mostly {name})",
             100.0 * sat.any_s / t

@@ -67,10 +67,9 @@ fn a_displacement_beyond_the_stroke_is_held_at_the_stroke() {
     }
     let s = m.vibrator_saturation().unwrap();
     assert!(worst <= stroke * (1.0 + 1e-9), "|x_osc| reached {worst} m");
-    assert!(
-        worst >= stroke * (1.0 - 1e-9),
-        "the stroke never bound: {worst}"
-    );
+    // The piston decelerates onto the stop (STROKE_APPROACH_S), so it
+    // comes within a fraction of a percent of it rather than touching it.
+    assert!(worst >= stroke * 0.99, "the stroke never bound: {worst}");
     assert!(s.stroke_s > 1.0, "{s:?}");
     assert_eq!(s.overrun_s, 0.0, "{s:?}");
     assert!((s.any_s - bound_steps as f64 * m.dt()).abs() < 1e-9);

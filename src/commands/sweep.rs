@@ -17,7 +17,7 @@ use crate::input::{non_negative, positive, Overrides, Source};
 use crate::output::{prepare_dir, print_json, write_csv};
 use crate::parallel;
 use crate::plot;
-use crate::summary::{intervals_text, limited_by, run_json};
+use crate::summary::{intervals_text, run_json};
 use surfvib_plant::model::vibrator::VibratorSpec;
 
 #[derive(clap::Args, Debug)]
@@ -219,7 +219,7 @@ fn write_outputs(
                     Some((_, sat)) => format!(
                         "{:.5},{},{:.6}",
                         bound_fraction(r),
-                        limited_by(&sat).unwrap_or(""),
+                        sat.longest_binding().unwrap_or(""),
                         sat.peak_stroke
                     ),
                     None => ",,".to_string(),
@@ -343,11 +343,9 @@ fn envelope_figure(
             .collect()
     };
     let notes = per_cell(
-        &|r| match r.vibrator.and_then(|(_, sat)| limited_by(&sat)) {
-            Some(name) if bound_fraction(r) > 0.0 => {
-                format!("{name} {:.0}%", 100.0 * bound_fraction(r))
-            }
-            _ => String::new(),
+        &|r| match r.vibrator.and_then(|(_, sat)| sat.longest_binding()) {
+            Some(name) => format!("{name} {:.0}%", 100.0 * bound_fraction(r)),
+            None => String::new(),
         },
     );
     let outlined: Vec<Vec<bool>> = amps
@@ -488,10 +486,9 @@ fn print_envelope_table(
         out!("  {a:>9.1}");
         for &f in freqs {
             let r = result_of(cases, results, a, f);
-            let text = match r.vibrator.and_then(|(_, sat)| limited_by(&sat)) {
-                Some(name) => format!("{:.1}% {name}", 100.0 * bound_fraction(r)),
-                None => "-".to_string(),
-            };
+            let text = r
+                .vibrator
+                .map_or("-".to_string(), |(_, sat)| sat.describe(r.stats.time));
             out!(" {text:>15}");
         }
         outln!();

@@ -476,18 +476,19 @@ fn sweep_tables(md: &mut String, rows: &[&Entry]) {
     let _ = writeln!(md);
     let _ = writeln!(
         md,
-        "Mean WOB / WOB std / largest running RMS anywhere / near-bit RMS:"
+        "Mean WOB / WOB std / largest running RMS anywhere / near-bit RMS / where the vibrator's envelope cut the force (the limit and the share of the time; - never):"
     );
     let _ = writeln!(md);
     let _ = writeln!(md, "| kN \\ Hz | 0 | {} |", header.join(" | "));
     let _ = writeln!(md, "|---|---|{}", "---|".repeat(freqs.len()));
     let summary = |e: &Entry| {
         format!(
-            "{}<br>{}<br>{}<br>{}",
+            "{}<br>{}<br>{}<br>{}<br>{}",
             field(e, "mean WOB"),
             field(e, "WOB std"),
             field(e, "rms max"),
-            field(e, "near-bit rms")
+            field(e, "near-bit rms"),
+            field(e, "envelope")
         )
     };
     for &a in &amps {

@@ -19,16 +19,20 @@
 //! # Stroke and speed: the actuator's own controller, not end stops
 //!
 //! The stroke and flow limits are enforced as the actuator's displacement
-//! controller cutting force: a force that would carry the piston beyond
-//! its stroke or faster than its flow allows is reduced to the force that
-//! puts it exactly at the limit at the end of the step (or pushes back as
-//! needed to hold it there). That force follows from the top node's
+//! controller cutting force: a force that would carry the piston faster
+//! than its flow allows is reduced to the force that puts it exactly at
+//! the speed limit at the end of the step, and near a stop the piston's
+//! speed toward it is held to (distance left) / [`STROKE_APPROACH_S`], so
+//! it decelerates onto the stroke limit and is held there (or pushed
+//! back). That force follows from the top node's
 //! explicit update, `v' = a - cb F` with `a` everything but the vibrator's
 //! force, so the limit is exact for the scheme. Hitting end stops is what a
 //! vibrator's controller exists to prevent (it damages the actuator and puts
 //! an impact into the string), and an end-stop model would need a stop
 //! stiffness and restitution nobody publishes; the cut-force controller
-//! needs no parameter beyond the limits. When the force or power limit
+//! needs one parameter beyond the limits, the approach time (10 ms, a
+//! position loop of about 16 Hz bandwidth, well above the 0.5-2 Hz where
+//! the stroke binds). When the force or power limit
 //! leaves too little force to hold the limit, the stroke or speed is
 //! exceeded for that step and counted as an overrun.
 //!
@@ -51,9 +55,23 @@
 //! the leapfrog scheme the top moves `tau v'`, so it is `F v'_osc` exactly.
 
 /// Corner frequency of the mount's tracking of the top's slow motion, Hz
-/// (critically damped, type 2). A tenth of the plant's lowest vibrator
-/// frequency (0.5 Hz).
-pub const MOUNT_TRACKING_HZ: f64 = 0.05;
+/// (critically damped, type 2). A fifth of the plant's lowest vibrator
+/// frequency (0.5 Hz), which still reaches the piston at 96% of its
+/// amplitude (the error response `s^2 / (s + w)^2` at 5 w), while the
+/// string's sinking when vibration starts (it slides down as the friction
+/// lets go, over a few seconds) is followed twice as fast as at 0.05 Hz.
+pub const MOUNT_TRACKING_HZ: f64 = 0.1;
+
+/// Time constant of the actuator's approach to its stroke limit, s: the
+/// piston may move toward a stop at most (distance left) / this, so it
+/// slows down over the last few millimetres instead of stopping within
+/// one solver step (which would be a rigid end stop: a velocity jump of
+/// up to the flow limit in 0.5 ms, an impact of about 100 g at the top).
+/// A sinusoid of amplitude X meets the bound when
+/// `X sqrt(1 + (omega T)^2)` reaches the stroke: 99.8% of the stroke is
+/// usable at 1 Hz, 95.5% at 5 Hz (the stroke binds only at low frequency:
+/// at 10 Hz 60 kN needs 7 mm of a 75 mm stroke).
+pub const STROKE_APPROACH_S: f64 = 0.01;
 
 /// The envelope, SI.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -103,6 +121,35 @@ pub struct VibratorSaturation {
     pub peak_force: f64,
     /// Largest |F v_osc|, W.
     pub peak_power: f64,
+}
+
+impl VibratorSaturation {
+    /// The limit that cut the force longest (`"stroke"`, `"speed"`,
+    /// `"force"` or `"power"`), if any did.
+    pub fn longest_binding(&self) -> Option<&'static str> {
+        [
+            ("stroke", self.stroke_s),
+            ("speed", self.speed_s),
+            ("force", self.force_s),
+            ("power", self.power_s),
+        ]
+        .into_iter()
+        .filter(|&(_, s)| s > 0.0)
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(name, _)| name)
+    }
+
+    /// `"stroke 28%"`: the longest-binding limit and the share of `time`
+    /// (s) any limit cut the force; `"-"` if none did.
+    pub fn describe(&self, time: f64) -> String {
+        match self.longest_binding() {
+            Some(name) => format!(
+                "{name} {:.1}%",
+                100.0 * self.any_s / time.max(f64::MIN_POSITIVE)
+            ),
+            None => "-".to_string(),
+        }
+    }
 }
 
 /// The actuator now (after the last step).
@@ -218,8 +265,11 @@ impl Envelope {
 
         // Kinematic interval of v': speed, then stroke clipped into it.
         let (speed_lo, speed_hi) = (vm - s.max_speed, vm + s.max_speed);
-        let stroke_lo = ((self.mount - s.stroke - u) / tau).clamp(speed_lo, speed_hi);
-        let stroke_hi = ((self.mount + s.stroke - u) / tau).clamp(speed_lo, speed_hi);
+        // Stroke: the distance left to a stop shrinks by at most tau / T of
+        // itself per step (T = tau would stop dead at the stop).
+        let approach = STROKE_APPROACH_S.max(tau);
+        let stroke_lo = ((self.mount - s.stroke - u) / approach).clamp(speed_lo, speed_hi);
+        let stroke_hi = ((self.mount + s.stroke - u) / approach).clamp(speed_lo, speed_hi);
         // v' = a - cb F: the upper bound on v' is the lower bound on F.
         let f_lo = (a - stroke_hi) / cb;
         let f_hi = (a - stroke_lo) / cb;

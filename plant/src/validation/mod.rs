@@ -19,6 +19,7 @@
 //! the sweep cells are named by [`sweep_cell_name`] ([`parse_sweep_cell`]).
 
 pub mod contact;
+pub mod envelope;
 pub mod hard;
 pub mod probe;
 pub mod sensitivity;
@@ -194,9 +195,10 @@ pub const SECTION_DRIFT: &str = "13. No drift under a bias plus a small ripple";
 pub const SECTION_AUDIT: &str =
     "14. Energy audit: released friction power vs power injected at the top";
 pub const SECTION_REACH: &str = "15. Reach of the surface wave and the WOB it adds";
+pub const SECTION_ENVELOPE: &str = "16. The vibrator's envelope: sensitivity to its assumed limits";
 
 /// Every section in report order.
-pub const SECTIONS: [&str; 15] = [
+pub const SECTIONS: [&str; 16] = [
     SECTION_TOTALS,
     SECTION_WAVE,
     SECTION_MODES,
@@ -212,6 +214,7 @@ pub const SECTIONS: [&str; 15] = [
     SECTION_DRIFT,
     SECTION_AUDIT,
     SECTION_REACH,
+    SECTION_ENVELOPE,
 ];
 
 /// Every case, hard checks first. Each is independent: run them in any order
@@ -370,6 +373,26 @@ pub fn all_cases() -> Vec<Case> {
         Case {
             name: "wave reach, elastoplastic",
             run: |q| contact::wave_reach(Elastoplastic, q),
+        },
+        Case {
+            name: "envelope, ideal and default",
+            run: |q| envelope::group(0, q),
+        },
+        Case {
+            name: "envelope, stroke",
+            run: |q| envelope::group(1, q),
+        },
+        Case {
+            name: "envelope, piston speed",
+            run: |q| envelope::group(2, q),
+        },
+        Case {
+            name: "envelope, force",
+            run: |q| envelope::group(3, q),
+        },
+        Case {
+            name: "envelope, power",
+            run: |q| envelope::group(4, q),
         },
     ]
 }

@@ -5,8 +5,8 @@
 use surfvib_shared::grade::Grade;
 
 use super::{
-    kn, model_of, num, paper_config, spec_of, sweep_cell_name, Entry, Quality, Verdict,
-    SECTION_SWEEP,
+    friction_name, kn, model_of, num, paper_config, spec_of, sweep_cell_name, Entry, Quality,
+    Verdict, SECTION_SWEEP,
 };
 use crate::offline::{self, RunOptions, RunResult};
 
@@ -89,8 +89,11 @@ fn cell(amplitude_kn: f64, frequency_hz: f64, r: &RunResult, q: Quality, with_no
     let (duration, settle) = times(q);
     let note = if with_note {
         format!(
-            "every sweep cell: paper case (Dahl, 60 kN nominal), {} s, statistics after {} s; \
-             grade from the largest 1 s running RMS (AC) per node; near bit = within 30 m of the bit",
+            "every sweep cell: paper case ({}, 60 kN nominal), {} s, statistics after {} s; \
+             grade from the largest 1 s running RMS (AC) per node; near bit = within 30 m of the bit; \
+             envelope: the vibrator limit that cut the force longest and the share of the \
+             statistics time any limit did (- none, ideal: no envelope)",
+            friction_name(paper_config().friction.model),
             num(duration),
             num(settle)
         )
@@ -103,7 +106,7 @@ fn cell(amplitude_kn: f64, frequency_hz: f64, r: &RunResult, q: Quality, with_no
         "",
         format!(
             "mean WOB: {} | WOB std: {:.2} kN | ROP: {:.2} m/h | rms max: {:.3} g | near-bit rms: {:.3} g | \
-             near-bit grade: {} | max grade: {} | length by grade: {} | grades: {}",
+             near-bit grade: {} | max grade: {} | envelope: {} | length by grade: {} | grades: {}",
             kn(s.wob_mean),
             s.wob_std / 1e3,
             s.rop_mean * 3600.0,
@@ -111,6 +114,8 @@ fn cell(amplitude_kn: f64, frequency_hz: f64, r: &RunResult, q: Quality, with_no
             r.profile.rms_near_bit_g(),
             near_bit_grade(r).number(),
             max_grade(r).number(),
+            r.vibrator
+                .map_or("ideal".to_string(), |(_, sat)| sat.describe(s.time)),
             length_by_grade(r),
             intervals(r)
         ),
