@@ -596,6 +596,11 @@ fn bad_vibrator_values_are_usage_errors() {
         ("max_piston_speed_m_s", "0.0"),
         ("max_force_kn", "nan"),
         ("max_power_kw", "1e12"),
+        ("max_amplitude_kn", "-1"),
+        ("min_frequency_hz", "0"),
+        ("max_frequency_hz", "inf"),
+        ("amplitude_rate_kn_per_s", "1e9"),
+        ("frequency_rate_hz_per_s", "-5"),
     ] {
         let cfg = s.write(
             &format!("vibrator-{key}.toml"),
@@ -608,6 +613,33 @@ fn bad_vibrator_values_are_usage_errors() {
         format!("{}\n[vibrator]\nstroke_mm = 75\n", paper()),
     );
     surfvib(["check", arg(&cfg)]).usage_error(&["stroke_mm"]);
+    let cfg = s.write(
+        "vibrator-crossed.toml",
+        format!(
+            "{}\n[vibrator]\nmin_frequency_hz = 30\nmax_frequency_hz = 20\n",
+            paper()
+        ),
+    );
+    surfvib(["check", arg(&cfg)]).usage_error(&[
+        "vibrator.max_frequency_hz = 20",
+        "vibrator.min_frequency_hz = 30",
+    ]);
+    // The envelope is a force actuator's.
+    let cfg = s.write(
+        "vibrator-displacement.toml",
+        format!(
+            "{}\n[vibrator]\nmodel = \"hydraulic\"\n",
+            paper().replace("excitation = \"force\"", "excitation = \"displacement\"")
+        ),
+    );
+    surfvib(["check", arg(&cfg)]).usage_error(&["vibrator.model", "force actuator"]);
+    // `simulate` refuses the same config the same way.
+    let cfg = s.write(
+        "vibrator-rate.toml",
+        format!("{}\n[vibrator]\namplitude_rate_kn_per_s = 0\n", paper()),
+    );
+    surfvib(["simulate", arg(&cfg), "--duration", "1"])
+        .usage_error(&["vibrator.amplitude_rate_kn_per_s = 0"]);
     // A valid section passes.
     let cfg = s.write(
         "vibrator-ok.toml",

@@ -204,8 +204,9 @@ fn a_binding_stroke_is_reported_recorded_and_flagged_and_none_without_an_envelop
     assert!(o.status.success(), "{}", text(&o.stderr));
     assert!(text(&o.stdout).contains("identical"), "{}", text(&o.stdout));
 
-    // Without the section: an ideal force source, none of it.
-    let (r, plant, rec) = fixed_50kn_1hz(&s, "ideal", "");
+    // `model = "ideal"` (the default is the hydraulic envelope): an ideal
+    // force source, none of it.
+    let (r, plant, rec) = fixed_50kn_1hz(&s, "ideal", "[vibrator]\nmodel = \"ideal\"");
     assert!(plant["vibrator"].is_null(), "{plant:#}");
     assert!(r["vibrator"].is_null());
     let txt = std::fs::read_to_string(s.path("ideal").join("run-report.txt")).unwrap();

@@ -12,7 +12,7 @@
 //! the send times, in order) is the same for two lockstep runs of the same
 //! scenario: the determinism check.
 
-use surfvib_shared::config::Config;
+use surfvib_shared::config::{Config, VibratorModel};
 use surfvib_shared::wire::{GroundTruth, PlantSample, FLAG_FINAL};
 
 use crate::model::telemetry::{Telemetry, TelemetryConfig};
@@ -253,13 +253,25 @@ fn differing_field(v: &Verdict) -> &'static str {
     }
 }
 
+/// Whether a recorded config comes from a plant before the envelope became
+/// the default: every later plant writes the resolved `[vibrator]` table
+/// into the recording, so a config without one is older.
+fn predates_vibrator_section(toml: &str) -> bool {
+    toml::from_str::<toml::Table>(toml).is_ok_and(|t| !t.contains_key("vibrator"))
+}
+
 fn build_core(rec: &Recording) -> Result<PlantCore, ReplayError> {
     let setup = |m: String| ReplayError::Setup(m);
     let toml = rec
         .config_toml()
         .ok_or_else(|| setup("the recording holds no config.toml".into()))?;
-    let config =
+    let mut config =
         Config::from_toml_str(toml, "recording config.toml").map_err(|e| setup(e.to_string()))?;
+    if predates_vibrator_section(toml) {
+        // Recorded before `[vibrator]` was always written out: that plant
+        // had no envelope without the section, so replay it as it ran.
+        config.vibrator.model = Some(VibratorModel::Ideal);
+    }
     let survey = match rec.attachment("survey.csv") {
         Some(a) => {
             let text =

@@ -5,7 +5,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use surfvib_plant::model::{Model, ModelSpec};
-use surfvib_shared::config::{Config, FrictionModel, NormalForce, Vibrator};
+use surfvib_shared::config::{Config, FrictionModel, NormalForce, Vibrator, VibratorModel};
 
 struct Counting;
 
@@ -38,14 +38,16 @@ fn stepping_never_allocates() {
             cfg.friction.normal_force = nf;
             cfg.operation.amplitude_kn = 20.0;
             cfg.operation.frequency_hz = 10.0;
+            // The ideal source's path here, the envelope's below.
+            cfg.vibrator.model = Some(VibratorModel::Ideal);
             let mut model = Model::new(&ModelSpec::from_config(&cfg, None).unwrap()).unwrap();
             model.step();
             let mut envelope = cfg.clone();
             // The envelope binds here (50 kN at 1 Hz needs ~58 mm of stroke).
-            envelope.vibrator = Some(Vibrator {
+            envelope.vibrator = Vibrator {
                 stroke_m: 0.03,
                 ..Vibrator::default()
-            });
+            };
             envelope.operation.amplitude_kn = 50.0;
             envelope.operation.frequency_hz = 1.0;
             let mut limited =

@@ -452,6 +452,15 @@ struct Plant {
 
 impl Plant {
     fn spawn(name: &str, duration_s: u32) -> (Plant, std::process::Child) {
+        Plant::spawn_with(name, duration_s, &[])
+    }
+
+    /// [`Plant::spawn`] with more flags.
+    fn spawn_with(
+        name: &str,
+        duration_s: u32,
+        extra: &[std::ffi::OsString],
+    ) -> (Plant, std::process::Child) {
         let instance = format!("rectest{}{name}", std::process::id());
         let dir = temp_dir(&instance);
         let child = Process::new(env!("CARGO_BIN_EXE_surfvib-plant"))
@@ -465,11 +474,23 @@ impl Plant {
             .arg(duration_s.to_string())
             .arg("--out")
             .arg(&dir)
+            .args(extra)
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
         (Plant { instance, dir }, child)
+    }
+
+    /// Waits for a plant that must succeed and reads its recording.
+    fn finished(&self, child: std::process::Child) -> recording::Recording {
+        let out = child.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        read_recording(&self.dir.join(FILE_NAME)).unwrap()
     }
 }
 
@@ -501,13 +522,7 @@ fn assert_contiguous(rec: &recording::Recording) {
 fn the_plant_records_a_run() {
     let _one = PLANT.lock().unwrap_or_else(|e| e.into_inner());
     let (plant, child) = Plant::spawn("run", 2);
-    let out = child.wait_with_output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let rec = read_recording(&plant.dir.join(FILE_NAME)).unwrap();
+    let rec = plant.finished(child);
     assert!(rec.complete, "{:?}", rec.incomplete);
     assert_eq!(rec.samples().count(), 2001);
     assert_eq!(rec.truths().count(), 2001);
@@ -524,6 +539,58 @@ fn the_plant_records_a_run() {
     .unwrap();
     assert_eq!(report, on_disk);
     python_reads(&plant.dir.join(FILE_NAME), 2001);
+}
+
+/// The drive limits come from the config's `[vibrator]` section, a flag
+/// given replaces its key, and a flag that crosses the config's other
+/// frequency key is a usage error naming both.
+#[test]
+fn the_plant_takes_its_drive_limits_from_the_config_and_a_flag_overrides_one() {
+    let _one = PLANT.lock().unwrap_or_else(|e| e.into_inner());
+    let cfg_dir = temp_dir("drive-config");
+    std::fs::create_dir_all(&cfg_dir).unwrap();
+    let cfg = cfg_dir.join("drive.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "{}\n[vibrator]\nmax_amplitude_kn = 30\nmin_frequency_hz = 2\nfrequency_rate_hz_per_s = 1.5\n",
+            surfvib_shared::config::PAPER_TOML
+        ),
+    )
+    .unwrap();
+    let flags = |max_f: &str| -> Vec<std::ffi::OsString> {
+        vec![
+            "--config".into(),
+            cfg.clone().into(),
+            "--max-frequency-hz".into(),
+            max_f.into(),
+        ]
+    };
+    let (plant, child) = Plant::spawn_with("drive", 1, &flags("25"));
+    let rec = plant.finished(child);
+    let settings: serde_json::Value = serde_json::from_str(
+        rec.meta(surfvib_plant::replay::PLANT_SETTINGS_KEY)
+            .expect("plant settings recorded"),
+    )
+    .unwrap();
+    // From the config, from the flag, and the defaults of keys not given.
+    assert_eq!(settings["max_amplitude_n"], 30e3, "{settings}");
+    assert_eq!(settings["min_frequency_hz"], 2.0, "{settings}");
+    assert_eq!(settings["frequency_rate_hz_per_s"], 1.5, "{settings}");
+    assert_eq!(settings["max_frequency_hz"], 25.0, "{settings}");
+    assert_eq!(settings["amplitude_rate_n_per_s"], 10e3, "{settings}");
+
+    let (_bad, child) = Plant::spawn_with("drive-bad", 1, &flags("1"));
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(
+            "the config's vibrator.min_frequency_hz = 2 must not exceed --max-frequency-hz 1"
+        ),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&cfg_dir);
 }
 
 #[test]

@@ -6,7 +6,7 @@
 use surfvib_plant::model::trajectory::{Station, Trajectory};
 use surfvib_plant::model::vibrator::VibratorSpec;
 use surfvib_plant::model::{Model, ModelSpec};
-use surfvib_shared::config::Config;
+use surfvib_shared::config::{Config, Excitation, VibratorModel};
 
 fn paper_spec(vibrator: VibratorSpec, amplitude: f64, frequency: f64) -> ModelSpec {
     let cfg = Config::paper_default();
@@ -25,8 +25,35 @@ const WIDE: VibratorSpec = VibratorSpec {
 };
 
 #[test]
+fn the_envelope_is_the_default_and_ideal_turns_it_off() {
+    let mut cfg = Config::paper_default();
+    let spec = ModelSpec::from_config(&cfg, None).unwrap();
+    assert_eq!(
+        spec.vibrator,
+        Some(VibratorSpec {
+            stroke: 0.075,
+            max_speed: 0.5,
+            max_force: 60e3,
+            max_power: 30e3,
+        })
+    );
+    cfg.vibrator.model = Some(VibratorModel::Ideal);
+    assert!(ModelSpec::from_config(&cfg, None)
+        .unwrap()
+        .vibrator
+        .is_none());
+    cfg.vibrator.model = None;
+    cfg.operation.excitation = Excitation::Displacement;
+    assert!(ModelSpec::from_config(&cfg, None)
+        .unwrap()
+        .vibrator
+        .is_none());
+}
+
+#[test]
 fn absent_envelope_changes_nothing() {
-    let cfg = Config::paper_default();
+    let mut cfg = Config::paper_default();
+    cfg.vibrator.model = Some(VibratorModel::Ideal);
     let mut spec = ModelSpec::from_config(&cfg, None).unwrap();
     assert!(spec.vibrator.is_none());
     spec.amplitude = 20e3;

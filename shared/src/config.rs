@@ -51,7 +51,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::scenario::{KnownTd, Scenario};
-pub use crate::vibrator::Vibrator;
+pub use crate::vibrator::{Vibrator, VibratorModel};
 
 /// The embedded default configuration: the paper's well.
 pub const PAPER_TOML: &str = include_str!("../../configs/paper.toml");
@@ -204,11 +204,12 @@ pub struct Config {
     /// (`[telemetry]`). Optional: defaults to an ideal channel.
     #[serde(default)]
     pub telemetry: Telemetry,
-    /// The vibrator's stroke, flow, force and power envelope (`[vibrator]`,
-    /// see [`crate::vibrator`]). Optional: absent, the vibrator is an ideal
-    /// force source, as before the section existed.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub vibrator: Option<Vibrator>,
+    /// The vibrator's model, envelope and drive limits (`[vibrator]`, see
+    /// [`crate::vibrator`]). Optional: absent, every key takes its default
+    /// (a hydraulic vibrator with force excitation, the plant's usual drive
+    /// limits); see [`Config::vibrator_model`].
+    #[serde(default)]
+    pub vibrator: Vibrator,
     /// How to run it, its timeline of events and the expected outcome
     /// (`[scenario]`, see [`crate::scenario`]). Optional: a plain config has none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -843,7 +844,7 @@ impl Config {
             operation: partial.operation.unwrap_or(parent.operation),
             numerics: partial.numerics.unwrap_or(parent.numerics),
             telemetry: partial.telemetry.unwrap_or(parent.telemetry),
-            vibrator: partial.vibrator.or(parent.vibrator),
+            vibrator: partial.vibrator.unwrap_or(parent.vibrator),
             scenario: Some(Scenario {
                 base: None,
                 ..partial.scenario
@@ -872,13 +873,18 @@ impl Config {
         self.check_operation(&mut c);
         self.check_numerics(&mut c);
         self.check_telemetry(&mut c);
-        if let Some(v) = &self.vibrator {
-            v.check(&mut c, self.operation.excitation);
-        }
+        self.vibrator.check(&mut c, self.operation.excitation);
         if let Some(scenario) = &self.scenario {
             scenario.check(&mut c, self.known_td(profile_td).as_ref());
         }
         c.errors
+    }
+
+    /// The vibrator's model in force: `vibrator.model`, or when it is
+    /// omitted `"hydraulic"` with force excitation and `"ideal"` with
+    /// displacement excitation.
+    pub fn vibrator_model(&self) -> VibratorModel {
+        self.vibrator.effective_model(self.operation.excitation)
     }
 
     /// The TD the scenario's depths are checked against, when the config
@@ -1883,10 +1889,12 @@ mod tests {
             check(&bytes[..end]);
             refused += usize::from(Config::from_toml_bytes(&bytes[..end], ORIGIN).is_err());
         }
-        // Only prefixes that end inside [numerics] (which is optional) can parse.
+        // Only prefixes that end inside [numerics] (which is optional) or in
+        // the commented [vibrator] after it can parse.
+        let required = PAPER_TOML.find("\n# The vibrator").unwrap_or(bytes.len());
         assert!(
-            refused > bytes.len() * 9 / 10,
-            "{refused} of {}",
+            refused > required * 9 / 10,
+            "{refused} of {required} (of {})",
             bytes.len()
         );
         for at in (0..bytes.len()).step_by(7) {

@@ -20,8 +20,9 @@
 //!   user can read, for everything a run writes;
 //! - [`stdio`]: `outln!`, `errln!` and friends, printing that cannot panic
 //!   on a closed pipe;
-//! - [`vibrator`]: the optional `[vibrator]` section, the vibrator's stroke,
-//!   piston speed, force and power limits with their documented defaults;
+//! - [`vibrator`]: the `[vibrator]` section (every key defaulted): its model
+//!   (hydraulic or ideal), the stroke, piston speed, force and power envelope
+//!   and the drive limits, with their documented defaults;
 //! - [`units`]: the few conversions between SI (used everywhere inside) and the
 //!   units people read at the edges (kN, m/h, deg, g).
 //!

@@ -82,7 +82,7 @@
 //! | `telemetry` | `mode` (required) and any `[telemetry]` key | the channel is replaced by the one this table describes, exactly as `[telemetry]` would (keys not given take their defaults for the new mode, not the old channel's values); what was in flight in the old channel is lost; the last delivered values keep their age |
 //! | `telemetry_dropout` | `duration_s` | nothing reaches the surface during `[t, t + duration_s)`; transmissions in the window are lost |
 //! | `sensor_fault` | `sensor`, `fault`, the fault's value, `seed`, `duration_s` | see [`SensorFault`] |
-//! | `actuator_limits` | any of `max_amplitude_kn`, `min_frequency_hz`, `max_frequency_hz`, `amplitude_rate_kn_per_s`, `frequency_rate_hz_per_s` (at least one) | the vibrator's limits (the plant's flags of the same names) change; the current target is clamped into them and the drive follows at its rate limits; commands outside them are rejected as always |
+//! | `actuator_limits` | any of `max_amplitude_kn`, `min_frequency_hz`, `max_frequency_hz`, `amplitude_rate_kn_per_s`, `frequency_rate_hz_per_s` (at least one) | the vibrator's drive limits (the `[vibrator]` keys of the same names, which the plant's flags of the same names override at start) change; the current target is clamped into them and the drive follows at its rate limits; commands outside them are rejected as always |
 //! | `command_loss` | `duration_s` | commands sent during `[t, t + duration_s)` never reach the plant (the watchdog sees no fresh command); in lockstep the plant does not wait for them |
 //! | `controller_kill` | `restart_after_s` (optional) | the controller process is killed (SIGKILL); with `restart_after_s` a new one is started that much sim time later. Needs a controller the launcher starts (not `external`) |
 //! | `controller_hang` | `duration_s` | the controller stops (SIGSTOP) and resumes (SIGCONT) `duration_s` of sim time later. Not with `external` |
@@ -517,7 +517,8 @@ impl SensorFault {
 }
 
 /// An `actuator_limits` event: the limits given replace the current ones
-/// (the plant's flags of the same names; at least one key).
+/// (the `[vibrator]` keys of the same names, with the same ranges; at least
+/// one key).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorLimits {
@@ -1161,7 +1162,6 @@ fn fault_keys(k: FaultKind, u: SensorUnit) -> &'static str {
 }
 
 fn check_actuator_limits(c: &mut Checks, p: &str, l: &ActuatorLimits) {
-    let f = |key: &str| format!("{p}.{key}");
     if *l == ActuatorLimits::default() {
         c.fail(
             p,
@@ -1170,48 +1170,7 @@ fn check_actuator_limits(c: &mut Checks, p: &str, l: &ActuatorLimits) {
              amplitude_rate_kn_per_s, frequency_rate_hz_per_s",
         );
     }
-    if let Some(x) = l.max_amplitude_kn {
-        c.number(
-            &f("max_amplitude_kn"),
-            x,
-            Range::closed(0.0, 10_000.0),
-            " kN",
-            " (0 turns the vibrator off)",
-        );
-    }
-    let lo = l
-        .min_frequency_hz
-        .filter(|&x| c.number(&f("min_frequency_hz"), x, FREQUENCY, " Hz", ""));
-    let hi = l
-        .max_frequency_hz
-        .filter(|&x| c.number(&f("max_frequency_hz"), x, FREQUENCY, " Hz", ""));
-    if let (Some(lo), Some(hi)) = (lo, hi) {
-        if hi < lo {
-            c.fail(
-                f("max_frequency_hz"),
-                num(hi),
-                format!("must be at least {} = {}", f("min_frequency_hz"), num(lo)),
-            );
-        }
-    }
-    if let Some(x) = l.amplitude_rate_kn_per_s {
-        c.number(
-            &f("amplitude_rate_kn_per_s"),
-            x,
-            Range::new(Bound::Excl(0.0), Bound::Incl(1e6)),
-            " kN/s",
-            "",
-        );
-    }
-    if let Some(x) = l.frequency_rate_hz_per_s {
-        c.number(
-            &f("frequency_rate_hz_per_s"),
-            x,
-            Range::new(Bound::Excl(0.0), Bound::Incl(1e4)),
-            " Hz/s",
-            "",
-        );
-    }
+    crate::vibrator::check_drive(c, p, l);
 }
 
 #[cfg(test)]
@@ -1733,6 +1692,66 @@ mod tests {
         assert_eq!(g.friction, c.friction);
         assert_eq!(g.well.survey.as_deref(), Some("../wells/surveys/w.csv"));
         assert_eq!(g.scenario.unwrap().mode, RunMode::RealTime);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// `[vibrator]` inherits like every other section: whole from the base
+    /// when the scenario leaves it out, replaced whole when it gives it; an
+    /// omitted `model` follows the loaded config's own excitation.
+    #[test]
+    fn base_supplies_the_vibrator_section_whole() {
+        use crate::vibrator::{Vibrator, VibratorModel};
+        let d = scratch("base-vibrator");
+        let base_text = format!(
+            "{PAPER_TOML}\n[vibrator]\nstroke_m = 0.05\nmax_amplitude_kn = 30\n\
+             frequency_rate_hz_per_s = 2\n"
+        );
+        write(&d, "base.toml", &base_text);
+        let head = |name: &str| {
+            format!("[scenario]\nname = \"{name}\"\nbase = \"base.toml\"\nmode = \"lockstep\"\nduration_s = 10\n")
+        };
+        let inherits = write(&d, "inherits.toml", &head("i"));
+        let c = Config::from_file(&inherits).unwrap();
+        assert_eq!(c.vibrator.stroke_m, 0.05);
+        assert_eq!(c.vibrator.max_amplitude_kn, 30.0);
+        assert_eq!(c.vibrator.frequency_rate_hz_per_s, 2.0);
+        assert_eq!(c.vibrator.max_frequency_hz, 40.0);
+        assert_eq!(c.vibrator_model(), VibratorModel::Hydraulic);
+        assert_eq!(
+            Config::from_toml_str(&c.to_toml(), "elsewhere/x.toml").unwrap(),
+            c
+        );
+
+        let replaces = write(
+            &d,
+            "replaces.toml",
+            &format!("{}[vibrator]\nmin_frequency_hz = 2\n", head("r")),
+        );
+        let c = Config::from_file(&replaces).unwrap();
+        assert_eq!(
+            c.vibrator,
+            Vibrator {
+                min_frequency_hz: 2.0,
+                ..Vibrator::default()
+            }
+        );
+
+        // The base's section has no `model`: with the child's displacement
+        // excitation it is ideal, not the base's hydraulic.
+        let op = &PAPER_TOML[PAPER_TOML.find("[operation]").unwrap()..];
+        let op = &op[..op[1..].find("\n[").map_or(op.len(), |i| i + 1)];
+        let displaced = write(
+            &d,
+            "displaced.toml",
+            &format!(
+                "{}{}",
+                head("d"),
+                op.replace("excitation = \"force\"", "excitation = \"displacement\"")
+            ),
+        );
+        let c = Config::from_file(&displaced).unwrap();
+        assert_eq!(c.vibrator.max_amplitude_kn, 30.0);
+        assert_eq!(c.vibrator_model(), VibratorModel::Ideal);
         let _ = std::fs::remove_dir_all(&d);
     }
 

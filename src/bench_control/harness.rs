@@ -30,29 +30,21 @@ use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
 use surfvib_plant::model::{Model, ModelSpec};
 use surfvib_plant::rt::actuator::{Actuator, Limits};
 use surfvib_plant::rt::core::{CoreSettings, PlantCore};
-use surfvib_shared::config::Config;
+use surfvib_shared::config::{Config, Vibrator};
 use surfvib_shared::grade;
 use surfvib_shared::scenario::{Action, Trigger};
 
 use super::{Gatherer, RunMetrics};
 
-/// `surfvib-plant`'s defaults (its flags of the same names), which
-/// `surfvib run` leaves as they are.
+/// `surfvib-plant`'s `--watchdog-ms` default, which `surfvib run` leaves
+/// as it is (the drive limits come from the config, as in the plant).
 pub const PLANT_WATCHDOG_S: f64 = 0.5;
-const PLANT_MAX_AMPLITUDE_N: f64 = 50e3;
-const PLANT_MIN_FREQUENCY_HZ: f64 = 0.5;
-const PLANT_MAX_FREQUENCY_HZ: f64 = 40.0;
-const PLANT_AMPLITUDE_RATE_N_PER_S: f64 = 10e3;
-const PLANT_FREQUENCY_RATE_HZ_PER_S: f64 = 5.0;
 
-/// The plant's vibrator limits: most amplitude (kN) and the frequency
-/// range (Hz).
+/// The plant's vibrator limits without a `[vibrator]` section (the
+/// section's defaults): most amplitude (kN) and the frequency range (Hz).
 pub fn plant_limits() -> (f64, f64, f64) {
-    (
-        PLANT_MAX_AMPLITUDE_N / 1e3,
-        PLANT_MIN_FREQUENCY_HZ,
-        PLANT_MAX_FREQUENCY_HZ,
-    )
+    let v = Vibrator::default();
+    (v.max_amplitude_kn, v.min_frequency_hz, v.max_frequency_hz)
 }
 
 /// Length of the WOB blocks kept for the settle time, s.
@@ -89,13 +81,7 @@ pub fn run(r: &RunSpec) -> Result<RunMetrics, String> {
     let model = Model::new(r.spec).map_err(|e| e.to_string())?;
     let telemetry = Telemetry::new(TelemetryConfig::from_config(&r.config.telemetry))
         .map_err(|e| format!("telemetry: {e}"))?;
-    let limits = Limits {
-        max_amplitude: PLANT_MAX_AMPLITUDE_N,
-        min_frequency: PLANT_MIN_FREQUENCY_HZ,
-        max_frequency: PLANT_MAX_FREQUENCY_HZ,
-        amplitude_rate: PLANT_AMPLITUDE_RATE_N_PER_S,
-        frequency_rate: PLANT_FREQUENCY_RATE_HZ_PER_S,
-    };
+    let limits = Limits::from_config(&r.config.vibrator);
     let idle = r.config.operation.frequency_hz.max(limits.min_frequency);
     let ticks = (r.duration_s / tick_s).round() as u64;
     let control_ticks = (period_s / tick_s).round().max(1.0) as u64;

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use surfvib_shared::errln;
-use surfvib_shared::flags::{at_most, non_negative, positive, DAY_S};
+use surfvib_shared::flags::{at_most, non_negative, positive, shown, DAY_S};
 
 use clap::Parser;
 use serde_json::json;
@@ -21,10 +21,13 @@ use surfvib_plant::replay::{RecordedSettings, PLANT_SETTINGS_KEY};
 use surfvib_plant::rt::actuator::{Actuator, Limits};
 use surfvib_plant::rt::tick_loop::{self, LoopReport, Settings};
 use surfvib_plant::rt::{os, recorder};
-use surfvib_shared::config::{Config, MAX_FORCE_KN, PAPER_ORIGIN, PAPER_TOML};
+use surfvib_shared::config::{Config, Vibrator, MAX_FORCE_KN, PAPER_ORIGIN, PAPER_TOML};
 use surfvib_shared::ipc::Instance;
 use surfvib_shared::scenario::Event as ScenarioEvent;
-use surfvib_shared::units::{kn_to_n, m_per_s_to_m_per_h, n_to_kn, STANDARD_GRAVITY};
+use surfvib_shared::units::{m_per_s_to_m_per_h, n_to_kn, STANDARD_GRAVITY};
+use surfvib_shared::vibrator::{
+    MAX_AMPLITUDE_RATE_KN_PER_S, MAX_DRIVE_FREQUENCY_HZ, MAX_FREQUENCY_RATE_HZ_PER_S,
+};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -72,20 +75,21 @@ struct Args {
     /// Wait this long for a controller before tick 0, s.
     #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     wait_for_controller_s: f64,
-    /// Largest force amplitude, kN.
-    #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
-    max_amplitude_kn: f64,
-    /// Frequency range, Hz.
-    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
-    min_frequency_hz: f64,
-    #[arg(long, default_value_t = 40.0, allow_negative_numbers = true)]
-    max_frequency_hz: f64,
-    /// Amplitude rate limit, kN/s.
-    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
-    amplitude_rate_kn_per_s: f64,
-    /// Frequency rate limit, Hz/s.
-    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
-    frequency_rate_hz_per_s: f64,
+    /// Largest force amplitude, kN (default: the config's vibrator.max_amplitude_kn).
+    #[arg(long, allow_negative_numbers = true)]
+    max_amplitude_kn: Option<f64>,
+    /// Lowest frequency, Hz (default: the config's vibrator.min_frequency_hz).
+    #[arg(long, allow_negative_numbers = true)]
+    min_frequency_hz: Option<f64>,
+    /// Highest frequency, Hz (default: the config's vibrator.max_frequency_hz).
+    #[arg(long, allow_negative_numbers = true)]
+    max_frequency_hz: Option<f64>,
+    /// Amplitude rate limit, kN/s (default: the config's vibrator.amplitude_rate_kn_per_s).
+    #[arg(long, allow_negative_numbers = true)]
+    amplitude_rate_kn_per_s: Option<f64>,
+    /// Frequency rate limit, Hz/s (default: the config's vibrator.frequency_rate_hz_per_s).
+    #[arg(long, allow_negative_numbers = true)]
+    frequency_rate_hz_per_s: Option<f64>,
     /// Write plant-report.json, latency .hgrm files and the recording here.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -179,38 +183,7 @@ fn prepare(a: &Args) -> Result<Prepared, String> {
     }
     let control_ticks = (control_s / tick_s).round().max(1.0) as u64;
     let ticks = (duration / tick_s).round() as u64;
-    let limits = Limits {
-        max_amplitude: kn_to_n(at_most(
-            "max-amplitude-kn",
-            non_negative("max-amplitude-kn", a.max_amplitude_kn, "kN")?,
-            MAX_FORCE_KN,
-            "kN",
-        )?),
-        min_frequency: at_most(
-            "min-frequency-hz",
-            positive("min-frequency-hz", a.min_frequency_hz, "Hz")?,
-            1e3,
-            "Hz",
-        )?,
-        max_frequency: at_most(
-            "max-frequency-hz",
-            positive("max-frequency-hz", a.max_frequency_hz, "Hz")?,
-            1e3,
-            "Hz",
-        )?,
-        amplitude_rate: kn_to_n(positive(
-            "amplitude-rate-kn-per-s",
-            a.amplitude_rate_kn_per_s,
-            "kN/s",
-        )?),
-        frequency_rate: positive("frequency-rate-hz-per-s", a.frequency_rate_hz_per_s, "Hz/s")?,
-    };
-    if limits.min_frequency > limits.max_frequency {
-        return Err(format!(
-            "--min-frequency-hz {} must not exceed --max-frequency-hz {}",
-            a.min_frequency_hz, a.max_frequency_hz
-        ));
-    }
+    let limits = drive_limits(a, &config.vibrator)?;
     let ns = |s: f64| (s * 1e9).round() as u64;
     // A timeout in ms, > 0 and at most a day, as ns.
     let timeout_ns = |flag: &str, ms: f64| -> Result<u64, String> {
@@ -261,6 +234,79 @@ fn prepare(a: &Args) -> Result<Prepared, String> {
         config_origin,
         survey_csv,
     })
+}
+
+/// The config's drive limits (`[vibrator]`) with each flag that was given
+/// in place of its key. A flag's value is checked against the key's range
+/// and named as the flag; the config's own values were checked when it loaded.
+fn drive_limits(a: &Args, config: &Vibrator) -> Result<Limits, String> {
+    let mut v = *config;
+    // (flag, its value, the key it replaces, 0 allowed, largest, unit).
+    let flags = [
+        (
+            "max-amplitude-kn",
+            a.max_amplitude_kn,
+            &mut v.max_amplitude_kn,
+            true,
+            MAX_FORCE_KN,
+            "kN",
+        ),
+        (
+            "min-frequency-hz",
+            a.min_frequency_hz,
+            &mut v.min_frequency_hz,
+            false,
+            MAX_DRIVE_FREQUENCY_HZ,
+            "Hz",
+        ),
+        (
+            "max-frequency-hz",
+            a.max_frequency_hz,
+            &mut v.max_frequency_hz,
+            false,
+            MAX_DRIVE_FREQUENCY_HZ,
+            "Hz",
+        ),
+        (
+            "amplitude-rate-kn-per-s",
+            a.amplitude_rate_kn_per_s,
+            &mut v.amplitude_rate_kn_per_s,
+            false,
+            MAX_AMPLITUDE_RATE_KN_PER_S,
+            "kN/s",
+        ),
+        (
+            "frequency-rate-hz-per-s",
+            a.frequency_rate_hz_per_s,
+            &mut v.frequency_rate_hz_per_s,
+            false,
+            MAX_FREQUENCY_RATE_HZ_PER_S,
+            "Hz/s",
+        ),
+    ];
+    for (flag, given, key, zero_ok, max, unit) in flags {
+        if let Some(x) = given {
+            let x = if zero_ok {
+                non_negative(flag, x, unit)?
+            } else {
+                positive(flag, x, unit)?
+            };
+            *key = at_most(flag, x, max, unit)?;
+        }
+    }
+    if v.min_frequency_hz > v.max_frequency_hz {
+        // Name each side as the user set it: a flag, or the config's key.
+        let side = |flag: Option<f64>, key: &str, x: f64| match flag {
+            Some(_) => format!("--{} {}", key.replace('_', "-"), shown(x)),
+            None => format!("the config's vibrator.{key} = {}", shown(x)),
+        };
+        return Err(format!(
+            "{} must not exceed {}",
+            side(a.min_frequency_hz, "min_frequency_hz", v.min_frequency_hz),
+            side(a.max_frequency_hz, "max_frequency_hz", v.max_frequency_hz)
+        ));
+    }
+    Ok(Limits::from_config(&v))
 }
 
 fn main() -> ExitCode {

@@ -3,7 +3,7 @@
 //! Everything the solver needs is here as plain numbers with their units, so
 //! the physics never sees kN, degrees or TOML.
 
-use surfvib_shared::config::{self, Config};
+use surfvib_shared::config::{self, Config, VibratorModel};
 use surfvib_shared::units::{deg_per_30m_to_rad_per_m, deg_to_rad, kn_to_n};
 
 use super::trajectory::{ProfileSpec, Trajectory, TrajectoryError};
@@ -143,8 +143,9 @@ pub struct ModelSpec {
     /// Kickoff and landing MD, m, when the well is the paper's kind of
     /// profile (reports mark them); `None` for a survey.
     pub kickoff_landing: Option<(f64, f64)>,
-    /// The vibrator's stroke, speed, force and power limits (`[vibrator]`);
-    /// `None`: an ideal force source.
+    /// The vibrator's stroke, speed, force and power limits (`[vibrator]`),
+    /// when its model is hydraulic (the default with force excitation);
+    /// `None`: an ideal force source (`vibrator.model = "ideal"`).
     pub vibrator: Option<VibratorSpec>,
 }
 
@@ -222,11 +223,14 @@ impl ModelSpec {
             dt: cfg.numerics.dt_s,
             rms_window: cfg.numerics.rms_window_s,
             kickoff_landing,
-            vibrator: cfg.vibrator.map(|v| VibratorSpec {
-                stroke: v.stroke_m,
-                max_speed: v.max_piston_speed_m_s,
-                max_force: kn_to_n(v.max_force_kn),
-                max_power: v.max_power_kw * 1e3,
+            vibrator: (cfg.vibrator_model() == VibratorModel::Hydraulic).then(|| {
+                let v = &cfg.vibrator;
+                VibratorSpec {
+                    stroke: v.stroke_m,
+                    max_speed: v.max_piston_speed_m_s,
+                    max_force: kn_to_n(v.max_force_kn),
+                    max_power: v.max_power_kw * 1e3,
+                }
             }),
         })
     }

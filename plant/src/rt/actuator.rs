@@ -5,6 +5,9 @@
 //! counted, and the last good one stays; an accepted command sets a target
 //! the actuator moves to at its rate limits, so the drive never jumps.
 
+use surfvib_shared::config::Vibrator;
+use surfvib_shared::units::kn_to_n;
+
 /// Actuator limits, SI.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
@@ -19,15 +22,26 @@ pub struct Limits {
     pub frequency_rate: f64,
 }
 
-impl Default for Limits {
-    fn default() -> Self {
+impl Limits {
+    /// The drive limits of a config's `[vibrator]` section, in SI: the one
+    /// place kN and kN/s become N and N/s, for the plant process, the
+    /// benchmark harness and the tests alike.
+    pub fn from_config(v: &Vibrator) -> Limits {
         Limits {
-            max_amplitude: 50e3,
-            min_frequency: 0.5,
-            max_frequency: 40.0,
-            amplitude_rate: 10e3,
-            frequency_rate: 5.0,
+            max_amplitude: kn_to_n(v.max_amplitude_kn),
+            min_frequency: v.min_frequency_hz,
+            max_frequency: v.max_frequency_hz,
+            amplitude_rate: kn_to_n(v.amplitude_rate_kn_per_s),
+            frequency_rate: v.frequency_rate_hz_per_s,
         }
+    }
+}
+
+impl Default for Limits {
+    /// The `[vibrator]` section's defaults (50 kN, 0.5 to 40 Hz, 10 kN/s,
+    /// 5 Hz/s).
+    fn default() -> Self {
+        Limits::from_config(&Vibrator::default())
     }
 }
 

@@ -2,7 +2,7 @@
 //! fixed-free natural frequencies, the discrete energy invariant and
 //! convergence in dx and dt. Each is Pass or Fail.
 
-use surfvib_shared::config::{Excitation, NormalForce};
+use surfvib_shared::config::{Excitation, NormalForce, VibratorModel};
 
 use super::{
     frictionless, kn, kn2, model_of, num, paper_config, pct, spec_of, vertical_spec_of, Entry,
@@ -306,7 +306,10 @@ struct EnergyRun {
 }
 
 fn energy_run(new_nominal: f64, duration: f64) -> EnergyRun {
-    let cfg = paper_config();
+    let mut cfg = paper_config();
+    // The invariant is for linear forces: the hydraulic envelope (the
+    // default) holds the stroke by cutting the hook force, which does work.
+    cfg.vibrator.model = Some(VibratorModel::Ideal);
     let mut spec = spec_of(&cfg);
     frictionless(&mut spec);
     let mut m = model_of(&spec);
