@@ -406,3 +406,24 @@ impl Fnv {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::predates_vibrator_section;
+    use surfvib_shared::config::Config;
+
+    #[test]
+    fn only_a_config_without_a_vibrator_table_predates_it() {
+        // What a plant records now always has the table, defaults included.
+        let now = Config::paper_default().to_toml();
+        assert!(!predates_vibrator_section(&now));
+        let old: String = now
+            .split("\n[")
+            .filter(|t| !t.starts_with("vibrator]"))
+            .collect::<Vec<_>>()
+            .join("\n[");
+        assert!(!old.contains("[vibrator]"), "{old}");
+        assert!(Config::from_toml_str(&old, "old.toml").is_ok());
+        assert!(predates_vibrator_section(&old));
+    }
+}

@@ -42,9 +42,11 @@
 //! of its own); it is loaded and validated first, and errors in it name it.
 //! Every top-level section the scenario does not give (`[well]`, `[fluid]`,
 //! `[string]`, `[friction]`, `[bit]`, `[operation]`, `[numerics]`,
-//! `[telemetry]`) is taken whole from the base; a section the scenario gives
-//! replaces the base's section whole (no key-by-key merge, so what a
-//! section says is all in one file). The base's own `[scenario]` is not
+//! `[telemetry]`, `[vibrator]`) is taken whole from the base; a section the
+//! scenario gives replaces the base's section whole (no key-by-key merge, so
+//! what a section says is all in one file; its omitted keys take their
+//! defaults, not the base's). A `[vibrator]` without `model` follows the
+//! loaded config's own `operation.excitation`. The base's own `[scenario]` is not
 //! inherited. A `well.survey` taken from the base stays relative to the
 //! base file (it is rewritten relative to the scenario). The loaded
 //! [`Config`](crate::config::Config) is complete and its `base` is `None`,
