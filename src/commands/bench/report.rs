@@ -178,7 +178,14 @@ fn met(ok: bool) -> &'static str {
 /// Runs `surfvib run ...` and stamps the run report with its provenance.
 fn run_report(args: &[&str], out: &Path) -> Result<Value, CliError> {
     let mut a = strings(args);
-    a.extend(["--json".into(), "--out".into(), path_str(out)]);
+    // The report owns its output directory: the previous report's run is
+    // replaced, as every other benchmark's files are.
+    a.extend([
+        "--json".into(),
+        "--overwrite".into(),
+        "--out".into(),
+        path_str(out),
+    ]);
     let mut r = surfvib_json(&a)?;
     r["provenance"] = provenance(&format!("surfvib {}", args.join(" ")));
     Ok(r)
@@ -278,7 +285,7 @@ pub fn run(args: Args) -> CliResult {
 
     let mut md = String::from(
         "# Benchmarks\n\nEvery number and picture here is written by one command, \
-         `surfvib bench report` (about 3 minutes on 2 cores; `--quick` for a shorter look), which runs \
+         `surfvib bench report` (about 20 minutes on 2 cores, most of it the 912 lockstep runs of the control-law benchmark; `--quick` for a shorter look), which runs \
          each benchmark below as its own process and says which command, machine and date \
          produced it. Rerun it to reproduce. The machine is a shared 2-core VM and noisy: \
          benchmarks report medians and percentiles, and runs differ by 10-20% between invocations.\n\n",
