@@ -53,7 +53,7 @@ fn vibrator_json(r: &RunResult) -> Value {
             "speed": sat.speed_s / t,
             "force": sat.force_s / t,
             "power": sat.power_s / t,
-            "any": sat.any_s / t,
+            "any": sat.any_fraction(r.stats.time),
             "overrun": sat.overrun_s / t,
         },
         "limited_by": sat.longest_binding(),
@@ -69,11 +69,10 @@ fn vibrator_json(r: &RunResult) -> Value {
 /// ideal force source.
 pub fn vibrator_text(r: &RunResult) -> Option<String> {
     let (spec, sat) = r.vibrator?;
-    let t = r.stats.time.max(f64::MIN_POSITIVE);
     let bound = match sat.longest_binding() {
         Some(name) => format!(
             "envelope cut the force {:.1}% of the time (mostly {name})",
-            100.0 * sat.any_s / t
+            100.0 * sat.any_fraction(r.stats.time)
         ),
         None => "envelope never bound".to_string(),
     };

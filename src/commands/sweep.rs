@@ -320,9 +320,8 @@ pub const OUTSIDE_FRACTION: f64 = 0.01;
 /// Fraction of the statistics time the envelope cut the force (0 for an
 /// ideal force source).
 fn bound_fraction(r: &RunResult) -> f64 {
-    r.vibrator.map_or(0.0, |(_, sat)| {
-        sat.any_s / r.stats.time.max(f64::MIN_POSITIVE)
-    })
+    r.vibrator
+        .map_or(0.0, |(_, sat)| sat.any_fraction(r.stats.time))
 }
 
 /// The feasible amplitude x frequency region: mean WOB and largest running

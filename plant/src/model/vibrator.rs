@@ -139,14 +139,16 @@ impl VibratorSaturation {
         .map(|(name, _)| name)
     }
 
+    /// The share of `time` (s) any limit cut the force (0 for no time).
+    pub fn any_fraction(&self, time: f64) -> f64 {
+        self.any_s / time.max(f64::MIN_POSITIVE)
+    }
+
     /// `"stroke 28%"`: the longest-binding limit and the share of `time`
     /// (s) any limit cut the force; `"-"` if none did.
     pub fn describe(&self, time: f64) -> String {
         match self.longest_binding() {
-            Some(name) => format!(
-                "{name} {:.1}%",
-                100.0 * self.any_s / time.max(f64::MIN_POSITIVE)
-            ),
+            Some(name) => format!("{name} {:.1}%", 100.0 * self.any_fraction(time)),
             None => "-".to_string(),
         }
     }

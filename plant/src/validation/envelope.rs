@@ -12,11 +12,10 @@ use surfvib_shared::vibrator::{
 };
 
 use super::{
-    friction_name, kn, model_of, num, paper_config, spec_of, Entry, Quality, Verdict,
+    friction_name, kn, num, paper_config, run_offline, spec_of, Entry, Quality, Verdict,
     SECTION_ENVELOPE,
 };
 use crate::model::vibrator::VibratorSpec;
-use crate::offline::{self, RunOptions};
 
 /// Operating points: amplitude (kN) and frequency (Hz).
 pub const POINTS: [(f64, f64); 4] = [(30.0, 0.5), (50.0, 1.0), (50.0, 2.0), (50.0, 10.0)];
@@ -108,13 +107,7 @@ pub fn group(index: usize, q: Quality) -> Vec<Entry> {
             cfg.operation.frequency_hz = frequency_hz;
             let mut spec = spec_of(&cfg);
             spec.vibrator = vibrator;
-            let mut m = model_of(&spec);
-            let opts = RunOptions {
-                duration,
-                settle,
-                sample_interval: 0.0,
-            };
-            let r = offline::run(&mut m, &opts, &mut |_| {});
+            let (r, _) = run_offline(&spec, duration, settle);
             let (envelope, peak_stroke) = match r.vibrator {
                 Some((_, sat)) => (
                     sat.describe(r.stats.time),

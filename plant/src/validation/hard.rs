@@ -5,15 +5,14 @@
 use surfvib_shared::config::{Excitation, NormalForce, VibratorModel};
 
 use super::{
-    frictionless, kn, kn2, model_of, num, paper_config, pct, spec_of, vertical_spec_of, Entry,
-    Quality, Verdict, SECTION_CONVERGENCE, SECTION_ENERGY, SECTION_MODES, SECTION_TOTALS,
-    SECTION_WAVE,
+    frictionless, kn, kn2, model_of, num, paper_config, pct, run_offline, spec_of,
+    vertical_spec_of, Entry, Quality, Verdict, SECTION_CONVERGENCE, SECTION_ENERGY, SECTION_MODES,
+    SECTION_TOTALS, SECTION_WAVE,
 };
 use crate::model::grid::Grid;
 use crate::model::solver::TICK;
 use crate::model::statics::slack_off;
 use crate::model::{Model, DEFAULT_COURANT};
-use crate::offline::{self, RunOptions};
 
 /// The paper's totals, kN (section 3.1).
 const PAPER_STATIC_KN: f64 = 173.0;
@@ -435,14 +434,7 @@ fn mean_wob(
     cfg.operation.frequency_hz = 10.0;
     cfg.numerics.dx_m = dx;
     cfg.numerics.dt_s = dt;
-    let spec = spec_of(&cfg);
-    let mut m = model_of(&spec);
-    let opts = RunOptions {
-        duration,
-        settle,
-        sample_interval: 0.0,
-    };
-    let r = offline::run(&mut m, &opts, &mut |_| {});
+    let (r, m) = run_offline(&spec_of(&cfg), duration, settle);
     (r.stats.wob_mean, m.dt(), m.stability_limit())
 }
 

@@ -480,6 +480,23 @@ pub(crate) fn model_of(spec: &ModelSpec) -> Model {
     Model::new(spec).expect("validation set-ups have a stable time step")
 }
 
+/// An offline run of `spec` for `duration` s with statistics after
+/// `settle` s and no time series; returns the result and the model.
+pub(crate) fn run_offline(
+    spec: &ModelSpec,
+    duration: f64,
+    settle: f64,
+) -> (crate::offline::RunResult, Model) {
+    let mut m = model_of(spec);
+    let opts = crate::offline::RunOptions {
+        duration,
+        settle,
+        sample_interval: 0.0,
+    };
+    let r = crate::offline::run(&mut m, &opts, &mut |_| {});
+    (r, m)
+}
+
 /// No friction, no drag, no drilling, no excitation.
 pub(crate) fn frictionless(spec: &mut ModelSpec) {
     spec.friction.mu_static = 0.0;

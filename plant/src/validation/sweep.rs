@@ -5,10 +5,10 @@
 use surfvib_shared::grade::Grade;
 
 use super::{
-    friction_name, kn, model_of, num, paper_config, spec_of, sweep_cell_name, Entry, Quality,
+    friction_name, kn, num, paper_config, run_offline, spec_of, sweep_cell_name, Entry, Quality,
     Verdict, SECTION_SWEEP,
 };
-use crate::offline::{self, RunOptions, RunResult};
+use crate::offline::RunResult;
 
 /// The paper's frequencies, Hz.
 pub const FREQUENCIES: [f64; 7] = [0.5, 1.0, 5.0, 10.0, 20.0, 25.0, 30.0];
@@ -28,15 +28,8 @@ fn run_case(amplitude_kn: f64, frequency_hz: f64, q: Quality) -> RunResult {
     } else {
         10.0
     };
-    let spec = spec_of(&cfg);
-    let mut m = model_of(&spec);
     let (duration, settle) = times(q);
-    let opts = RunOptions {
-        duration,
-        settle,
-        sample_interval: 0.0,
-    };
-    offline::run(&mut m, &opts, &mut |_| {})
+    run_offline(&spec_of(&cfg), duration, settle).0
 }
 
 /// Grade by depth as the paper's Table 2 writes it: "0~1230: 0, ~1755: 1".
