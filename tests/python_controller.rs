@@ -226,6 +226,9 @@ fn python_controller_drives_the_plant_in_lockstep() {
     let mut plant_cmd = Command::new(&plant_bin);
     plant_cmd
         .args(["--instance", &instance, "--lockstep", "--duration", "5"])
+        // Not the default (100 ms): the controller is given no period and
+        // must take the plant's from its published settings.
+        .args(["--control-period-ms", "50"])
         // A loaded CI machine must not turn a slow Python answer into a
         // missed boundary: the default is 1000 ms.
         .args(["--lockstep-timeout-ms", "5000"])
@@ -272,6 +275,10 @@ fn python_controller_drives_the_plant_in_lockstep() {
         "the plant failed\n{outputs}"
     );
     assert!(
+        outputs.contains("the plant's control period is 50 ms (50 ticks of 1 ms)"),
+        "the controller took the plant's period\n{outputs}"
+    );
+    assert!(
         outputs.contains("final sample at tick 5000"),
         "the controller saw the final sample\n{outputs}"
     );
@@ -287,10 +294,15 @@ fn python_controller_drives_the_plant_in_lockstep() {
     };
     assert_eq!(report["mode"], "lockstep", "{text}");
     assert!(
-        num("commands_applied") >= 49,
-        "5 s at a 100 ms control period: the controller answers (nearly) every boundary\n{text}\n{outputs}"
+        num("commands_applied") >= 99,
+        "5 s at the plant's 50 ms control period: the controller answers (nearly) every boundary\n{text}\n{outputs}"
     );
     assert_eq!(num("commands_rejected"), 0, "{text}\n{outputs}");
+    assert_eq!(
+        num("lockstep_timeouts"),
+        0,
+        "the periods agree\n{text}\n{outputs}"
+    );
     assert_eq!(num("commands_wrong_version"), 0, "{text}");
     assert_eq!(num("commands_stale"), 0, "every seq is new\n{text}");
 }
@@ -355,6 +367,14 @@ fn python_payload_layout_is_the_rust_layout() {
     ] {
         assert_eq!(limits[name], u64::from(bit), "{name}");
     }
+    let modes = &py["telemetry_modes"];
+    for (name, mode) in [
+        ("TELEMETRY_IDEAL", wire::TELEMETRY_IDEAL),
+        ("TELEMETRY_WIRED", wire::TELEMETRY_WIRED),
+        ("TELEMETRY_MUD_PULSE", wire::TELEMETRY_MUD_PULSE),
+    ] {
+        assert_eq!(modes[name], u64::from(mode), "{name}");
+    }
 
     // Every field of each payload, in declaration order. A field added on
     // the Rust side without being listed here changes the size and fails.
@@ -373,6 +393,15 @@ fn python_payload_layout_is_the_rust_layout() {
         rust_layout!(GroundTruth, "surfvib_GroundTruth_v1";
             protocol_version, grade, tick, sim_time_s, wob_n, rop_m_s, bit_depth_m,
             rms_max_m_s2, rms_max_md_m, section_rms_max_m_s2),
+        rust_layout!(wire::PlantSettings, "surfvib_PlantSettings_v1";
+            protocol_version, flags, revision, tick_s, control_period_s,
+            control_period_ticks, ticks, duration_s, watchdog_s, lockstep_timeout_s,
+            lockstep_give_up, max_amplitude_n, min_frequency_hz, max_frequency_hz,
+            amplitude_rate_n_per_s, frequency_rate_hz_per_s, idle_frequency_hz,
+            telemetry_mode, reserved, telemetry_refresh_s, telemetry_latency_s,
+            telemetry_stale_after_s, wob_average_s, rms_window_s, gravity_m_s2,
+            envelope_stroke_m, envelope_max_speed_m_s, envelope_max_force_n,
+            envelope_max_power_w, top_impedance_n_s_m),
     ];
     let payloads = py["payloads"].as_array().expect("payloads");
     assert_eq!(payloads.len(), rust.len());

@@ -505,6 +505,7 @@ fn the_controller_refuses_a_plant_with_another_protocol_version() {
         .open_or_create()
         .unwrap();
     let publisher = samples.publisher_builder().create().unwrap();
+    let _settings = FakeSettings::start(&s.instance, 0.1);
     let mut ctl = Watched::spawn(Command::new(sibling("surfvib-controller")).args([
         "--instance",
         &s.instance,
@@ -805,6 +806,13 @@ fn loop_allocations(
             .event()
             .open_or_create()
             .unwrap();
+        // The controller opens the settings service too (the plant's last).
+        let _settings = node
+            .service_builder(&plant_inst.service_name(Service::Settings))
+            .publish_subscribe::<surfvib_shared::wire::PlantSettings>()
+            .history_size(1)
+            .open_or_create()
+            .unwrap();
         let publisher = samples_svc.publisher_builder().create().unwrap();
         let notifier = events.notifier_builder().create().unwrap();
         let command_sub = commands.subscriber_builder().create().unwrap();
@@ -836,7 +844,8 @@ fn loop_allocations(
     });
     up_rx.recv().unwrap();
     let stop = AtomicBool::new(false);
-    let ports = Ports::open(&inst, wait, Duration::from_secs(10), &stop).unwrap();
+    let mut ports = Ports::open(&inst, wait, Duration::from_secs(10), &stop).unwrap();
+    ports.connect().unwrap();
     let law = by_name("adaptive", &LawArgs::default()).unwrap();
     let mut runner = Runner::new(law, 0.1);
     go_tx.send(()).unwrap();
@@ -922,6 +931,83 @@ fn the_controller_reports_a_restarted_plant_and_follows_it() {
     let r = json_file(&dir.join("controller-report.json"));
     assert_eq!(r["plant_restarts"], 1);
     assert_eq!(r["ending"], "final");
+}
+
+#[test]
+fn the_controller_takes_the_period_and_the_limits_from_the_plant() {
+    let s = Scratch::new("settings");
+    let rec_dir = s.path("plant");
+    let ctl_dir = s.path("ctl");
+    // A plant with a 50 ms control period and a 20 kN drive; the controller
+    // is told neither, and its fixed law asks for 30 kN.
+    let mut plant = Watched::spawn(Command::new(sibling("surfvib-plant")).args([
+        "--instance",
+        &s.instance,
+        "--lockstep",
+        "--duration",
+        "5",
+        "--control-period-ms",
+        "50",
+        "--max-amplitude-kn",
+        "20",
+        "--out",
+        rec_dir.to_str().unwrap(),
+    ]));
+    plant.wait_for("surfvib-plant: ready", Duration::from_secs(30));
+    // One that insists on another period is refused before it sends anything.
+    let wrong = Command::new(sibling("surfvib-controller"))
+        .args([
+            "--instance",
+            &s.instance,
+            "--law",
+            "fixed",
+            "--period-ms",
+            "100",
+        ])
+        .output()
+        .unwrap();
+    let err = failed_with(&wrong, 2);
+    assert!(
+        err.contains("--period-ms 100 does not match the plant's control period of 50 ms"),
+        "{err}"
+    );
+    let ctl = Watched::spawn(Command::new(sibling("surfvib-controller")).args([
+        "--instance",
+        &s.instance,
+        "--law",
+        "fixed",
+        "--amplitude-kn",
+        "30",
+        "--out",
+        ctl_dir.to_str().unwrap(),
+    ]));
+    let (st, err) = ctl.finish(Duration::from_secs(60));
+    assert!(st.success(), "{err}");
+    let (st, perr) = plant.finish(Duration::from_secs(60));
+    assert!(st.success(), "{perr}");
+    assert!(err.contains("period 50 ms"), "{err}");
+    let report = json_file(&rec_dir.join("plant-report.json"));
+    assert_eq!(report["commands_rejected"], 0, "{report:#}");
+    assert_eq!(report["lockstep_timeouts"], 0, "{report:#}");
+    // Every 50 ms from tick 0; the final sample (tick 5000) is not answered.
+    assert_eq!(
+        report["commands_applied"], 100,
+        "0..5 s every 50 ms: {report:#}"
+    );
+    let c = json_file(&ctl_dir.join("controller-report.json"));
+    assert_eq!(c["period_ms"], 50.0, "{c:#}");
+    assert_eq!(c["plant_settings"]["max_amplitude_kn"], 20.0, "{c:#}");
+    let rec = read_recording(&rec_dir.join("recording.mcap")).unwrap();
+    let answered: Vec<u64> = rec.commands().map(|c| c.answers_tick).collect();
+    assert_eq!(answered, (0..100).map(|k| k * 50).collect::<Vec<_>>());
+    assert!(
+        rec.commands().all(|c| c.amplitude_n <= 20e3),
+        "within the plant's 20 kN"
+    );
+    assert!(
+        rec.commands().any(|c| c.amplitude_n == 20e3),
+        "the law (5 kN/s) reached the cap within 5 s"
+    );
 }
 
 // ---- controller events (scenario timeline, applied by the launcher) ----

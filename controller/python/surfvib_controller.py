@@ -7,7 +7,10 @@ frequency, ramped up over the first seconds (soft start) and backed off while
 the surface RMS acceleration is above a limit.
 
     python3 surfvib_controller.py --instance ID [--amplitude-kn 20]
-        [--frequency-hz 10] [--period-ms 100]
+        [--frequency-hz 10]
+
+The control period, the tick and the drive limits come from the plant's
+settings service (PlantSettings), read on connecting.
 
 The payloads below mirror `shared/src/wire.rs` field by field; the service
 names and the per-instance iceoryx2 prefix mirror `shared/src/ipc.rs`. Run
@@ -67,6 +70,11 @@ LIMIT_OVERRUN = 1 << 4
 
 #: Standard gravity, m/s^2 (shared/src/units.rs).
 STANDARD_GRAVITY = 9.80665
+
+#: PlantSettings.telemetry_mode: every tick, no delay; wired pipe; mud pulse.
+TELEMETRY_IDEAL = 0
+TELEMETRY_WIRED = 1
+TELEMETRY_MUD_PULSE = 2
 
 
 class PlantSample(ctypes.Structure):
@@ -150,7 +158,51 @@ class GroundTruth(ctypes.Structure):
         return "surfvib_GroundTruth_v1"
 
 
-PAYLOADS = (PlantSample, Command, GroundTruth)
+class PlantSettings(ctypes.Structure):
+    """How the plant runs (wire.rs `PlantSettings`): published before tick 0
+    and kept as history, so a controller reads it on connecting instead of
+    repeating the plant's flags. docs/controller-contract.md has every field."""
+
+    _fields_ = [
+        ("protocol_version", ctypes.c_uint32),
+        ("flags", ctypes.c_uint32),
+        ("revision", ctypes.c_uint64),
+        ("tick_s", ctypes.c_double),
+        ("control_period_s", ctypes.c_double),
+        ("control_period_ticks", ctypes.c_uint64),
+        ("ticks", ctypes.c_uint64),
+        ("duration_s", ctypes.c_double),
+        ("watchdog_s", ctypes.c_double),
+        ("lockstep_timeout_s", ctypes.c_double),
+        ("lockstep_give_up", ctypes.c_uint64),
+        ("max_amplitude_n", ctypes.c_double),
+        ("min_frequency_hz", ctypes.c_double),
+        ("max_frequency_hz", ctypes.c_double),
+        ("amplitude_rate_n_per_s", ctypes.c_double),
+        ("frequency_rate_hz_per_s", ctypes.c_double),
+        ("idle_frequency_hz", ctypes.c_double),
+        ("telemetry_mode", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
+        ("telemetry_refresh_s", ctypes.c_double),
+        ("telemetry_latency_s", ctypes.c_double),
+        ("telemetry_stale_after_s", ctypes.c_double),
+        ("wob_average_s", ctypes.c_double),
+        ("rms_window_s", ctypes.c_double),
+        ("gravity_m_s2", ctypes.c_double),
+        ("envelope_stroke_m", ctypes.c_double),
+        ("envelope_max_speed_m_s", ctypes.c_double),
+        ("envelope_max_force_n", ctypes.c_double),
+        ("envelope_max_power_w", ctypes.c_double),
+        ("top_impedance_n_s_m", ctypes.c_double),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The Rust `#[type_name]`: iceoryx2 matches services on it."""
+        return "surfvib_PlantSettings_v1"
+
+
+PAYLOADS = (PlantSample, Command, GroundTruth, PlantSettings)
 
 
 def layout(payload: type) -> dict:
@@ -210,6 +262,11 @@ def contract() -> dict:
             for name, value in globals().items()
             if name.startswith("LIMIT_") and isinstance(value, int)
         },
+        "telemetry_modes": {
+            name: value
+            for name, value in globals().items()
+            if name.startswith("TELEMETRY_") and isinstance(value, int)
+        },
         "payloads": [layout(t) for t in PAYLOADS],
     }
 
@@ -226,6 +283,7 @@ SERVICE_SAMPLES = "plant/samples"
 SERVICE_SAMPLE_EVENTS = "plant/sample_events"
 SERVICE_COMMANDS = "controller/commands"
 SERVICE_GROUND_TRUTH = "plant/ground_truth"
+SERVICE_SETTINGS = "plant/settings"
 
 
 def check_instance(instance: str) -> str:
@@ -331,6 +389,12 @@ class SoftStartLaw:
         """Marks the start of the soft-start ramp (the first sample seen)."""
         if self.t0 is None:
             self.t0 = sim_time_s
+
+    def within(self, settings: PlantSettings) -> None:
+        """Keeps the target within the plant's published drive limits (a
+        command beyond them would be refused and counted)."""
+        self.amplitude_n = min(self.amplitude_n, settings.max_amplitude_n)
+        self.frequency_hz = min(max(self.frequency_hz, settings.min_frequency_hz), settings.max_frequency_hz)
 
     def update(self, sample: PlantSample) -> tuple[int, float, float]:
         """Returns (enable, amplitude_n, frequency_hz) answering `sample`."""
@@ -494,6 +558,45 @@ def copy_payload(sample: Any, payload: type) -> Any:
     return value
 
 
+def wait_for_settings(subscriber: Any, instance: str, deadline: float) -> PlantSettings:
+    """The newest PlantSettings the plant published (it hands them to a new
+    subscriber while it waits for a controller and at every control
+    boundary); exit 3 if none came by `deadline`, 2 for another protocol."""
+    newest = None
+    while True:
+        while (got := subscriber.receive()) is not None:
+            newest = copy_payload(got, PlantSettings)
+        if newest is not None:
+            if newest.protocol_version != PROTOCOL_VERSION:
+                raise ControllerExit(
+                    EXIT_CONTRACT,
+                    f"protocol mismatch: the plant's settings are protocol version "
+                    f"{newest.protocol_version}, this controller speaks {PROTOCOL_VERSION}",
+                )
+            return newest
+        if time.monotonic() >= deadline:
+            raise ControllerExit(
+                EXIT_TIMEOUT,
+                f"the plant published no settings on {service_name(instance, SERVICE_SETTINGS)} "
+                "before the connect time-out",
+            )
+        time.sleep(0.001)
+
+
+def check_settings(args: argparse.Namespace, settings: PlantSettings) -> None:
+    """--period-ms and --tick-ms are optional; given, they must be the plant's."""
+    for flag, mine, plants in (
+        ("--period-ms", args.period_ms, settings.control_period_s * 1e3),
+        ("--tick-ms", args.tick_ms, settings.tick_s * 1e3),
+    ):
+        if mine is not None and abs(mine - plants) > 1e-6 * max(1.0, plants):
+            raise ControllerExit(
+                EXIT_CONTRACT,
+                f"{flag} {mine:g} does not match the plant's {plants:g} ms; leave {flag} out "
+                "to use the plant's",
+            )
+
+
 class Stats:
     def __init__(self) -> None:
         self.samples = 0
@@ -518,35 +621,49 @@ def run(args: argparse.Namespace) -> int:
     deadline = time.monotonic() + args.connect_timeout_s
     samples = open_publish_subscribe(iox, node, instance, SERVICE_SAMPLES, PlantSample, deadline)
     commands = open_publish_subscribe(iox, node, instance, SERVICE_COMMANDS, Command, deadline)
+    # The plant creates its settings service last: once it is there, the
+    # plant is ready.
+    settings_svc = open_publish_subscribe(iox, node, instance, SERVICE_SETTINGS, PlantSettings, deadline)
     events = open_event(iox, node, instance, SERVICE_SAMPLE_EVENTS) if args.wait == "event" else None
 
     # Subscriber (and listener) before the publisher: the plant starts its
     # clock once a command publisher exists, and a subscriber only receives
     # what is sent after it connected.
     subscriber = samples.subscriber_builder().create()
+    settings_sub = settings_svc.subscriber_builder().create()
     listener = events.listener_builder().create() if events is not None else None
     publisher = commands.publisher_builder().create()
+    try:
+        settings = wait_for_settings(settings_sub, instance, deadline)
+        check_settings(args, settings)
+    except BaseException:
+        publisher.delete()
+        subscriber.delete()
+        settings_sub.delete()
+        if listener is not None:
+            listener.delete()
+        raise
+    period_ticks = settings.control_period_ticks
     wait_how = "events" if listener is not None else f"polling every {args.poll_us} us"
-    log(
-        f"instance {instance}: connected ({wait_how}); answering every {args.period_ms} ms "
-        f"with {args.amplitude_kn} kN at {args.frequency_hz} Hz"
-    )
-
-    period_ticks = max(1, round(args.period_ms / args.tick_ms))
-    tracker = BoundaryTracker(period_ticks)
     law = SoftStartLaw(
         amplitude_n=args.amplitude_kn * 1e3,
         frequency_hz=args.frequency_hz,
-        period_s=args.period_ms * 1e-3,
+        period_s=settings.control_period_s,
         ramp_s=args.ramp_s,
         rms_limit_m_s2=args.rms_limit_g * STANDARD_GRAVITY,
     )
+    law.within(settings)
+    log(
+        f"instance {instance}: connected ({wait_how}); the plant's control period is "
+        f"{settings.control_period_s * 1e3:g} ms ({period_ticks} ticks of {settings.tick_s * 1e3:g} ms); "
+        f"answering with {law.amplitude_n / 1e3:g} kN at {law.frequency_hz:g} Hz"
+    )
+    tracker = BoundaryTracker(period_ticks)
     stats = Stats()
     seq = 0
     wait_timeout = iox.Duration.from_millis(args.event_wait_ms) if listener is not None else None
     poll_s = args.poll_us * 1e-6
     last_sample_at = time.monotonic()
-    warned_period = False
 
     try:
         while True:
@@ -596,19 +713,6 @@ def run(args: argparse.Namespace) -> int:
                         f"the plant's services exist but no sample came within "
                         f"{args.connect_timeout_s + args.sample_timeout_s:g} s of the start",
                     )
-            elif (
-                stats.lockstep
-                and not warned_period
-                and now - last_sample_at > 0.25
-                and stats.last_tick % period_ticks != 0
-            ):
-                # A lockstep plant only stalls at its own control boundaries.
-                warned_period = True
-                log(
-                    f"warning: the plant waits at tick {stats.last_tick}, which is no multiple of "
-                    f"{period_ticks} ticks: does --period-ms {args.period_ms} match the plant's "
-                    "--control-period-ms?"
-                )
             elif now - last_sample_at >= args.sample_timeout_s:
                 raise ControllerExit(
                     EXIT_TIMEOUT,
@@ -626,9 +730,10 @@ def run(args: argparse.Namespace) -> int:
         # iceoryx2 objects may never be dropped and stay behind as stale).
         publisher.delete()
         subscriber.delete()
+        settings_sub.delete()
         if listener is not None:
             listener.delete()
-        del publisher, subscriber, listener, samples, commands, events, node
+        del publisher, subscriber, settings_sub, listener, samples, commands, settings_svc, events, node
 
 
 def parse_args(argv: Optional[list[str]]) -> argparse.Namespace:
@@ -640,10 +745,13 @@ def parse_args(argv: Optional[list[str]]) -> argparse.Namespace:
     p.add_argument("--amplitude-kn", type=float, default=20.0, help="force amplitude, kN (default 20)")
     p.add_argument("--frequency-hz", type=float, default=10.0, help="frequency, Hz (default 10)")
     p.add_argument(
-        "--period-ms", type=int, default=100,
-        help="control period, ms; must equal the plant's --control-period-ms (default 100)",
+        "--period-ms", type=float, default=None,
+        help="control period, ms (default: the plant's, from its settings; given, it must match)",
     )
-    p.add_argument("--tick-ms", type=float, default=1.0, help="the plant's tick, ms (default 1)")
+    p.add_argument(
+        "--tick-ms", type=float, default=None,
+        help="the plant's tick, ms (default: from the plant's settings; given, it must match)",
+    )
     p.add_argument("--ramp-s", type=float, default=5.0, help="soft-start ramp, s of plant time (default 5)")
     p.add_argument(
         "--rms-limit-g", type=float, default=0.8,
@@ -678,8 +786,9 @@ def parse_args(argv: Optional[list[str]]) -> argparse.Namespace:
         check_instance(args.instance)
     except ValueError as e:
         p.error(str(e))
-    if args.period_ms < 1 or args.tick_ms <= 0 or args.period_ms < args.tick_ms:
-        p.error("--period-ms must be at least one tick (--tick-ms)")
+    for flag, value in (("--period-ms", args.period_ms), ("--tick-ms", args.tick_ms)):
+        if value is not None and not (math.isfinite(value) and value > 0.0):
+            p.error(f"{flag} {value:g} is not allowed: it must be a positive number of ms")
     if not (args.amplitude_kn >= 0.0) or not (args.frequency_hz > 0.0):
         p.error("--amplitude-kn must be >= 0 and --frequency-hz > 0")
     if args.poll_us < 1 or args.event_wait_ms < 1:

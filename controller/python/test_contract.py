@@ -95,6 +95,42 @@ EXPECTED = {
             ("section_rms_max_m_s2", 64, 24),
         ],
     ),
+    "PlantSettings": (
+        "surfvib_PlantSettings_v1",
+        224,
+        [
+            ("protocol_version", 0, 4),
+            ("flags", 4, 4),
+            ("revision", 8, 8),
+            ("tick_s", 16, 8),
+            ("control_period_s", 24, 8),
+            ("control_period_ticks", 32, 8),
+            ("ticks", 40, 8),
+            ("duration_s", 48, 8),
+            ("watchdog_s", 56, 8),
+            ("lockstep_timeout_s", 64, 8),
+            ("lockstep_give_up", 72, 8),
+            ("max_amplitude_n", 80, 8),
+            ("min_frequency_hz", 88, 8),
+            ("max_frequency_hz", 96, 8),
+            ("amplitude_rate_n_per_s", 104, 8),
+            ("frequency_rate_hz_per_s", 112, 8),
+            ("idle_frequency_hz", 120, 8),
+            ("telemetry_mode", 128, 4),
+            ("reserved", 132, 4),
+            ("telemetry_refresh_s", 136, 8),
+            ("telemetry_latency_s", 144, 8),
+            ("telemetry_stale_after_s", 152, 8),
+            ("wob_average_s", 160, 8),
+            ("rms_window_s", 168, 8),
+            ("gravity_m_s2", 176, 8),
+            ("envelope_stroke_m", 184, 8),
+            ("envelope_max_speed_m_s", 192, 8),
+            ("envelope_max_force_n", 200, 8),
+            ("envelope_max_power_w", 208, 8),
+            ("top_impedance_n_s_m", 216, 8),
+        ],
+    ),
 }
 
 
@@ -127,6 +163,7 @@ class LayoutTest(unittest.TestCase):
             [sc.LIMIT_STROKE, sc.LIMIT_SPEED, sc.LIMIT_FORCE, sc.LIMIT_POWER, sc.LIMIT_OVERRUN],
             [1, 2, 4, 8, 16],
         )
+        self.assertEqual([sc.TELEMETRY_IDEAL, sc.TELEMETRY_WIRED, sc.TELEMETRY_MUD_PULSE], [0, 1, 2])
 
     def test_the_envelope_caps_the_amplitude(self):
         s = sample(0)
@@ -334,13 +371,30 @@ class BindingTest(unittest.TestCase):
                 p.delete()
 
 
+def plant_settings(period_ticks: int) -> "sc.PlantSettings":
+    """What the plant publishes, at a 1 ms tick, with the default drive."""
+    return sc.PlantSettings(
+        protocol_version=sc.PROTOCOL_VERSION,
+        revision=1,
+        tick_s=1e-3,
+        control_period_s=period_ticks * 1e-3,
+        control_period_ticks=period_ticks,
+        max_amplitude_n=50e3,
+        min_frequency_hz=0.5,
+        max_frequency_hz=40.0,
+        amplitude_rate_n_per_s=10e3,
+        frequency_rate_hz_per_s=5.0,
+        gravity_m_s2=sc.STANDARD_GRAVITY,
+    )
+
+
 class ExitPathTest(unittest.TestCase):
     """The controller process's exit codes for what the real plant cannot be
     made to do on purpose (a foreign protocol version, going silent). A Python
     peer creates the run's services and publishes samples, as the plant does;
     the end-to-end run against the real plant is tests/python_controller.rs."""
 
-    def run_controller_against(self, samples, *extra_args, wait_s=20.0):
+    def run_controller_against(self, samples, *extra_args, wait_s=20.0, period_ticks=100):
         iox = import_iceoryx2_or_fail(self)
         import subprocess  # noqa: PLC0415
 
@@ -357,8 +411,16 @@ class ExitPathTest(unittest.TestCase):
             .publish_subscribe(sc.Command)
             .create()
         )
+        settings_svc = (
+            node.service_builder(iox.ServiceName.new(sc.service_name(instance, sc.SERVICE_SETTINGS)))
+            .publish_subscribe(sc.PlantSettings)
+            .history_size(1)
+            .create()
+        )
         pub = svc.publisher_builder().create()
         sub = cmd_svc.subscriber_builder().create()
+        settings_pub = settings_svc.publisher_builder().create()
+        settings = plant_settings(period_ticks)
         commands = []
         proc = subprocess.Popen(
             [sys.executable, sc.__file__, "--instance", instance, "--wait", "poll", *extra_args],
@@ -368,14 +430,23 @@ class ExitPathTest(unittest.TestCase):
         )
         try:
             until = time.monotonic() + wait_s
-            # Like the plant: start once the controller's publisher exists.
+            # Like the plant: publish the settings (kept as history), then
+            # start once the controller's publisher exists.
+            settings_pub.send_copy(settings)
             while cmd_svc.dynamic_config.number_of_publishers == 0 and proc.poll() is None:
                 self.assertLess(time.monotonic(), until, "the controller never connected")
+                settings_pub.update_connections()
                 time.sleep(0.01)
+            # The controller reads the settings before its first answer.
+            for _ in range(100):
+                settings_pub.update_connections()
+                time.sleep(0.001)
             for s in samples:
                 pub.send_copy(s)
                 # Like the plant in lockstep: wait at a boundary for the answer.
-                boundary = s.flags & sc.FLAG_LOCKSTEP and not s.flags & sc.FLAG_FINAL and s.tick % 100 == 0
+                boundary = (
+                    s.flags & sc.FLAG_LOCKSTEP and not s.flags & sc.FLAG_FINAL and s.tick % period_ticks == 0
+                )
                 answer_by = time.monotonic() + 5.0
                 while True:
                     while (c := sub.receive()) is not None:
@@ -394,6 +465,7 @@ class ExitPathTest(unittest.TestCase):
                 proc.wait()
             pub.delete()
             sub.delete()
+            settings_pub.delete()
 
     def test_lockstep_boundaries_answered_once_then_final_exits_0(self):
         ticks = list(range(0, 301))
@@ -406,6 +478,29 @@ class ExitPathTest(unittest.TestCase):
         self.assertEqual([c.seq for c in commands], [1, 2, 3, 4])
         self.assertTrue(all(c.protocol_version == sc.PROTOCOL_VERSION and c.enable == 1 for c in commands))
         self.assertEqual([c.sample_send_time_ns for c in commands], [1000, 1100, 1200, 1300])
+
+    def test_the_control_period_comes_from_the_plant(self):
+        samples = [sample(k, flags=sc.FLAG_LOCKSTEP) for k in range(0, 151)]
+        samples.append(sample(150, flags=sc.FLAG_LOCKSTEP | sc.FLAG_FINAL))
+        code, err, commands = self.run_controller_against(samples, period_ticks=50)
+        self.assertEqual(code, 0, err)
+        self.assertIn("control period is 50 ms (50 ticks", err)
+        self.assertEqual([c.answers_tick for c in commands], [0, 50, 100, 150])
+
+    def test_a_period_flag_that_disagrees_with_the_plant_exits_2(self):
+        code, err, commands = self.run_controller_against(
+            [sample(0, flags=sc.FLAG_LOCKSTEP)], "--period-ms", "100", period_ticks=50
+        )
+        self.assertEqual(code, sc.EXIT_CONTRACT, err)
+        self.assertIn("--period-ms 100 does not match the plant's 50 ms", err)
+        self.assertEqual(commands, [])
+
+    def test_the_target_is_kept_within_the_plant_limits(self):
+        law = sc.SoftStartLaw(amplitude_n=45e3, frequency_hz=60.0, period_s=0.1, ramp_s=0.0)
+        limits = plant_settings(100)
+        limits.max_amplitude_n = 30e3
+        law.within(limits)
+        self.assertEqual((law.amplitude_n, law.frequency_hz), (30e3, 40.0))
 
     def test_protocol_mismatch_exits_2(self):
         bad = sample(0)

@@ -34,7 +34,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::builder::event::EventOpenError;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use surfvib_shared::ipc::{Instance, Service};
-use surfvib_shared::wire::{Command, PlantSample};
+use surfvib_shared::wire::{Command, PlantSample, PlantSettings};
 
 use crate::runner::{Runner, SampleError};
 
@@ -111,8 +111,15 @@ pub struct Ports {
     instance: Instance,
     _node: Node<ipc::Service>,
     samples: Subscriber<ipc::Service, PlantSample, ()>,
-    commands: Publisher<ipc::Service, Command, ()>,
+    /// The command service; its publisher is made by [`Ports::connect`].
+    command_service: CommandService,
+    /// None until [`Ports::connect`]: the plant starts its clock once a
+    /// command publisher exists, so a controller that turns out not to
+    /// agree with the plant's settings must not have made one.
+    commands: Option<Publisher<ipc::Service, Command, ()>>,
     events: Option<Listener<ipc::Service>>,
+    /// The plant's settings (the service keeps the newest as history).
+    settings: Subscriber<ipc::Service, PlantSettings, ()>,
     /// Fault injection ([`Ports::fault_stop_before_command`]).
     stop_before_seq: Option<u64>,
 }
@@ -150,13 +157,15 @@ impl Ports {
         let mut missing;
         loop {
             match try_open(instance, &node, wait) {
-                Ok((samples, commands, events)) => {
+                Ok((samples, command_service, events, settings)) => {
                     return Ok(Ports {
                         instance: instance.clone(),
                         _node: node,
                         samples,
-                        commands,
+                        command_service,
+                        commands: None,
                         events,
+                        settings,
                         stop_before_seq: None,
                     })
                 }
@@ -170,6 +179,72 @@ impl Ports {
                 });
             }
             std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    /// Creates the command publisher: from now on the plant counts this
+    /// controller as connected (it starts its clock for the first one).
+    pub fn connect(&mut self) -> Result<(), OpenError> {
+        if self.commands.is_some() {
+            return Ok(());
+        }
+        // Never block on a plant that stopped reading: a command it misses
+        // is superseded by the next one anyway.
+        let publisher = self
+            .command_service
+            .publisher_builder()
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
+            .create()
+            .map_err(|e| {
+                OpenError::Failed(format!(
+                    "cannot publish on {}: {e:?}",
+                    self.instance.service_name(Service::Commands).as_str()
+                ))
+            })?;
+        self.commands = Some(publisher);
+        Ok(())
+    }
+
+    /// The plant's settings: the newest it published (delivered as history
+    /// when the plant next updates its connections, which it does while it
+    /// waits for a controller and at every control boundary), waiting up to
+    /// `timeout` or until `stop` is raised.
+    pub fn plant_settings(
+        &self,
+        timeout: Duration,
+        stop: &AtomicBool,
+    ) -> Result<PlantSettings, OpenError> {
+        let started = std::time::Instant::now();
+        loop {
+            if let Some(s) = self.newest_settings()? {
+                return Ok(s);
+            }
+            if started.elapsed() >= timeout || stop.load(Ordering::Relaxed) {
+                return Err(OpenError::Timeout {
+                    waited_s: started.elapsed().as_secs_f64(),
+                    missing: format!(
+                        "{} (its first message)",
+                        self.instance.service_name(Service::Settings).as_str()
+                    ),
+                });
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
+    /// The newest settings received since the last call, if any.
+    pub fn newest_settings(&self) -> Result<Option<PlantSettings>, OpenError> {
+        let mut newest = None;
+        loop {
+            match self.settings.receive() {
+                Ok(Some(s)) => newest = Some(*s),
+                Ok(None) => return Ok(newest),
+                Err(e) => {
+                    return Err(OpenError::Failed(format!(
+                        "receiving the plant's settings: {e:?}"
+                    )))
+                }
+            }
         }
     }
 
@@ -342,7 +417,12 @@ impl Ports {
                 unsafe { libc::raise(libc::SIGSTOP) };
             }
             cmd.send_time_ns = monotonic_ns();
-            if let Err(e) = self.commands.send_copy(cmd) {
+            let Some(commands) = &self.commands else {
+                return Some(Ending::Failed(
+                    "a command to send before Ports::connect".into(),
+                ));
+            };
+            if let Err(e) = commands.send_copy(cmd) {
                 return Some(Ending::Failed(format!("sending a command: {e:?}")));
             }
         }
@@ -391,10 +471,14 @@ enum Retry {
     Never(OpenError),
 }
 
+type CommandService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, Command, ()>;
+
 type Opened = (
     Subscriber<ipc::Service, PlantSample, ()>,
-    Publisher<ipc::Service, Command, ()>,
+    CommandService,
     Option<Listener<ipc::Service>>,
+    Subscriber<ipc::Service, PlantSettings, ()>,
 );
 
 fn try_open(instance: &Instance, node: &Node<ipc::Service>, wait: Wait) -> Result<Opened, Retry> {
@@ -433,19 +517,23 @@ fn try_open(instance: &Instance, node: &Node<ipc::Service>, wait: Wait) -> Resul
             samples_name.as_str()
         )))
     })?;
-    // Never block on a plant that stopped reading: a command it misses is
-    // superseded by the next one anyway.
-    let publisher = commands
-        .publisher_builder()
-        .backpressure_strategy(BackpressureStrategy::DiscardData)
+    // The plant creates the settings service last: once it is there, so
+    // is everything else.
+    let settings_name = instance.service_name(Service::Settings);
+    let settings = node
+        .service_builder(&settings_name)
+        .publish_subscribe::<PlantSettings>()
+        .open()
+        .map_err(|e| pubsub_error(e, instance, Service::Settings, "PlantSettings"))?
+        .subscriber_builder()
         .create()
         .map_err(|e| {
             Retry::Never(OpenError::Failed(format!(
-                "cannot publish on {}: {e:?}",
-                commands_name.as_str()
+                "cannot subscribe to {}: {e:?}",
+                settings_name.as_str()
             )))
         })?;
-    Ok((subscriber, publisher, events))
+    Ok((subscriber, commands, events, settings))
 }
 
 fn pubsub_error(
@@ -486,6 +574,7 @@ unsafe fn payload_type_name(payload: &str) -> &'static str {
     use iceoryx2::prelude::ZeroCopySend;
     match payload {
         "PlantSample" => PlantSample::type_name(),
+        "PlantSettings" => PlantSettings::type_name(),
         _ => Command::type_name(),
     }
 }

@@ -9,7 +9,7 @@
 //! assert!(by_name("nonsense", &LawArgs::default()).err().unwrap().contains("fixed"));
 //! ```
 
-use crate::law::{adaptive, fixed, scan, ControlLaw};
+use crate::law::{adaptive, fixed, scan, ActuatorLimits, ControlLaw};
 
 /// The names [`by_name`] knows.
 pub const LAW_NAMES: [&str; 3] = ["fixed", "scan", "adaptive"];
@@ -24,6 +24,10 @@ pub struct LawArgs {
     pub frequency_hz: Option<f64>,
     /// Control period, s: how often `update` is called.
     pub period_s: f64,
+    /// The plant's drive limits (its published settings): every law keeps
+    /// its own limits within them ([`ActuatorLimits::within`]). `None`:
+    /// the law's own defaults alone.
+    pub plant_limits: Option<ActuatorLimits>,
 }
 
 impl Default for LawArgs {
@@ -32,6 +36,7 @@ impl Default for LawArgs {
             amplitude_n: None,
             frequency_hz: None,
             period_s: 0.1,
+            plant_limits: None,
         }
     }
 }
@@ -44,24 +49,99 @@ pub const FIXED_DEFAULT_FREQUENCY_HZ: f64 = 10.0;
 /// Builds the law called `name`; the error names the law and lists the
 /// known ones.
 pub fn by_name(name: &str, args: &LawArgs) -> Result<Box<dyn ControlLaw>, String> {
+    let limits = |own: ActuatorLimits| match &args.plant_limits {
+        Some(plant) => own.within(plant),
+        None => own,
+    };
     match name {
         "fixed" => Ok(Box::new(fixed::Fixed::new(fixed::Params {
             amplitude_n: args.amplitude_n.unwrap_or(FIXED_DEFAULT_AMPLITUDE_N),
             frequency_hz: args.frequency_hz.unwrap_or(FIXED_DEFAULT_FREQUENCY_HZ),
             period_s: args.period_s,
-            ..fixed::Params::default()
+            limits: limits(fixed::Params::default().limits),
         }))),
-        "scan" => Ok(Box::new(scan::Scan::new(scan::Params {
-            period_s: args.period_s,
-            ..scan::Params::default()
-        }))),
-        "adaptive" => Ok(Box::new(adaptive::Adaptive::new(adaptive::Params {
-            period_s: args.period_s,
-            ..adaptive::Params::default()
-        }))),
+        "scan" => {
+            let d = scan::Params::default();
+            Ok(Box::new(scan::Scan::new(scan::Params {
+                period_s: args.period_s,
+                limits: limits(d.limits),
+                ..d
+            })))
+        }
+        "adaptive" => {
+            let d = adaptive::Params::default();
+            Ok(Box::new(adaptive::Adaptive::new(adaptive::Params {
+                period_s: args.period_s,
+                limits: limits(d.limits),
+                ..d
+            })))
+        }
         _ => Err(format!(
             "unknown law {name:?}: use one of {}",
             LAW_NAMES.join(", ")
         )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::law::Observation;
+
+    #[test]
+    fn every_law_stays_within_the_plant_limits() {
+        let plant = ActuatorLimits {
+            max_amplitude_n: 20e3,
+            min_frequency_hz: 4.0,
+            max_frequency_hz: 12.0,
+            ..ActuatorLimits::default()
+        };
+        for name in LAW_NAMES {
+            let args = LawArgs {
+                amplitude_n: Some(45e3),
+                frequency_hz: Some(30.0),
+                plant_limits: Some(plant),
+                ..LawArgs::default()
+            };
+            let mut law = by_name(name, &args).unwrap();
+            for k in 0..3000 {
+                let obs = Observation {
+                    tick: k * 100,
+                    time_s: k as f64 * 0.1,
+                    ..Observation::default()
+                };
+                let sp = law.update(&obs);
+                assert!(sp.amplitude_n <= 20e3, "{name}: {sp:?}");
+                if sp.enable {
+                    assert!((4.0..=12.0).contains(&sp.frequency_hz), "{name}: {sp:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn within_takes_the_narrower_of_each_limit() {
+        let own = ActuatorLimits::default();
+        let plant = ActuatorLimits {
+            max_amplitude_n: 60e3,
+            min_frequency_hz: 0.5,
+            max_frequency_hz: 30.0,
+            amplitude_rate_n_per_s: 10e3,
+            frequency_rate_hz_per_s: 1.0,
+            envelope: None,
+        };
+        let w = own.within(&plant);
+        assert_eq!(w.max_amplitude_n, 50e3);
+        assert_eq!((w.min_frequency_hz, w.max_frequency_hz), (1.0, 30.0));
+        assert_eq!(w.amplitude_rate_n_per_s, 5e3);
+        assert_eq!(w.frequency_rate_hz_per_s, 1.0);
+        // Ranges that do not overlap: the plant's range wins.
+        let low = ActuatorLimits {
+            min_frequency_hz: 0.5,
+            max_frequency_hz: 0.8,
+            ..plant
+        };
+        let w = own.within(&low);
+        assert_eq!((w.min_frequency_hz, w.max_frequency_hz), (0.5, 0.8));
     }
 }

@@ -35,6 +35,12 @@ pub struct RecordedSettings {
 }
 
 impl RecordedSettings {
+    /// The settings a recording's plant ran with (`None`: the recording has
+    /// none, or they do not parse).
+    pub fn of_recording(rec: &Recording) -> Option<RecordedSettings> {
+        RecordedSettings::from_json(rec.meta(PLANT_SETTINGS_KEY)?, None).ok()
+    }
+
     /// As JSON for the recording's metadata.
     pub fn to_json(&self) -> String {
         serde_json::json!({

@@ -264,6 +264,9 @@ pub enum Service {
     Commands,
     /// Plant -> recorders, scorers: [`crate::wire::GroundTruth`].
     GroundTruth,
+    /// Plant -> controllers: [`crate::wire::PlantSettings`], the newest kept
+    /// as history for controllers that connect later.
+    Settings,
     /// Controllers -> plant: an event after each command. Only the
     /// event-driven variant of `surfvib bench latency` waits on it; the
     /// plant polls its commands once per tick.
@@ -277,6 +280,7 @@ impl Service {
             Service::SampleEvents => "plant/sample_events",
             Service::Commands => "controller/commands",
             Service::GroundTruth => "plant/ground_truth",
+            Service::Settings => "plant/settings",
             Service::CommandEvents => "controller/command_events",
         }
     }

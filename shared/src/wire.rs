@@ -21,7 +21,8 @@ use iceoryx2::prelude::ZeroCopySend;
 /// 2: `PlantSample` gained the vibrator envelope fields (stroke used, the
 /// limits that bound, the envelope and the top's impedance) and
 /// [`FLAG_SATURATING`], [`FLAG_ENVELOPE`]; `Command` and `GroundTruth` keep
-/// their v1 layouts.
+/// their v1 layouts. [`PlantSettings`] (v1) was added under version 2: a new
+/// payload on a new service changes no existing layout.
 pub const PROTOCOL_VERSION: u32 = 2;
 
 /// `PlantSample::flags`: the watchdog holds the vibrator in its safe state.
@@ -173,6 +174,92 @@ pub struct GroundTruth {
     pub section_rms_max_m_s2: [f64; 3],
 }
 
+/// `PlantSettings::telemetry_mode`: every tick, no delay (a test bench).
+pub const TELEMETRY_IDEAL: u32 = 0;
+/// `PlantSettings::telemetry_mode`: wired drill pipe.
+pub const TELEMETRY_WIRED: u32 = 1;
+/// `PlantSettings::telemetry_mode`: mud-pulse MWD.
+pub const TELEMETRY_MUD_PULSE: u32 = 2;
+
+/// How the plant runs, published once before tick 0 on the settings
+/// service (and again, with `revision` + 1, whenever a scenario changes the
+/// drive limits). The service keeps the newest one as history, so a
+/// controller that connects at any time (or restarts) reads it at once:
+/// no flag has to repeat what the plant already knows. SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("surfvib_PlantSettings_v1")]
+pub struct PlantSettings {
+    /// [`PROTOCOL_VERSION`] of the sender.
+    pub protocol_version: u32,
+    /// [`FLAG_LOCKSTEP`] and [`FLAG_ENVELOPE`], as in [`PlantSample::flags`].
+    pub flags: u32,
+    /// 1 for the settings at start; + 1 at each change during the run.
+    pub revision: u64,
+    /// Plant tick (sample period), s.
+    pub tick_s: f64,
+    /// Control period, s: the plant expects an answer to the first sample
+    /// at or past each multiple of it (tick 0 included); in lockstep it
+    /// waits for it.
+    pub control_period_s: f64,
+    /// The control period in ticks (`control_period_s / tick_s`).
+    pub control_period_ticks: u64,
+    /// Ticks of the run: the last sample (FLAG_FINAL) has this tick unless
+    /// the run ends early.
+    pub ticks: u64,
+    /// Simulated time of the run, s (`ticks * tick_s`).
+    pub duration_s: f64,
+    /// Without a fresh command for this long (simulated time) the watchdog
+    /// puts the vibrator into its safe state; a command answering a sample
+    /// older than this is stale, s.
+    pub watchdog_s: f64,
+    /// Lockstep: how long the plant waits for the answering command, s of
+    /// wall time (0 in real time).
+    pub lockstep_timeout_s: f64,
+    /// Lockstep: timeouts in a row after which the plant stops waiting
+    /// (until a command arrives again).
+    pub lockstep_give_up: u64,
+    /// Largest amplitude a command may ask for, N.
+    pub max_amplitude_n: f64,
+    /// Lowest frequency of an enabled command, Hz.
+    pub min_frequency_hz: f64,
+    /// Highest frequency of an enabled command, Hz.
+    pub max_frequency_hz: f64,
+    /// The drive slews its amplitude at most this fast, N/s.
+    pub amplitude_rate_n_per_s: f64,
+    /// The drive slews its frequency at most this fast, Hz/s.
+    pub frequency_rate_hz_per_s: f64,
+    /// Frequency of the drive at rest, before the first command, Hz.
+    pub idle_frequency_hz: f64,
+    /// `TELEMETRY_*`: the channel that carries downhole WOB and RMS.
+    pub telemetry_mode: u32,
+    /// Reserved, 0 (keeps the next field 8-byte aligned).
+    pub reserved: u32,
+    /// How often a downhole value is refreshed, s (0: every tick).
+    pub telemetry_refresh_s: f64,
+    /// Delay from the end of a transmission to its arrival, s.
+    pub telemetry_latency_s: f64,
+    /// A downhole value with no arrival for this long is no longer valid
+    /// (its `FLAG_*_VALID` clears), s.
+    pub telemetry_stale_after_s: f64,
+    /// Window of the running mean of the downhole WOB the tool sends, s.
+    pub wob_average_s: f64,
+    /// Window of every running RMS acceleration, s.
+    pub rms_window_s: f64,
+    /// The g of the grade table, m/s^2 (standard gravity, 9.80665).
+    pub gravity_m_s2: f64,
+    /// The envelope (see [`FLAG_ENVELOPE`]): half-stroke, m; 0 without.
+    pub envelope_stroke_m: f64,
+    /// The envelope: peak piston speed, m/s; 0 without.
+    pub envelope_max_speed_m_s: f64,
+    /// The envelope: largest dynamic force, N; 0 without.
+    pub envelope_max_force_n: f64,
+    /// The envelope: largest hydraulic power, W; 0 without.
+    pub envelope_max_power_w: f64,
+    /// Characteristic impedance of the string's top, N s/m.
+    pub top_impedance_n_s_m: f64,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -187,12 +274,17 @@ mod tests {
         );
         assert_eq!(std::mem::size_of::<Command>(), 8 + 8 * 6);
         assert_eq!(std::mem::size_of::<GroundTruth>(), 8 + 8 * 10);
+        assert_eq!(
+            std::mem::size_of::<PlantSettings>(),
+            8 + 8 * 15 + 8 + 8 * 11
+        );
         assert_eq!(std::mem::align_of::<PlantSample>(), 8);
         // SAFETY: type_name only returns the attribute's string.
         unsafe {
             assert_eq!(PlantSample::type_name(), "surfvib_PlantSample_v2");
             assert_eq!(Command::type_name(), "surfvib_Command_v1");
             assert_eq!(GroundTruth::type_name(), "surfvib_GroundTruth_v1");
+            assert_eq!(PlantSettings::type_name(), "surfvib_PlantSettings_v1");
         }
     }
 }

@@ -24,6 +24,7 @@
 //! trigger, a few control periods later in a real run, so those two
 //! scenarios are close to, not identical with, a process run.
 
+use surfvib_controller::law::ActuatorLimits;
 use surfvib_controller::laws::{by_name, LawArgs};
 use surfvib_controller::runner::Runner;
 use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
@@ -73,6 +74,20 @@ enum ControllerEvent {
     Hang { duration_s: f64 },
 }
 
+/// The plant's drive limits as a law takes them (what the plant process
+/// publishes in its settings, so the offline runs build laws as the
+/// controller process does).
+pub fn law_limits(l: &Limits) -> ActuatorLimits {
+    ActuatorLimits {
+        max_amplitude_n: l.max_amplitude,
+        min_frequency_hz: l.min_frequency,
+        max_frequency_hz: l.max_frequency,
+        amplitude_rate_n_per_s: l.amplitude_rate,
+        frequency_rate_hz_per_s: l.frequency_rate,
+        envelope: None,
+    }
+}
+
 /// Runs one case to its end; the error is a setup problem (config, telemetry, law).
 pub fn run(r: &RunSpec) -> Result<RunMetrics, String> {
     let tick_s = r.tick_ms * 1e-3;
@@ -103,6 +118,7 @@ pub fn run(r: &RunSpec) -> Result<RunMetrics, String> {
         amplitude_n: r.amplitude_n,
         frequency_hz: r.frequency_hz,
         period_s,
+        plant_limits: Some(law_limits(&limits)),
     };
     let new_runner = || by_name(r.law, &law_args).map(|l| Runner::new(l, period_s));
     let mut runner = Some(new_runner()?);

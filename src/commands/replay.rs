@@ -144,10 +144,15 @@ fn replay_controller(args: &Args, rec: &Recording, law: &str) -> CliResult {
         .plant_report()
         .and_then(|r| r["control_period_s"].as_f64())
         .unwrap_or(0.1);
+    // The live controller kept its law within the limits the plant
+    // published; the recording holds them.
+    let plant_limits = surfvib_plant::replay::RecordedSettings::of_recording(rec)
+        .map(|s| crate::bench_control::harness::law_limits(&s.limits));
     let law_args = LawArgs {
         amplitude_n: args.amplitude.map(kn_to_n),
         frequency_hz: args.frequency,
         period_s,
+        plant_limits,
     };
     let mut law = laws::by_name(law, &law_args).map_err(CliError::usage)?;
     // The law sees exactly the samples the live controller answered, in the

@@ -276,3 +276,67 @@ pub fn failed_with(o: &Output, code: i32) -> String {
     assert!(!err.contains("panicked"), "{err}");
     err
 }
+
+/// The settings service of a fake plant (a test standing in for
+/// `surfvib-plant`): publishes plant settings with this control period
+/// every millisecond, on its own node and thread, until dropped. The
+/// controller reads them before its first sample.
+pub struct FakeSettings {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl FakeSettings {
+    pub fn start(instance: &str, control_period_s: f64) -> FakeSettings {
+        use std::sync::atomic::Ordering;
+        use surfvib_shared::wire::{PlantSettings, PROTOCOL_VERSION};
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (ready_tx, ready_rx) = mpsc::channel();
+        let instance = surfvib_shared::ipc::Instance::new(instance).unwrap();
+        let thread = std::thread::spawn({
+            let stop = stop.clone();
+            move || {
+                let node = instance.node("fake-plant-settings").unwrap();
+                let service = node
+                    .service_builder(&instance.service_name(surfvib_shared::ipc::Service::Settings))
+                    .publish_subscribe::<PlantSettings>()
+                    .history_size(1)
+                    .open_or_create()
+                    .unwrap();
+                let publisher = service.publisher_builder().create().unwrap();
+                let settings = PlantSettings {
+                    protocol_version: PROTOCOL_VERSION,
+                    revision: 1,
+                    tick_s: 1e-3,
+                    control_period_s,
+                    control_period_ticks: (control_period_s / 1e-3).round() as u64,
+                    max_amplitude_n: 50e3,
+                    min_frequency_hz: 0.5,
+                    max_frequency_hz: 40.0,
+                    amplitude_rate_n_per_s: 10e3,
+                    frequency_rate_hz_per_s: 5.0,
+                    ..PlantSettings::default()
+                };
+                ready_tx.send(()).unwrap();
+                while !stop.load(Ordering::Relaxed) {
+                    publisher.send_copy(settings).unwrap();
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+            }
+        });
+        ready_rx.recv().unwrap();
+        FakeSettings {
+            stop,
+            thread: Some(thread),
+        }
+    }
+}
+
+impl Drop for FakeSettings {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}

@@ -20,6 +20,7 @@ use surfvib_shared::flags::{at_most, non_negative, positive, DAY_S};
 use clap::{Parser, ValueEnum};
 use serde_json::json;
 use surfvib_controller::ipc::{self, Ending, Hooks, Ports, Wait};
+use surfvib_controller::law::ActuatorLimits;
 use surfvib_controller::laws::{by_name, LawArgs};
 use surfvib_controller::runner::{percentiles_us, Runner};
 use surfvib_shared::ipc::Instance;
@@ -45,14 +46,10 @@ struct Args {
     /// Frequency of the fixed law, Hz.
     #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     frequency_hz: Option<f64>,
-    /// Control period, ms of simulated time.
-    #[arg(
-        long,
-        value_name = "MS",
-        default_value_t = 100.0,
-        allow_negative_numbers = true
-    )]
-    period_ms: f64,
+    /// Control period, ms of simulated time. Default: the plant's (from its
+    /// published settings); when given it must match the plant's.
+    #[arg(long, value_name = "MS", allow_negative_numbers = true)]
+    period_ms: Option<f64>,
     /// How to wait for samples: busy (spin), event (iceoryx2 event + WaitSet)
     /// or listener (iceoryx2 event, blocking wait on the listener).
     #[arg(long, value_enum, default_value_t = WaitArg::Busy)]
@@ -158,12 +155,18 @@ fn main() -> ExitCode {
     let checked = (|| {
         let instance = Instance::new(&args.instance).map_err(|e| format!("--instance: {e}"))?;
         let day = |flag: &str, v: f64| at_most(flag, positive(flag, v, "s")?, DAY_S, "s");
-        let period_s = at_most(
-            "--period-ms",
-            positive("--period-ms", args.period_ms, "ms")?,
-            DAY_S * 1e3,
-            "ms",
-        )? * 1e-3;
+        let period_s = args
+            .period_ms
+            .map(|ms| {
+                at_most(
+                    "--period-ms",
+                    positive("--period-ms", ms, "ms")?,
+                    DAY_S * 1e3,
+                    "ms",
+                )
+            })
+            .transpose()?
+            .map(|ms| ms * 1e-3);
         let plant_timeout = day("--plant-timeout-s", args.plant_timeout_s)?;
         let startup = day("--startup-timeout-s", args.startup_timeout_s)?;
         let law_args = LawArgs {
@@ -190,17 +193,20 @@ fn main() -> ExitCode {
                     )
                 })
                 .transpose()?,
-            period_s,
+            period_s: period_s.unwrap_or(0.1),
+            plant_limits: None,
         };
-        let law = by_name(&args.law, &law_args).map_err(|e| format!("--law: {e}"))?;
+        // Checked now, so a bad --law is refused before waiting for a plant;
+        // built again with the plant's period and limits once they are known.
+        by_name(&args.law, &law_args).map_err(|e| format!("--law: {e}"))?;
         if let Some(dir) = &args.out {
             surfvib_shared::private_fs::create_dir_all(dir).map_err(|e| {
                 format!("--out {}: cannot create the directory: {e}", dir.display())
             })?;
         }
-        Ok::<_, String>((instance, period_s, plant_timeout, startup, law))
+        Ok::<_, String>((instance, period_s, plant_timeout, startup, law_args))
     })();
-    let (instance, period_s, plant_timeout, startup, law) = match checked {
+    let (instance, period_s, plant_timeout, startup, law_args) = match checked {
         Ok(v) => v,
         Err(m) => return usage(m),
     };
@@ -215,7 +221,12 @@ fn main() -> ExitCode {
         pin_to(cpu);
     }
 
-    let mut ports = match Ports::open(&instance, wait, Duration::from_secs_f64(startup), &STOP) {
+    let startup = Duration::from_secs_f64(startup);
+    let opened = Ports::open(&instance, wait, startup, &STOP).and_then(|ports| {
+        let settings = ports.plant_settings(startup, &STOP)?;
+        Ok((ports, settings))
+    });
+    let (mut ports, plant) = match opened {
         Ok(p) => p,
         Err(e @ ipc::OpenError::Incompatible(_)) => return usage(e),
         Err(e) => {
@@ -223,17 +234,48 @@ fn main() -> ExitCode {
             return ExitCode::from(1);
         }
     };
+    // The plant's control period is the one its lockstep waits on and its
+    // samples are answered at; a different one would only time out.
+    if let Some(mine) = period_s {
+        if (mine - plant.control_period_s).abs() > 1e-9 * plant.control_period_s.max(1.0) {
+            return usage(format!(
+                "--period-ms {} does not match the plant's control period of {} ms; leave --period-ms out to use the plant's",
+                mine * 1e3,
+                plant.control_period_s * 1e3
+            ));
+        }
+    }
+    let period_s = plant.control_period_s;
+    let law = match by_name(
+        &args.law,
+        &LawArgs {
+            period_s,
+            plant_limits: Some(ActuatorLimits::of_plant(&plant)),
+            ..law_args
+        },
+    ) {
+        Ok(l) => l,
+        Err(e) => return usage(format!("--law: {e}")),
+    };
+    if let Err(e) = ports.connect() {
+        errln!("{NAME}: failed: {e}");
+        return ExitCode::from(1);
+    }
     if let Some(seq) = args.fault_stop_before_command {
         errln!("{NAME}: fault injection: stopping (SIGSTOP) before sending command {seq}");
         ports.fault_stop_before_command(seq);
     }
     let mut runner = Runner::new(law, period_s);
     errln!(
-        "{NAME}: ready (instance {}, law {}, wait {}, period {} ms)",
+        "{NAME}: ready (instance {}, law {}, wait {}, period {} ms, the plant's: tick {} ms, amplitude up to {} kN, {}-{} Hz)",
         instance.id(),
         runner.law_name(),
         wait.name(),
-        args.period_ms
+        period_s * 1e3,
+        plant.tick_s * 1e3,
+        plant.max_amplitude_n * 1e-3,
+        plant.min_frequency_hz,
+        plant.max_frequency_hz
     );
     let ending = ports.run(
         &mut runner,
@@ -259,7 +301,15 @@ fn main() -> ExitCode {
         "law": runner.law_name(),
         "wait": wait.name(),
         "instance": instance.id(),
-        "period_ms": args.period_ms,
+        "period_ms": period_s * 1e3,
+        "plant_settings": {
+            "revision": plant.revision,
+            "tick_s": plant.tick_s,
+            "control_period_s": plant.control_period_s,
+            "max_amplitude_kn": plant.max_amplitude_n * 1e-3,
+            "min_frequency_hz": plant.min_frequency_hz,
+            "max_frequency_hz": plant.max_frequency_hz,
+        },
         "ending": ending_name,
         "commands_sent": counts.commands_sent,
         "samples_seen": counts.samples_seen,

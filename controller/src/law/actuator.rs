@@ -113,6 +113,48 @@ impl ActuatorLimits {
         }
     }
 
+    /// These limits kept within the plant's (`plant`, e.g. from its
+    /// published [`surfvib_shared::wire::PlantSettings`]): the smaller
+    /// amplitude and rates, the narrower frequency range. A law built with
+    /// them never asks for what the plant would refuse. If the two
+    /// frequency ranges do not overlap, the plant's wins. The envelope stays
+    /// this one's (the laws take it from each sample).
+    pub fn within(self, plant: &ActuatorLimits) -> ActuatorLimits {
+        let own = self.sanitized();
+        let plant = plant.sanitized();
+        let min_f = own.min_frequency_hz.max(plant.min_frequency_hz);
+        let max_f = own.max_frequency_hz.min(plant.max_frequency_hz);
+        let (min_f, max_f) = if min_f <= max_f {
+            (min_f, max_f)
+        } else {
+            (plant.min_frequency_hz, plant.max_frequency_hz)
+        };
+        ActuatorLimits {
+            max_amplitude_n: own.max_amplitude_n.min(plant.max_amplitude_n),
+            min_frequency_hz: min_f,
+            max_frequency_hz: max_f,
+            amplitude_rate_n_per_s: own.amplitude_rate_n_per_s.min(plant.amplitude_rate_n_per_s),
+            frequency_rate_hz_per_s: own
+                .frequency_rate_hz_per_s
+                .min(plant.frequency_rate_hz_per_s),
+            envelope: own.envelope,
+        }
+    }
+
+    /// The drive limits a plant publishes (its [`PlantSettings`]), SI.
+    ///
+    /// [`PlantSettings`]: surfvib_shared::wire::PlantSettings
+    pub fn of_plant(p: &surfvib_shared::wire::PlantSettings) -> ActuatorLimits {
+        ActuatorLimits {
+            max_amplitude_n: p.max_amplitude_n,
+            min_frequency_hz: p.min_frequency_hz,
+            max_frequency_hz: p.max_frequency_hz,
+            amplitude_rate_n_per_s: p.amplitude_rate_n_per_s,
+            frequency_rate_hz_per_s: p.frequency_rate_hz_per_s,
+            envelope: None,
+        }
+    }
+
     /// The same limits with the envelope `e` (`None`: no envelope).
     pub fn with_envelope(self, e: Option<Envelope>) -> ActuatorLimits {
         ActuatorLimits {

@@ -48,6 +48,12 @@ pub struct Accelerometers {
 
 impl Accelerometers {
     /// Sensors for `n` nodes, a window of `window` s at time step `dt` s.
+    /// Solver steps in the running-RMS window as built (the asked window
+    /// rounded to whole blocks of whole steps).
+    pub fn window_steps(&self) -> usize {
+        self.block_steps * self.blocks
+    }
+
     pub fn new(n: usize, window: f64, dt: f64) -> Accelerometers {
         let block_steps = ((window / BLOCKS_PER_WINDOW as f64 / dt).round() as usize).max(1);
         let blocks = ((window / (block_steps as f64 * dt)).round() as usize).max(1);

@@ -851,6 +851,11 @@ impl Model {
     pub fn dt(&self) -> f64 {
         self.tau
     }
+    /// The running-RMS window as built, s (the config's `rms_window_s`
+    /// rounded to whole solver steps).
+    pub fn rms_window_s(&self) -> f64 {
+        self.sensors.window_steps() as f64 * self.tau
+    }
     pub fn stability_limit(&self) -> f64 {
         self.stability_limit
     }

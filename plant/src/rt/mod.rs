@@ -10,6 +10,7 @@
 //! - [`recorder`]: the bounded queue and the I/O thread behind it;
 //! - [`saturation`]: vibrator saturation episodes as debounced events (pure);
 //! - [`core`]: the per-tick logic without I/O (shared with replay);
+//! - [`settings`]: what the plant publishes about itself to controllers;
 //! - [`tick_loop`]: read -> update -> write, once per tick.
 
 pub mod actuator;
@@ -19,6 +20,7 @@ pub mod metrics;
 pub mod os;
 pub mod recorder;
 pub mod saturation;
+pub mod settings;
 pub mod surface;
 pub mod tick_loop;
 pub mod watchdog;

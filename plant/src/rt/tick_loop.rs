@@ -22,6 +22,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
@@ -29,9 +30,9 @@ use iceoryx2::service::builder::publish_subscribe::{
 use surfvib_shared::grade;
 use surfvib_shared::ipc::{Instance, Service as SvService};
 use surfvib_shared::scenario::Event as ScenarioEvent;
-use surfvib_shared::wire::{Command, GroundTruth, PlantSample, PROTOCOL_VERSION};
+use surfvib_shared::wire::{Command, GroundTruth, PlantSample, PlantSettings, PROTOCOL_VERSION};
 
-use super::actuator::Actuator;
+use super::actuator::{Actuator, Limits};
 use super::clock::{nap, now_ns, sleep_until};
 use super::core::{CommandOutcome, CoreSettings, PlantCore, Rejections};
 use super::metrics::{Latency, Running};
@@ -133,8 +134,15 @@ struct Ports {
     events: Notifier<ipc::Service>,
     commands: Subscriber<ipc::Service, Command, ()>,
     truth: Publisher<ipc::Service, GroundTruth, ()>,
+    /// The plant's [`PlantSettings`]; the service keeps the newest as
+    /// history ([`SETTINGS_HISTORY`]) for controllers that connect later.
+    settings: Publisher<ipc::Service, PlantSettings, ()>,
     command_publishers: Box<dyn Fn() -> usize>,
 }
+
+/// Settings messages the settings service keeps for late subscribers: the
+/// newest is all a controller needs.
+pub const SETTINGS_HISTORY: usize = 1;
 
 /// Commands the plant's subscriber holds between two ticks. iceoryx2's
 /// default (2) with safe overflow silently replaces the oldest: a
@@ -202,7 +210,21 @@ fn open_ports(node: &Node<ipc::Service>, instance: &Instance) -> Result<Ports, L
             SvService::GroundTruth,
             "ground-truth service",
         ))?;
+    let settings = node
+        .service_builder(&instance.service_name(SvService::Settings))
+        .publish_subscribe::<PlantSettings>()
+        .history_size(SETTINGS_HISTORY)
+        .open_or_create()
+        .map_err(pubsub::<PlantSettings>(
+            instance,
+            SvService::Settings,
+            "settings service",
+        ))?;
     let ports = Ports {
+        settings: settings
+            .publisher_builder()
+            .create()
+            .map_err(ipc("settings publisher"))?,
         samples: samples
             .publisher_builder()
             .create()
@@ -237,6 +259,9 @@ struct Plant<'a> {
     /// Lockstep: waiting at control boundaries (false after giving up, until
     /// a command arrives again).
     waiting: bool,
+    /// The settings last published, and the drive limits they hold.
+    published: PlantSettings,
+    published_limits: Limits,
 }
 
 /// Lockstep: timeouts in a row after which the plant stops waiting for a
@@ -264,6 +289,16 @@ pub fn run(
     on_ready();
 
     let tick_s = settings.tick_ns as f64 * 1e-9;
+    let published = super::settings::at_start(
+        &settings,
+        &actuator.limits,
+        actuator.applied().1,
+        telemetry.config(),
+        &model,
+    );
+    // Before the controller is waited for: it reads them on connecting.
+    let _ = ports.settings.send_copy(published);
+    let published_limits = actuator.limits;
     let mut core = PlantCore::new(model, telemetry, actuator, settings.core());
     core.set_scenario(events).map_err(LoopError::Scenario)?;
     if let Some(k) = settings.fault_nan_at_tick {
@@ -276,6 +311,8 @@ pub fn run(
         report: LoopReport::default(),
         timeouts_in_a_row: 0,
         waiting: true,
+        published,
+        published_limits,
     };
 
     // Give a controller the chance to connect before time starts.
@@ -284,6 +321,8 @@ pub fn run(
         && now_ns() - wait_from < settings.wait_for_controller_ns
         && !stop.load(Ordering::Relaxed)
     {
+        // Hands the settings (history) to a controller that subscribed.
+        let _ = ports.settings.update_connections();
         nap(1_000_000);
     }
 
@@ -448,6 +487,26 @@ impl Plant<'_> {
         }
     }
 
+    /// Publishes a new revision of the settings when a scenario changed the
+    /// drive limits (before the sample of that tick, so a controller sees
+    /// the new limits no later than their effect), and at each control
+    /// boundary hands the newest to controllers that subscribed since: a
+    /// restarted controller reads them within a control period.
+    /// `update_connections` compares a counter unless a subscriber came or
+    /// went; a new revision is one `send_copy`, as a sample is.
+    #[inline]
+    fn publish_settings(&mut self, k: u64, ports: &Ports) {
+        let limits = self.core.actuator().limits;
+        if limits != self.published_limits {
+            let revision = self.published.revision + 1;
+            self.published = super::settings::with_limits(&self.published, &limits, revision);
+            self.published_limits = limits;
+            let _ = ports.settings.send_copy(self.published);
+        } else if k % self.s.control_ticks == 0 {
+            let _ = ports.settings.update_connections();
+        }
+    }
+
     /// Queues an event the recorder cannot derive from the stream itself.
     #[inline]
     fn event(&mut self, tick: u64, kind: EventKind, value: f64) {
@@ -462,6 +521,7 @@ impl Plant<'_> {
     fn tick(&mut self, k: u64, ports: &Ports, last: bool) {
         self.drain_commands(ports, k, None);
         let (mut sample, truth): (PlantSample, GroundTruth) = self.core.tick(k, last);
+        self.publish_settings(k, ports);
         for i in 0..self.core.fired().len() {
             let index = self.core.fired()[i];
             self.event(k, EventKind::ScenarioEvent, f64::from(index));
