@@ -1129,27 +1129,217 @@ fn a_dead_controller_in_lockstep_costs_three_timeouts_not_one_per_boundary() {
     );
 }
 
-#[test]
-fn an_unscripted_controller_kill_leaves_the_plant_safe_and_the_run_complete() {
-    let s = Scratch::new("ctlkill");
+/// A real-time 8 s run whose built-in controller gets `sig` from the test
+/// (not the launcher) after 1.5 s: the plant holds its safe state and runs
+/// to the end, the launcher exits 1. Returns the scratch and the run directory.
+fn controller_ended_by(test: &str, sig: i32) -> (Scratch, std::path::PathBuf) {
+    let s = Scratch::new(test);
     let dir = s.path("run");
     let l = launch(&s, &dir, "8", &["--amplitude", "10", "--frequency", "10"]);
     // Let it command for a while: the watchdog arms at the first command.
     std::thread::sleep(Duration::from_millis(1500));
     let controllers = pids_with(&["surfvib-controller", "--instance", &s.instance]);
     assert_eq!(controllers.len(), 1, "{controllers:?}");
-    signal(controllers[0], libc::SIGKILL);
+    signal(controllers[0], sig);
     let (st, err) = l.finish(GUARD);
     assert_eq!(st.code(), Some(1), "{err}");
     assert!(err.contains("held its safe state"), "{err}");
     let plant = json_file(&dir.join("plant-report.json"));
     assert_eq!(plant["ticks"], 8000, "the plant ran to the end: {plant}");
     assert!(plant["watchdog_trips"].as_u64().unwrap() >= 1, "{plant}");
+    let rec = recording(&dir);
+    assert!(rec.complete);
+    contiguous_samples(&rec);
+    wait_none_left(&s.instance);
+    (s, dir)
+}
+
+#[test]
+fn an_unscripted_controller_kill_leaves_the_plant_safe_and_the_run_complete() {
+    let (_s, dir) = controller_ended_by("ctlkill", libc::SIGKILL);
     let report = json_file(&dir.join("run-report.json"));
     assert!(
         report["warnings"].to_string().contains("the controller"),
         "{report}"
     );
-    assert!(recording(&dir).complete);
-    wait_none_left(&s.instance);
+}
+
+#[test]
+fn a_controller_stopped_by_someone_else_leaves_the_plant_safe_and_fails_the_run() {
+    let (_s, dir) = controller_ended_by("ctlterm", libc::SIGTERM);
+    let ctl = json_file(&dir.join("controller-report.json"));
+    assert_eq!(ctl["ending"], "stopped", "{ctl}");
+    assert_eq!(ctl["stopped_by_signal"], "SIGTERM", "{ctl}");
+    let warnings = json_file(&dir.join("run-report.json"))["warnings"].to_string();
+    let at = format!(
+        "the controller was stopped by a signal this launcher did not send (SIGTERM), at {:.3} s of simulated time (tick {})",
+        ctl["last_sim_time_s"].as_f64().unwrap(),
+        ctl["last_tick"]
+    );
+    assert!(warnings.contains(&at), "{warnings}\nwanted: {at}");
+}
+
+/// Names in `dir` ending in `.tmp`.
+fn tmp_files(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect()
+}
+
+/// A lockstep run whose launcher stops itself (fault injection) halfway
+/// through the copy that adds the run report to the recording; `sig` is
+/// sent then (with SIGCONT after it). Asserts the recording is intact and
+/// no `.tmp` is left; returns the exit status and stderr.
+fn signal_during_rewrite(s: &Scratch, sig: i32) -> (std::process::ExitStatus, String) {
+    let dir = s.path("run");
+    let l = Watched::spawn(
+        Command::new(surfvib())
+            .args([
+                "run",
+                "--lockstep",
+                "--duration",
+                "3",
+                "--controller",
+                "fixed",
+            ])
+            .args(["--instance", &s.instance, "--out", dir.to_str().unwrap()])
+            // About a third of the 3 s run's ~9,000 messages.
+            .env("SURFVIB_FAULT_STOP_IN_REWRITE", "3000"),
+    );
+    wait_stopped(l.pid());
+    // The copy is open and unnamed: nothing of it is in the directory.
+    let open: Vec<String> = std::fs::read_dir(format!("/proc/{}/fd", l.pid()))
+        .unwrap()
+        .flatten()
+        .filter_map(|e| std::fs::read_link(e.path()).ok())
+        .map(|p| p.to_string_lossy().into_owned())
+        .filter(|p| p.starts_with(dir.to_str().unwrap()))
+        .collect();
+    assert!(
+        open.iter().any(|p| p.ends_with("(deleted)")),
+        "no unnamed copy open: {open:?}"
+    );
+    assert!(tmp_files(&dir).is_empty(), "{:?}", tmp_files(&dir));
+    signal(l.pid(), sig);
+    signal(l.pid(), libc::SIGCONT);
+    let (st, err) = l.finish(GUARD);
+    assert!(tmp_files(&dir).is_empty(), "{:?}", tmp_files(&dir));
+    // The original is there, closed, with every tick, without the run report.
+    let rec = recording(&dir);
+    assert!(rec.complete, "{:?}", rec.incomplete);
+    assert!(rec.damaged.is_empty(), "{:?}", rec.damaged);
+    let samples = contiguous_samples(&rec);
+    assert_eq!(samples.last().unwrap().tick, 3000);
+    assert!(rec.attachment("plant-report.json").is_some());
+    assert!(rec.attachment("run-report.json").is_none());
+    (st, err)
+}
+
+#[test]
+fn a_launcher_killed_while_it_rewrites_the_recording_leaves_it_intact_and_no_tmp() {
+    let s = Scratch::new("rewritekill");
+    let (st, err) = signal_during_rewrite(&s, libc::SIGKILL);
+    assert_eq!(
+        std::os::unix::process::ExitStatusExt::signal(&st),
+        Some(libc::SIGKILL),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_launcher_stopped_while_it_rewrites_the_recording_abandons_the_copy() {
+    for (n, sig) in [libc::SIGTERM, libc::SIGINT, libc::SIGHUP]
+        .into_iter()
+        .enumerate()
+    {
+        let s = Scratch::new(&format!("rewriteterm{n}"));
+        let (st, err) = signal_during_rewrite(&s, sig);
+        assert_eq!(st.code(), Some(130), "{err}");
+        assert!(
+            err.contains("the run report was not added to the recording"),
+            "{err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+// ---- too few file descriptors, too little address space ----
+
+/// `BINARY ARGS` under `bash -c 'ulimit LIMIT; exec ...'`: exits 1 (not by a
+/// signal, no panic) with a message naming `resource`, and leaves no
+/// process and no shared memory of the instance.
+fn refused_under(limit: &str, resource: &str, s: &Scratch, exe: &Path, args: &[&str]) {
+    let mut cmd = format!("ulimit {limit} && exec {}", exe.display());
+    for a in args {
+        cmd.push(' ');
+        cmd.push_str(a);
+    }
+    let o = Command::new("bash").args(["-c", &cmd]).output().unwrap();
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{limit} {exe:?}: {err}");
+    assert!(err.contains(resource), "{limit} {exe:?}: {err}");
+    assert!(err.contains("needs at least"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(pids_with(&["--instance", &s.instance]).is_empty());
+    let left = shm_files(&s.instance);
+    assert!(left.is_empty(), "{left:?}");
+}
+
+#[test]
+fn too_few_open_files_or_too_little_address_space_are_refused_naming_the_limit() {
+    let s = Scratch::new("rlimits");
+    let out = s.path("run");
+    let out = out.to_str().unwrap();
+    let run_line = format!(
+        "run --lockstep --duration 1 --controller fixed --instance {} --out {out}",
+        s.instance
+    );
+    let run: Vec<&str> = run_line.split(' ').collect();
+    let plant = ["--instance", &s.instance, "--lockstep", "--duration", "1"];
+    let ctl = ["--instance", &s.instance, "--startup-timeout-s", "1"];
+    // 20 and 24 descriptors: before the check, the plant failed with
+    // UnableToCreatePortTag and the controller called a live plant gone;
+    // 16 and 38 MiB of address space: the plant aborted on an allocation
+    // or panicked spawning its tick thread.
+    for limit in ["-n 20", "-n 24"] {
+        refused_under(limit, "RLIMIT_NOFILE", &s, &surfvib(), &run);
+        refused_under(
+            limit,
+            "RLIMIT_NOFILE",
+            &s,
+            &sibling("surfvib-plant"),
+            &plant,
+        );
+        refused_under(
+            limit,
+            "RLIMIT_NOFILE",
+            &s,
+            &sibling("surfvib-controller"),
+            &ctl,
+        );
+    }
+    for limit in ["-v 16384", "-v 38912"] {
+        refused_under(limit, "RLIMIT_AS", &s, &surfvib(), &run);
+        refused_under(limit, "RLIMIT_AS", &s, &sibling("surfvib-plant"), &plant);
+        refused_under(limit, "RLIMIT_AS", &s, &sibling("surfvib-controller"), &ctl);
+    }
+    // At the stated needs the run passes.
+    let ok = Command::new("bash")
+        .args([
+            "-c",
+            &format!(
+                "ulimit -n {} && ulimit -v {} && exec {} {}",
+                surfvib_shared::limits::OPEN_FILES_NEEDED,
+                surfvib_shared::limits::ADDRESS_SPACE_NEEDED / 1024,
+                surfvib().display(),
+                run.join(" ")
+            ),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(ok.status.code(), Some(0), "{}", text(&ok.stderr));
+    assert!(recording(&s.path("run")).complete);
 }

@@ -375,7 +375,9 @@ impl Silence {
         if silent < self.timeout_ns {
             return None;
         }
-        if instance.live_nodes("plant") == 0 {
+        // Only a listing that saw every node counts: one it could not read
+        // (no descriptors left) may be the plant, which is then not gone.
+        if instance.live_nodes_checked("plant") == Some(0) {
             return Some(Ending::PlantGone {
                 silent_s: silent as f64 * 1e-9,
             });

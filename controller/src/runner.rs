@@ -89,6 +89,8 @@ pub struct Runner {
     period_s: f64,
     next_due_s: f64,
     last_tick: Option<u64>,
+    /// Sim time of the newest sample, s.
+    last_time_s: f64,
     seq: u64,
     counts: Counts,
     latency_ns: Histogram<u64>,
@@ -102,6 +104,7 @@ impl Runner {
             period_s,
             next_due_s: 0.0,
             last_tick: None,
+            last_time_s: 0.0,
             seq: 0,
             counts: Counts::default(),
             latency_ns: Histogram::new_with_bounds(1, LATENCY_MAX_NS, 3)
@@ -116,6 +119,11 @@ impl Runner {
 
     pub fn counts(&self) -> Counts {
         self.counts
+    }
+
+    /// The newest sample's tick and sim time (s), if any came.
+    pub fn last_sample(&self) -> Option<(u64, f64)> {
+        self.last_tick.map(|t| (t, self.last_time_s))
     }
 
     /// Plant-to-controller latency of every sample received, ns.
@@ -147,6 +155,7 @@ impl Runner {
             None => {}
         }
         self.last_tick = Some(s.tick);
+        self.last_time_s = s.sim_time_s;
 
         let due = s.sim_time_s + TIME_EPS >= self.next_due_s;
         // The last sample needs no answer: the plant has stopped.

@@ -233,6 +233,32 @@ impl Instance {
         found
     }
 
+    /// Live nodes of this instance with the given role, or None when it
+    /// cannot tell: the listing failed, or a node's state or details could
+    /// not be read (out of file descriptors, say), so that node may be one.
+    /// A controller uses it before calling the plant gone.
+    pub fn live_nodes_checked(&self, role: &str) -> Option<usize> {
+        let wanted = format!("surfvib-{role}");
+        let mut n = 0;
+        let mut unknown = false;
+        let listed = Node::<ipc::Service>::list(&self.config(), |state| {
+            match state {
+                NodeState::<ipc::Service>::Alive(view) => match view.details() {
+                    Some(d) if d.name().as_str() == wanted => n += 1,
+                    Some(_) => {}
+                    None => unknown = true,
+                },
+                NodeState::<ipc::Service>::Dead(_) => {}
+                _ => unknown = true,
+            }
+            CallbackProgression::Continue
+        });
+        match (n, listed.is_ok() && !unknown) {
+            (0, false) => None,
+            (n, _) => Some(n),
+        }
+    }
+
     /// Number of live nodes of this instance with the given role.
     pub fn live_nodes(&self, role: &str) -> usize {
         let wanted = format!("surfvib-{role}");

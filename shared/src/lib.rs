@@ -16,6 +16,8 @@
 //!   report), so `/dev/zero` given as a config is refused, not read forever;
 //! - [`ipc`]: iceoryx2 configuration in code, per-run isolation (instance
 //!   prefix), service names, stale-resource clean-up;
+//! - [`limits`]: the start-up check of RLIMIT_NOFILE and RLIMIT_AS a run's
+//!   processes make, naming the limit that is too small;
 //! - [`private_fs`]: files (0600) and directories (0700) only the running
 //!   user can read, for everything a run writes;
 //! - [`stdio`]: `outln!`, `errln!` and friends, printing that cannot panic
@@ -38,6 +40,7 @@ pub mod flags;
 pub mod grade;
 pub mod input_file;
 pub mod ipc;
+pub mod limits;
 pub mod private_fs;
 pub mod scenario;
 pub mod stdio;

@@ -24,9 +24,9 @@ use crate::error::{CliError, CliResult};
 use crate::input::{non_negative, positive, Loaded, Overrides, Source};
 use crate::output::{prepare_dir, print_json, write_text};
 use crate::plot;
-use crate::run::logging;
 use crate::run::report::{self, RunInfo};
 use crate::run::supervise::{self, ControllerAction, ControllerEvent, Plan, Proc};
+use crate::run::{after, logging};
 
 /// How long the plant waits for an external controller before tick 0, s.
 const EXTERNAL_WAIT_S: f64 = 300.0;
@@ -136,6 +136,9 @@ impl WaitArg {
 
 pub fn run(args: Args) -> CliResult {
     let started = Instant::now();
+    // Before anything is loaded or started: the children inherit these
+    // limits, so this also covers the plant and the controller.
+    surfvib_shared::limits::check_run_limits("surfvib run").map_err(CliError::failed)?;
     let duration_flag = args
         .duration
         .map(|d| crate::input::duration("--duration", d))
@@ -342,6 +345,7 @@ pub fn run(args: Args) -> CliResult {
             exe,
             args: a,
             ready_marker: "surfvib-controller: ready",
+            report: Some(out.join("controller-report.json")),
         }
     });
     tracing::info!(
@@ -367,11 +371,13 @@ pub fn run(args: Args) -> CliResult {
             exe: plant_exe,
             args: plant_args,
             ready_marker: "surfvib-plant: ready",
+            report: None,
         },
         controller,
         duration_s: duration,
         controller_events,
     });
+    after::catch_stop_signals();
     let removed = crate::run::release_shared_memory(&instance);
     tracing::debug!(
         "removed {removed} shared-memory file(s) of instance {}",
@@ -462,12 +468,13 @@ pub fn run(args: Args) -> CliResult {
             "run-report.json",
             "application/json",
             &json,
+            &mut after::keep_copying(after::rewrite_fault()),
         ) {
             errln!("surfvib run: warning: the run report was not added to the recording: {e}");
         }
     }
-    let plots = recording
-        .exists()
+    let interrupted = outcome.interrupted || after::stop_asked();
+    let plots = (recording.exists() && !interrupted)
         .then(|| run_plots(&out, &recording, &loaded))
         .flatten();
     if args.json {
@@ -481,7 +488,7 @@ pub fn run(args: Args) -> CliResult {
             );
         }
     }
-    if outcome.interrupted {
+    if interrupted {
         return Ok(ExitCode::from(130));
     }
     if stopped_by_someone_else(&plant_report, outcome.interrupted) {

@@ -5,11 +5,14 @@
 //! - [`monitor`]: a std thread subscribed to the plant's samples and ground
 //!   truth, feeding the live status line;
 //! - [`logging`]: `tracing` on stderr, sharing it with the status line;
+//! - [`after`]: stop signals after the run (the recording's rewrite
+//!   abandons cleanly instead of dying halfway);
 //! - [`report`]: the merged run report (JSON and text) with the
 //!   no-vibration baseline.
 //!
 //! The command itself (flags, files, baseline) is `commands::run`.
 
+pub mod after;
 pub mod logging;
 pub mod monitor;
 pub mod report;

@@ -13,6 +13,7 @@
 //! it. Stopping is graceful first: SIGINT (the processes finish the tick,
 //! flush and write their report), then SIGKILL after [`STOP_GRACE`].
 
+use std::cell::Cell;
 use std::ffi::OsString;
 use std::os::unix::process::ExitStatusExt;
 use std::path::PathBuf;
@@ -51,6 +52,9 @@ pub struct Proc {
     pub args: Vec<OsString>,
     /// A stderr line containing this means the process is up.
     pub ready_marker: &'static str,
+    /// The JSON report it writes before it exits (the controller's says
+    /// how it ended: "stopped" by a signal, and at which sample).
+    pub report: Option<PathBuf>,
 }
 
 /// What to supervise.
@@ -171,6 +175,9 @@ struct Running {
     /// The last stderr line saying `error:` or `failed:`, for the reason
     /// given when the process fails.
     last_error: Arc<Mutex<Option<String>>>,
+    /// This launcher sent it SIGINT (its own stop, not someone else's).
+    asked_to_stop: Cell<bool>,
+    report: Option<PathBuf>,
 }
 
 impl Running {
@@ -225,6 +232,8 @@ impl Running {
             ready: Some(rx),
             status: None,
             last_error,
+            asked_to_stop: Cell::new(false),
+            report: p.report.clone(),
         })
     }
 
@@ -250,7 +259,36 @@ impl Running {
             // SAFETY: kill(2) on our own unreaped child: the pid cannot have
             // been reused, since we have not waited on it yet.
             unsafe { libc::kill(pid as libc::pid_t, sig) };
+            if sig == libc::SIGINT {
+                self.asked_to_stop.set(true);
+            }
         }
+    }
+
+    /// For a clean exit (code 0) that this launcher did not ask for: the
+    /// signal and the sim time its report says stopped it ("the controller
+    /// was stopped by a signal this launcher did not send (SIGTERM), at ...").
+    fn stopped_by_someone_else(&self) -> Option<String> {
+        if self.asked_to_stop.get() {
+            return None;
+        }
+        let path = self.report.as_ref()?;
+        let text =
+            surfvib_shared::input_file::read_to_string(path, surfvib_shared::input_file::REPORT)
+                .ok()?;
+        let r: serde_json::Value = serde_json::from_str(&text).ok()?;
+        if r["ending"] != "stopped" {
+            return None;
+        }
+        let signal = r["stopped_by_signal"].as_str().unwrap_or("a stop signal");
+        let when = match (r["last_sim_time_s"].as_f64(), r["last_tick"].as_u64()) {
+            (Some(t), Some(k)) => format!("at {t:.3} s of simulated time (tick {k})"),
+            _ => "before its first sample".to_string(),
+        };
+        Some(format!(
+            "the {} was stopped by a signal this launcher did not send ({signal}), {when}",
+            self.name
+        ))
     }
 
     async fn finish_output(&mut self) {
@@ -358,6 +396,10 @@ async fn run(plan: Plan) -> Outcome {
     let mut stopping = false;
     // Controller events: which have applied, what is due on the sim clock.
     let mut events = EventState::new(&plan.controller_events);
+    // A controller someone else stopped (SIGTERM to it): decided after the
+    // loop, since a Ctrl-C reaches the launcher and the controller at once
+    // and the controller's exit may be seen before the launcher's SIGINT.
+    let mut stopped_by_other: Option<String> = None;
 
     // Asks every running child to stop; SIGKILL follows after the grace.
     let stop_all =
@@ -445,6 +487,15 @@ async fn run(plan: Plan) -> Outcome {
                 }
                 if requested {
                     tracing::info!("[controller] killed as the scenario asks");
+                } else if let Some(why) = st
+                    .filter(|st| st.success() && !out.interrupted)
+                    .and(controller.as_ref())
+                    .and_then(Running::stopped_by_someone_else)
+                {
+                    // As for a crash: the watchdog holds the safe state and
+                    // the plant runs on to its end.
+                    tracing::warn!("[controller] {why}: the plant holds its safe state and runs on");
+                    stopped_by_other = Some(why);
                 } else if let Some(st) = st {
                     let plant_done = plant.as_ref().is_some_and(|p| p.status.is_some_and(|s| s.success()));
                     if st.code() == Some(3) && plant_done {
@@ -519,6 +570,9 @@ async fn run(plan: Plan) -> Outcome {
                 }
             }
         }
+    }
+    if let Some(why) = stopped_by_other.filter(|_| !out.interrupted) {
+        out.controller_failed.get_or_insert(why);
     }
     if let Some(mut m) = monitor.take() {
         m.stop();

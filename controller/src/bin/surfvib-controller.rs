@@ -11,7 +11,7 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::time::Duration;
 use surfvib_shared::config::MAX_FORCE_KN;
 use surfvib_shared::errln;
@@ -97,9 +97,22 @@ enum WaitArg {
 
 /// Raised by SIGINT/SIGTERM; the loop polls it.
 static STOP: AtomicBool = AtomicBool::new(false);
+/// The first stop signal that came, for the report: the launcher tells its
+/// own stop from someone else's by it.
+static STOP_SIGNAL: AtomicI32 = AtomicI32::new(0);
 
-extern "C" fn on_signal(_: libc::c_int) {
+extern "C" fn on_signal(sig: libc::c_int) {
+    let _ = STOP_SIGNAL.compare_exchange(0, sig, Ordering::Relaxed, Ordering::Relaxed);
     STOP.store(true, Ordering::Relaxed);
+}
+
+fn signal_name(sig: i32) -> Option<&'static str> {
+    match sig {
+        libc::SIGINT => Some("SIGINT"),
+        libc::SIGTERM => Some("SIGTERM"),
+        libc::SIGHUP => Some("SIGHUP"),
+        _ => None,
+    }
 }
 
 fn install_signal_handlers() {
@@ -155,6 +168,10 @@ impl Hooks for Stderr {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    if let Err(e) = surfvib_shared::limits::check_run_limits(NAME) {
+        errln!("{NAME}: failed: {e}");
+        return ExitCode::from(1);
+    }
     let checked = (|| {
         let instance = Instance::new(&args.instance).map_err(|e| format!("--instance: {e}"))?;
         let day = |flag: &str, v: f64| at_most(flag, positive(flag, v, "s")?, DAY_S, "s");
@@ -265,6 +282,13 @@ fn main() -> ExitCode {
         "samples_seen": counts.samples_seen,
         "samples_missed": counts.samples_missed,
         "plant_restarts": counts.plant_restarts,
+        // The newest sample when the loop ended: where a stop came.
+        "last_tick": runner.last_sample().map(|(t, _)| t),
+        "last_sim_time_s": runner.last_sample().map(|(_, t)| t),
+        "stopped_by_signal": match ending {
+            Ending::Stopped => signal_name(STOP_SIGNAL.load(Ordering::Relaxed)),
+            _ => None,
+        },
         "plant_silent_s": match ending {
             Ending::PlantGone { silent_s } => json!(silent_s),
             _ => serde_json::Value::Null,

@@ -311,6 +311,10 @@ fn drive_limits(a: &Args, config: &Vibrator) -> Result<Limits, String> {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    if let Err(e) = surfvib_shared::limits::check_run_limits("surfvib-plant") {
+        errln!("surfvib-plant: failed: {e}");
+        return ExitCode::from(1);
+    }
     let instance = match Instance::new(&args.instance) {
         Ok(i) => i,
         Err(e) => return usage(e),
@@ -393,8 +397,15 @@ fn main() -> ExitCode {
             );
             drop(sink); // ends the recorder
             (r, setup)
-        })
-        .expect("spawning the tick thread");
+        });
+    let rt = match rt {
+        Ok(rt) => rt,
+        Err(e) => {
+            // EAGAIN/ENOMEM: no address space or threads left for its stack.
+            errln!("surfvib-plant: failed: cannot start the tick thread: {e}");
+            return ExitCode::from(1);
+        }
+    };
     let (result, setup) = rt.join().expect("the tick thread does not panic");
     // A peer that died without cleaning up (a launcher killed with SIGKILL,
     // whose death sent us here) leaves shared memory that nothing would

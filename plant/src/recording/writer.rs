@@ -96,6 +96,12 @@ impl McapRecorder {
                 path: path.to_path_buf(),
                 source,
             })?;
+        McapRecorder::on_file(file, path, meta)
+    }
+
+    /// Like [`McapRecorder::create`] on a file already open for writing
+    /// (an unnamed one: `path` is then only the name in messages).
+    fn on_file(file: File, path: &Path, meta: &RunMeta) -> Result<McapRecorder, WriteError> {
         let opts = WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .chunk_size(Some(CHUNK_MAX_BYTES))
@@ -262,10 +268,14 @@ impl McapRecorder {
 
     /// Like [`McapRecorder::finish`], with any closing attachments
     /// (name, media type, bytes).
-    pub fn finish_with(
-        mut self,
-        attachments: &[(&str, &str, &[u8])],
-    ) -> Result<PathBuf, WriteError> {
+    pub fn finish_with(self, attachments: &[(&str, &str, &[u8])]) -> Result<PathBuf, WriteError> {
+        let path = self.path.clone();
+        self.finish_with_file(attachments)?;
+        Ok(path)
+    }
+
+    /// Like [`McapRecorder::finish_with`]; returns the file, still open.
+    fn finish_with_file(mut self, attachments: &[(&str, &str, &[u8])]) -> Result<File, WriteError> {
         let path = self.path.clone();
         let wrap = |source| WriteError::Write {
             path: path.clone(),
@@ -283,8 +293,7 @@ impl McapRecorder {
                 .map_err(wrap)?;
         }
         self.w.finish().map_err(wrap)?;
-        self.w.into_inner().close().map_err(|e| wrap(e.into()))?;
-        Ok(path)
+        self.w.into_inner().close().map_err(|e| wrap(e.into()))
     }
 }
 
@@ -330,10 +339,11 @@ impl TailFile {
 
     /// Writes what is buffered without a provisional end, and cuts the file
     /// there (after the real summary, footer and magic).
-    fn close(mut self) -> std::io::Result<()> {
+    fn close(mut self) -> std::io::Result<File> {
         self.file.write_all_at(&self.buf, self.pos)?;
         self.pos += self.buf.len() as u64;
-        self.file.set_len(self.pos)
+        self.file.set_len(self.pos)?;
+        Ok(self.file)
     }
 }
 
@@ -375,11 +385,23 @@ impl Seek for TailFile {
 /// recording: the file is rewritten beside itself with the same records,
 /// metadata and attachments plus this one, then renamed over the original,
 /// so a failure at any point leaves the original as it was.
+///
+/// The new file is unnamed while it is written (O_TMPFILE in the same
+/// directory) and gets its name only when complete: linked as
+/// `recording.mcap.tmp`, then renamed over the original. So a kill at any
+/// moment of the copy, SIGKILL included, leaves nothing behind; only one
+/// between those two last system calls leaves a complete `.tmp` (which
+/// `surfvib run --overwrite` removes). On a filesystem without O_TMPFILE
+/// the copy is the named `.tmp` from the start, removed on any failure.
+///
+/// `go_on(n)` is asked after each of the `n` messages copied: false
+/// abandons the copy ([`AppendError::Abandoned`]), the original untouched.
 pub fn append_attachment(
     path: &Path,
     name: &str,
     media_type: &str,
     data: &[u8],
+    go_on: &mut dyn FnMut(u64) -> bool,
 ) -> Result<(), AppendError> {
     // Two passes, neither keeping the messages: the first for what the new
     // file starts with (metadata, attachments), the second copies them.
@@ -413,21 +435,42 @@ pub fn append_attachment(
         }
     }
     let tmp = path.with_extension("mcap.tmp");
-    let mut w = McapRecorder::create(&tmp, &meta)?;
+    let new = NewFile::open(path, &tmp)?;
+    let named = new.named.clone();
+    // A named copy goes on every way out but the last rename.
+    let cleanup = || {
+        if let Some(t) = &named {
+            let _ = std::fs::remove_file(t);
+        }
+    };
+    let mut w = McapRecorder::on_file(new.file, &tmp, &meta).inspect_err(|_| cleanup())?;
     let mut write_error = None;
+    let mut abandoned = false;
+    let mut n = 0u64;
     let copied = super::scan_recording(path, |m| {
         w.write(&m.record).map_err(|e| {
             let text = e.to_string();
             write_error = Some(e);
             text
-        })
+        })?;
+        n += 1;
+        if go_on(n) {
+            Ok(())
+        } else {
+            abandoned = true;
+            Err("abandoned".into())
+        }
     });
+    if abandoned {
+        cleanup();
+        return Err(AppendError::Abandoned);
+    }
     if let Some(e) = write_error {
-        let _ = std::fs::remove_file(&tmp);
+        cleanup();
         return Err(e.into());
     }
     if let Err(e) = copied {
-        let _ = std::fs::remove_file(&tmp);
+        cleanup();
         return Err(e.into());
     }
     let mut extra: Vec<(&str, &str, &[u8])> = closing
@@ -435,12 +478,114 @@ pub fn append_attachment(
         .map(|a| (a.name.as_str(), a.media_type.as_str(), a.data.as_slice()))
         .collect();
     extra.push((name, media_type, data));
-    w.finish_with(&extra)?;
-    std::fs::rename(&tmp, path).map_err(|source| AppendError::Rename {
+    let file = w.finish_with_file(&extra).inspect_err(|_| cleanup())?;
+    let rename = |source| AppendError::Rename {
         path: path.to_path_buf(),
         source,
+    };
+    // On disk before it has a name: a crash after the rename must not
+    // leave an empty recording.
+    file.sync_all().map_err(rename).inspect_err(|_| cleanup())?;
+    if named.is_none() {
+        link_unnamed(&file, &tmp).map_err(rename)?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        rename(e)
     })?;
     Ok(())
+}
+
+/// The copy being written: unnamed (`named` None) or the `.tmp` itself.
+struct NewFile {
+    file: File,
+    named: Option<PathBuf>,
+}
+
+impl NewFile {
+    fn open(path: &Path, tmp: &Path) -> Result<NewFile, WriteError> {
+        use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let unnamed = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .mode(0o600)
+            .custom_flags(libc::O_TMPFILE)
+            .open(dir);
+        match unnamed {
+            Ok(file) => {
+                // 0600 whatever the umask, as every file of a run.
+                file.set_permissions(std::fs::Permissions::from_mode(0o600))
+                    .map_err(|source| WriteError::Create {
+                        path: tmp.to_path_buf(),
+                        source,
+                    })?;
+                Ok(NewFile { file, named: None })
+            }
+            // The filesystem has no O_TMPFILE (EOPNOTSUPP; EISDIR or EINVAL
+            // from kernels that do not know the flag): a named copy.
+            Err(e)
+                if matches!(
+                    e.raw_os_error(),
+                    Some(libc::EOPNOTSUPP | libc::EISDIR | libc::EINVAL)
+                ) =>
+            {
+                let file = surfvib_shared::private_fs::create_file(tmp).map_err(|source| {
+                    WriteError::Create {
+                        path: tmp.to_path_buf(),
+                        source,
+                    }
+                })?;
+                Ok(NewFile {
+                    file,
+                    named: Some(tmp.to_path_buf()),
+                })
+            }
+            Err(source) => Err(WriteError::Create {
+                path: tmp.to_path_buf(),
+                source,
+            }),
+        }
+    }
+}
+
+/// Gives the unnamed file `file` the name `tmp` (linkat through
+/// /proc/self/fd, which needs no privilege, unlike AT_EMPTY_PATH). A `.tmp`
+/// already there is a leftover of an earlier rewrite killed at its very
+/// end: it is replaced.
+fn link_unnamed(file: &File, tmp: &Path) -> std::io::Result<()> {
+    use std::os::fd::AsRawFd;
+    use std::os::unix::ffi::OsStrExt;
+    let from = std::ffi::CString::new(format!("/proc/self/fd/{}", file.as_raw_fd()))
+        .map_err(std::io::Error::other)?;
+    let to = std::ffi::CString::new(tmp.as_os_str().as_bytes()).map_err(std::io::Error::other)?;
+    let link = || {
+        // SAFETY: both paths are NUL-terminated C strings that outlive the call.
+        let rc = unsafe {
+            libc::linkat(
+                libc::AT_FDCWD,
+                from.as_ptr(),
+                libc::AT_FDCWD,
+                to.as_ptr(),
+                libc::AT_SYMLINK_FOLLOW,
+            )
+        };
+        if rc == 0 {
+            Ok(())
+        } else {
+            Err(std::io::Error::last_os_error())
+        }
+    };
+    match link() {
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+            std::fs::remove_file(tmp)?;
+            link()
+        }
+        r => r,
+    }
 }
 
 /// Why an attachment could not be added.
@@ -453,6 +598,9 @@ pub enum AppendError {
     /// The recording was not closed cleanly; it is left as it is.
     #[error("the recording is incomplete ({0}); left as it is")]
     Incomplete(String),
+    /// The caller asked to stop (a signal) while the copy was written.
+    #[error("stopped before the copy was complete; the recording is left as it was")]
+    Abandoned,
     #[error("cannot replace {}: {source}", path.display())]
     Rename {
         path: PathBuf,
