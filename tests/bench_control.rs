@@ -1,7 +1,9 @@
 //! `surfvib bench control` and `surfvib bench merge` end to end: the
 //! in-process harness against a real lockstep run of the two processes,
 //! a merge of two shards against the unsharded run, an external
-//! controller process against the same law in-process, and bad flags.
+//! controller process against the same law in-process, failed runs kept
+//! as rows (whole, sharded, merged), an external controller leaving at
+//! or before the final sample, and bad flags.
 //!
 //! Run with `cargo test --release --test bench_control` (tiny durations and
 //! grids: a few seconds in all).
@@ -12,6 +14,8 @@ use std::process::Command;
 
 use serde_json::Value;
 
+mod common;
+
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 struct Out {
@@ -21,8 +25,13 @@ struct Out {
 }
 
 fn surfvib<S: AsRef<str>>(args: &[S]) -> Out {
+    surfvib_env(args, &[])
+}
+
+fn surfvib_env<S: AsRef<str>>(args: &[S], env: &[(&str, &str)]) -> Out {
     let out = Command::new(env!("CARGO_BIN_EXE_surfvib"))
         .args(args.iter().map(AsRef::as_ref))
+        .envs(env.iter().copied())
         .current_dir(ROOT)
         .output()
         .expect("start the surfvib binary");
@@ -329,6 +338,213 @@ fn merge_of_two_shards_equals_the_unsharded_run() {
     let half = surfvib(&["bench", "merge", &s.path("s1.json")]);
     assert_eq!(half.code, Some(2), "{}", half.stderr);
     assert!(half.stderr.contains("runs are missing"), "{}", half.stderr);
+}
+
+/// The arguments of a tiny benchmark (1 scenario, 1 grid setting, law
+/// fixed, `duration` s) with `--external cmd`, plus `extra`.
+fn tiny_external(cmd: &str, duration: &str, extra: &[&str]) -> Vec<String> {
+    [
+        "bench",
+        "control",
+        "--scenarios",
+        "configs/scenarios/01-paper-baseline.toml",
+        "--duration",
+        duration,
+        "--laws",
+        "fixed",
+        "--external",
+        cmd,
+        "--amplitudes",
+        "20",
+        "--frequencies",
+        "10",
+    ]
+    .iter()
+    .chain(extra)
+    .map(|a| a.to_string())
+    .collect()
+}
+
+/// The JSON a run that exits 1 printed.
+fn failed_json(o: &Out) -> Value {
+    assert_eq!(o.code, Some(1), "{}", o.stderr);
+    serde_json::from_str(&o.stdout).unwrap_or_else(|e| panic!("not JSON: {e}\n{}", o.stdout))
+}
+
+/// A run that fails (here an external controller that exits 1 at once) is
+/// a row with status "failed" and its error; the other runs are kept and
+/// scored, every output is written, and the benchmark exits 1 naming it.
+/// Sharded, the failed row travels in its shard's JSON and `bench merge`
+/// carries it through (and exits 1 too).
+#[test]
+fn a_failed_run_is_a_row_and_every_other_run_is_kept() {
+    let s = Scratch::new("failed-run");
+    let cmd = "echo controller crashed >&2; exit 1";
+    let o = surfvib(&tiny_external(
+        cmd,
+        "1",
+        &[
+            "--json",
+            "--out",
+            &s.path("out"),
+            "--markdown",
+            &s.path("c.md"),
+        ],
+    ));
+    let whole = failed_json(&o);
+    assert!(
+        o.stderr.contains("1 of 4 runs failed")
+            && o.stderr.contains("law external")
+            && o.stderr.contains("controller crashed"),
+        "{}",
+        o.stderr
+    );
+    let runs = whole["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 4, "baseline, 1 grid setting, fixed, external");
+    let (bad, good): (Vec<&Value>, Vec<&Value>) =
+        runs.iter().partition(|r| r["status"] == "failed");
+    assert_eq!(bad.len(), 1, "{runs:?}");
+    assert_eq!(bad[0]["law"], "external");
+    assert!(bad[0]["error"].as_str().unwrap().contains("exit status: 1"));
+    assert!(
+        bad[0]["wob_mean_kn"].is_null(),
+        "a failed run has no figures"
+    );
+    assert!(good
+        .iter()
+        .all(|r| r["status"] == "ok" && r["wob_mean_kn"].as_f64().unwrap() > 50.0));
+    assert_eq!(whole["failed_runs"], 1);
+    let sc = &whole["scenarios"][0];
+    let laws = sc["laws"].as_array().unwrap();
+    assert_eq!(laws.len(), 1, "only fixed is ranked: {laws:?}");
+    assert_eq!(laws[0]["law"], "fixed");
+    assert!(sc["oracle"]["wob_mean_kn"].is_number(), "{sc}");
+    assert_eq!(sc["failed_runs"][0]["case"], "law external");
+    // Every output is written and shows the failed row.
+    let csv = fs::read_to_string(s.path("out/bench-control.csv")).unwrap();
+    let failed_line = csv
+        .lines()
+        .find(|l| l.contains(",failed,\"law external\""))
+        .unwrap_or_else(|| panic!("{csv}"));
+    assert!(failed_line.contains("controller crashed"), "{failed_line}");
+    assert!(csv.contains(",true,ok,"), "{csv}");
+    let md = fs::read_to_string(s.path("c.md")).unwrap();
+    assert!(
+        md.contains("**FAILED law external:") && md.contains("1 of 4 runs failed"),
+        "{md}"
+    );
+    let text = surfvib(&tiny_external(cmd, "1", &[]));
+    assert_eq!(text.code, Some(1));
+    assert!(
+        text.stdout.contains("FAILED law external"),
+        "{}",
+        text.stdout
+    );
+
+    // Sharded: the shard with the failed run exits 1 and keeps its row;
+    // the merge carries it through.
+    let mut codes = Vec::new();
+    for i in ["1", "2"] {
+        let shard = surfvib(&tiny_external(
+            cmd,
+            "1",
+            &["--shard", &format!("{i}/2"), "--json"],
+        ));
+        codes.push(shard.code);
+        fs::write(s.path(&format!("s{i}.json")), shard.stdout).unwrap();
+    }
+    codes.sort();
+    assert_eq!(
+        codes,
+        [Some(0), Some(1)],
+        "one shard holds the external run"
+    );
+    let merged = surfvib(&[
+        "bench",
+        "merge",
+        &s.path("s1.json"),
+        &s.path("s2.json"),
+        "--json",
+    ]);
+    let merged = failed_json(&merged);
+    // The same rows; the error names each run's own log files.
+    let rows = |v: &Value| -> Vec<Value> {
+        let mut runs = v["runs"].as_array().unwrap().clone();
+        for r in &mut runs {
+            r.as_object_mut().unwrap().remove("error");
+        }
+        runs
+    };
+    assert_eq!(rows(&merged), rows(&whole));
+    assert_eq!(merged["failed_runs"], 1);
+    let merged_sc = &merged["scenarios"][0];
+    assert_eq!(merged_sc["laws"], sc["laws"]);
+    assert_eq!(merged_sc["failed_runs"][0]["case"], "law external");
+}
+
+/// An external controller that exits at once upon the final sample
+/// (FLAG_FINAL, as controller/python does) is a normal ending even when it
+/// ends long before the launcher: the plant's recorder is slowed
+/// (`SURFVIB_FAULT_RECORD_DELAY_US`, about 2,000 records at 3 ms) so the
+/// plant, and so the launcher, end more than 6 s after the controller
+/// (before the fix, 5 s after a controller's exit the run was declared
+/// "ended before the run did" and stopped). One that exits 0 before the
+/// final sample is a failed row naming the boundary it did not answer.
+#[test]
+fn an_external_controller_that_leaves_at_the_final_sample_ends_normally_whatever_ends_first() {
+    common::require_iceoryx2();
+    let s = Scratch::new("leaves");
+    let py = common::python();
+    let at_final = format!("{py} controller/python/surfvib_controller.py --instance {{instance}}");
+    let o = surfvib_env(
+        &tiny_external(&at_final, "1", &["--json", "--out", &s.path("final")]),
+        &[("SURFVIB_FAULT_RECORD_DELAY_US", "3000")],
+    );
+    assert_eq!(o.code, Some(0), "{}", o.stderr);
+    let bench: Value = serde_json::from_str(&o.stdout).unwrap();
+    let ext = bench["scenarios"][0]["laws"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["law"] == "external")
+        .unwrap_or_else(|| panic!("no external row: {bench}"))
+        .clone();
+    assert!(ext["wob_mean_kn"].as_f64().unwrap() > 50.0, "{ext}");
+    assert_eq!(ext["failed_runs"], 0);
+    let dir = s.0.join("final/external/paper-baseline");
+    let said = fs::read_to_string(dir.join("external-stderr.txt")).unwrap();
+    assert!(said.contains("final sample at tick 1000"), "{said}");
+    let plant: Value =
+        serde_json::from_str(&fs::read_to_string(dir.join("run/plant-report.json")).unwrap())
+            .unwrap();
+    assert_eq!(plant["stopped_early"], false, "the run was not stopped");
+
+    // Leaves (exit 0) after its third command, before the final sample.
+    let early = s.path("leaves_early.py");
+    fs::write(
+        &early,
+        format!(
+            "import sys\nsys.path.insert(0, {:?})\nimport surfvib_controller as sc\n\
+             made = sc.make_command\n\
+             def make_command(seq, *a, **k):\n    if seq > 3:\n        sys.exit(0)\n    return made(seq, *a, **k)\n\
+             sc.make_command = make_command\nsys.exit(sc.main())\n",
+            format!("{ROOT}/controller/python")
+        ),
+    )
+    .unwrap();
+    let o = surfvib(&tiny_external(
+        &format!("{py} {early} --instance {{instance}}"),
+        "1",
+        &["--json"],
+    ));
+    let bench = failed_json(&o);
+    let bad = &bench["scenarios"][0]["failed_runs"][0];
+    assert_eq!(bad["case"], "law external", "{bench}");
+    let why = bad["error"].as_str().unwrap();
+    assert!(
+        why.contains("no command answers the run's last control boundary (tick 900 of 1000; 3 commands recorded"),
+        "{why}"
+    );
 }
 
 #[test]

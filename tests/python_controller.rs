@@ -19,38 +19,15 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 use surfvib_shared::wire::{self, GroundTruth, PlantSample, PROTOCOL_VERSION};
 
+mod common;
+use common::{python, require_iceoryx2};
+
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 const CONTROLLER: &str = "controller/python/surfvib_controller.py";
-const REQUIREMENTS: &str = "controller/python/requirements.txt";
 
 /// Longest a whole end-to-end run may take (it takes well under a second
 /// when nothing is wrong).
 const RUN_TIMEOUT: Duration = Duration::from_secs(120);
-
-fn python() -> String {
-    std::env::var("SURFVIB_PYTHON").unwrap_or_else(|_| "python3".to_string())
-}
-
-/// Fails the test with the install hint unless `import iceoryx2` works.
-fn require_iceoryx2() {
-    let out = Command::new(python())
-        .args(["-c", "import iceoryx2"])
-        .output()
-        .unwrap_or_else(|e| {
-            panic!(
-                "cannot start `{}` ({e}): the Python controller tests need python3 with iceoryx2; \
-                 install it with `python3 -m pip install -r {REQUIREMENTS}`",
-                python()
-            )
-        });
-    assert!(
-        out.status.success(),
-        "`{} -c \"import iceoryx2\"` failed: the Python controller tests need the iceoryx2 \
-         package; install it with `python3 -m pip install -r {REQUIREMENTS}`\n{}",
-        python(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
 
 /// The plant binary, next to the `surfvib` binary of this test's profile.
 fn plant_binary() -> PathBuf {

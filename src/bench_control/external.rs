@@ -33,8 +33,17 @@ use super::{Gatherer, RunMetrics};
 pub const LAW: &str = "external";
 
 /// How long the external controller may take to exit after the run ended
-/// before it is killed, s.
+/// before it is killed, s (a hang guard: the verdict does not depend on it).
 const EXIT_GRACE_S: f64 = 5.0;
+
+/// How long the plant may go on without writing its report after the
+/// external controller exited 0, s: a hang guard for a controller that
+/// left before the plant's final sample (a lockstep plant that never saw a
+/// controller waits minutes for one). Once the report is written the
+/// launcher gets all the time it needs: its own work after the run (the
+/// no-vibration baseline, the plots) takes long under CPU load, and that
+/// must not make a normal ending a failure.
+const LEFT_GUARD_S: f64 = 60.0;
 
 /// What an external run needs besides the [`RunSpec`].
 pub struct ExternalRun<'a> {
@@ -102,58 +111,86 @@ pub fn run(r: &RunSpec, x: &ExternalRun) -> Result<RunMetrics, String> {
             return Err(format!("starting the external controller `{command}`: {e}"));
         }
     };
-    let ended = supervise(&mut launcher, &mut controller);
+    let ended = supervise(
+        &mut launcher,
+        &mut controller,
+        &out.join("plant-report.json"),
+    );
     let why = match ended {
-        Ended::Run(status) if status.success() => None,
-        Ended::Run(status) => Some(format!(
+        Ended::Run(status, _) if !status.success() => Some(format!(
             "`surfvib run` of the external controller failed ({status}); the external controller {}",
             finish(&mut controller)
         )),
-        Ended::ControllerFirst(status) => Some(format!(
-            "the external controller `{command}` ended ({status}) before the run did; the run was stopped"
+        Ended::Run(_, Some(c)) if !c.success() => Some(format!(
+            "the external controller `{command}` failed ({c}) after the run ended"
+        )),
+        Ended::Run(..) => None,
+        Ended::ControllerFailed(status) => Some(format!(
+            "the external controller `{command}` failed ({status}) before the run ended; the run was stopped"
+        )),
+        Ended::ControllerLeft => Some(format!(
+            "the external controller `{command}` exited 0, but the plant had not ended its run {LEFT_GUARD_S} s later (no plant-report.json): the controller left before the plant's final sample (FLAG_FINAL); the run was stopped"
         )),
     };
-    if let Some(why) = why {
-        return Err(format!(
-            "{why}; last lines of {}: {}; of {}: {}",
+    let logs = || {
+        format!(
+            "last lines of {}: {}; of {}: {}",
             x.dir.join("external-stderr.txt").display(),
             tail(&x.dir.join("external-stderr.txt")),
             x.dir.join("run-stderr.txt").display(),
             tail(&x.dir.join("run-stderr.txt"))
-        ));
+        )
+    };
+    if let Some(why) = why {
+        return Err(format!("{why}; {}", logs()));
     }
-    finish(&mut controller);
-    metrics(&out)
+    metrics(&out).map_err(|e| format!("the external controller `{command}`: {e}; {}", logs()))
 }
 
-/// How an external run ended.
+/// How an external run ended. Which process ended first does not decide
+/// it: the exit statuses and the plant's own records do.
 enum Ended {
-    /// The launcher ended (the controller may still run).
-    Run(ExitStatus),
-    /// The controller ended first and the launcher did not follow within
-    /// [`EXIT_GRACE_S`] (a lockstep plant waits for commands): it was stopped.
-    ControllerFirst(ExitStatus),
+    /// The launcher ended, and the controller's status (None: it was still
+    /// running [`EXIT_GRACE_S`] after the run and was killed).
+    Run(ExitStatus, Option<ExitStatus>),
+    /// The controller failed (non-zero, a signal) while the run went on:
+    /// nobody controls it any more, so it was stopped.
+    ControllerFailed(ExitStatus),
+    /// The controller exited 0 and the plant had not written its report
+    /// [`LEFT_GUARD_S`] later: it was stopped.
+    ControllerLeft,
 }
 
-/// Waits for the launcher; a controller that ends while the run goes on
-/// gets the launcher [`EXIT_GRACE_S`] to finish (a controller may leave
-/// at the final sample), then the launcher is interrupted (SIGINT: it
-/// stops its plant cleanly and removes the shared memory).
-fn supervise(launcher: &mut Child, controller: &mut Child) -> Ended {
-    let mut controller_done: Option<(ExitStatus, Instant)> = None;
+/// Waits for the launcher. A controller that fails while the run goes on
+/// stops it at once (SIGINT: the launcher stops its plant cleanly and
+/// removes the shared memory). A controller that exits 0 may have left at
+/// the final sample, before the launcher ends (which it does after its
+/// report and plots): the launcher is then awaited, with no deadline once
+/// the plant has written `plant_report`; if it has not [`LEFT_GUARD_S`]
+/// after the controller left, the run is stopped.
+fn supervise(launcher: &mut Child, controller: &mut Child, plant_report: &Path) -> Ended {
+    let mut left: Option<Instant> = None;
     loop {
         if let Ok(Some(s)) = launcher.try_wait() {
-            return Ended::Run(s);
+            let c = match left {
+                Some(_) => controller.try_wait().ok().flatten(),
+                None => wait_or_kill(controller),
+            };
+            return Ended::Run(s, c);
         }
-        if controller_done.is_none() {
+        if left.is_none() {
             if let Ok(Some(s)) = controller.try_wait() {
-                controller_done = Some((s, Instant::now()));
+                if !s.success() {
+                    stop(launcher);
+                    return Ended::ControllerFailed(s);
+                }
+                left = Some(Instant::now());
             }
         }
-        if let Some((s, at)) = controller_done {
-            if at.elapsed() > Duration::from_secs_f64(EXIT_GRACE_S) {
+        if let Some(at) = left {
+            if !plant_report.exists() && at.elapsed() > Duration::from_secs_f64(LEFT_GUARD_S) {
                 stop(launcher);
-                return Ended::ControllerFirst(s);
+                return Ended::ControllerLeft;
             }
         }
         std::thread::sleep(Duration::from_millis(20));
@@ -178,23 +215,31 @@ fn stop(launcher: &mut Child) {
 }
 
 /// Waits up to [`EXIT_GRACE_S`] for the controller, then kills its whole
-/// process group (the shell and what it started); says how it ended.
-fn finish(c: &mut Child) -> String {
+/// process group (the shell and what it started): its status, or None if
+/// it had to be killed.
+fn wait_or_kill(c: &mut Child) -> Option<ExitStatus> {
     let until = Instant::now() + Duration::from_secs_f64(EXIT_GRACE_S);
     loop {
         match c.try_wait() {
-            Ok(Some(s)) => return format!("exited ({s})"),
+            Ok(Some(s)) => return Some(s),
             Ok(None) if Instant::now() < until => std::thread::sleep(Duration::from_millis(20)),
-            Ok(None) => {
+            _ => {
                 // SAFETY: kill(2) on the process group we created for it.
                 unsafe {
                     libc::kill(-(c.id() as libc::pid_t), libc::SIGKILL);
                 }
                 let _ = c.wait();
-                return format!("was still running {EXIT_GRACE_S} s after the run: killed");
+                return None;
             }
-            Err(e) => return format!("is in an unknown state ({e})"),
         }
+    }
+}
+
+/// [`wait_or_kill`], in words for an error message.
+fn finish(c: &mut Child) -> String {
+    match wait_or_kill(c) {
+        Some(s) => format!("exited ({s})"),
+        None => format!("was still running {EXIT_GRACE_S} s after the run: killed"),
     }
 }
 
@@ -235,6 +280,23 @@ fn metrics(out: &Path) -> Result<RunMetrics, String> {
         envelope_bound_s: report["vibrator"]["bound_s"]["any"].as_f64().unwrap_or(0.0),
         ..gathered.finish()
     };
+    // The plant's own record says whether the controller stayed to the
+    // end: a lockstep plant waits at every control boundary before the
+    // final tick, and the command answering the last of them is in the
+    // recording only if the controller was still there (unless the
+    // recorder dropped records: then the check cannot be made).
+    let ticks = report["ticks"].as_u64().unwrap_or(0);
+    let control_ticks = (num("control_period_s")? / num("tick_s")?).round().max(1.0) as u64;
+    if ticks > 0 && report["dropped_records"].as_u64().unwrap_or(0) == 0 {
+        let last = (ticks - 1) / control_ticks * control_ticks;
+        if !recording.commands().any(|c| c.answers_tick == last) {
+            return Err(format!(
+                "no command answers the run's last control boundary (tick {last} of {ticks}; {} commands recorded, lockstep_gave_up {}): it left or stopped answering before the plant's final sample",
+                m.commands,
+                report["lockstep_gave_up"]
+            ));
+        }
+    }
     if recording.truths().next().is_none() {
         return Err(format!(
             "{}: no ground truth recorded",

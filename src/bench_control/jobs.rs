@@ -162,11 +162,37 @@ impl Shard {
     }
 }
 
-/// A run as JSON: the job and what it measured, in labelled units.
+/// How a run ended: `ok` (measured and scored) or `failed` (its error
+/// kept, nothing measured, counted in no aggregate).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunStatus {
+    /// Absent in shards written before failed runs were kept: all were ok.
+    #[default]
+    Ok,
+    Failed,
+}
+
+/// A run as JSON: the job, how it ended, and (when it ran to its end)
+/// what it measured, in labelled units. A failed run is a record too, so
+/// one failure costs that run only, never the others.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunRecord {
     #[serde(flatten)]
     pub job: Job,
+    #[serde(default)]
+    pub status: RunStatus,
+    /// Why a failed run failed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+    /// None for a failed run.
+    #[serde(flatten)]
+    pub measured: Option<Measured>,
+}
+
+/// What a run that ran to its end measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Measured {
     pub sim_time_s: f64,
     pub wob_mean_kn: f64,
     pub rop_mean_m_per_h: f64,
@@ -189,37 +215,94 @@ impl RunRecord {
     pub fn new(job: Job, m: &RunMetrics, block_s: f64) -> RunRecord {
         RunRecord {
             job,
-            sim_time_s: m.sim_time_s,
-            wob_mean_kn: n_to_kn(m.wob_mean_n),
-            rop_mean_m_per_h: m_per_s_to_m_per_h(m.rop_mean_m_s),
-            time_in_grade_s: m.time_in_grade_s.clone(),
-            rms_peak_g: m_per_s2_to_g(m.rms_peak_m_s2),
-            wob_blocks_kn: m.wob_blocks_n.iter().map(|&w| n_to_kn(w)).collect(),
-            block_s,
-            commands: m.commands,
-            tv_amplitude_kn: n_to_kn(m.tv_amplitude_n),
-            tv_frequency_hz: m.tv_frequency_hz,
-            watchdog_trips: m.watchdog_trips,
-            envelope_bound_s: m.envelope_bound_s,
+            status: RunStatus::Ok,
+            error: None,
+            measured: Some(Measured {
+                sim_time_s: m.sim_time_s,
+                wob_mean_kn: n_to_kn(m.wob_mean_n),
+                rop_mean_m_per_h: m_per_s_to_m_per_h(m.rop_mean_m_s),
+                time_in_grade_s: m.time_in_grade_s.clone(),
+                rms_peak_g: m_per_s2_to_g(m.rms_peak_m_s2),
+                wob_blocks_kn: m.wob_blocks_n.iter().map(|&w| n_to_kn(w)).collect(),
+                block_s,
+                commands: m.commands,
+                tv_amplitude_kn: n_to_kn(m.tv_amplitude_n),
+                tv_frequency_hz: m.tv_frequency_hz,
+                watchdog_trips: m.watchdog_trips,
+                envelope_bound_s: m.envelope_bound_s,
+            }),
         }
     }
 
-    /// Back to SI for scoring.
-    pub fn metrics(&self) -> RunMetrics {
-        RunMetrics {
-            sim_time_s: self.sim_time_s,
-            wob_mean_n: kn_to_n(self.wob_mean_kn),
-            rop_mean_m_s: self.rop_mean_m_per_h / 3600.0,
-            time_in_grade_s: self.time_in_grade_s.clone(),
-            rms_peak_m_s2: surfvib_shared::units::g_to_m_per_s2(self.rms_peak_g),
-            wob_blocks_n: self.wob_blocks_kn.iter().map(|&w| kn_to_n(w)).collect(),
-            commands: self.commands,
-            tv_amplitude_n: kn_to_n(self.tv_amplitude_kn),
-            tv_frequency_hz: self.tv_frequency_hz,
-            watchdog_trips: self.watchdog_trips,
-            envelope_bound_s: self.envelope_bound_s,
+    /// A run that did not finish: only the job and why.
+    pub fn failed(job: Job, error: String) -> RunRecord {
+        RunRecord {
+            job,
+            status: RunStatus::Failed,
+            error: Some(error),
+            measured: None,
         }
     }
+
+    /// Back to SI for scoring; None for a failed run.
+    pub fn metrics(&self) -> Option<RunMetrics> {
+        let m = self
+            .measured
+            .as_ref()
+            .filter(|_| self.status == RunStatus::Ok)?;
+        Some(RunMetrics {
+            sim_time_s: m.sim_time_s,
+            wob_mean_n: kn_to_n(m.wob_mean_kn),
+            rop_mean_m_s: m.rop_mean_m_per_h / 3600.0,
+            time_in_grade_s: m.time_in_grade_s.clone(),
+            rms_peak_m_s2: surfvib_shared::units::g_to_m_per_s2(m.rms_peak_g),
+            wob_blocks_n: m.wob_blocks_kn.iter().map(|&w| kn_to_n(w)).collect(),
+            commands: m.commands,
+            tv_amplitude_n: kn_to_n(m.tv_amplitude_kn),
+            tv_frequency_hz: m.tv_frequency_hz,
+            watchdog_trips: m.watchdog_trips,
+            envelope_bound_s: m.envelope_bound_s,
+        })
+    }
+
+    /// The block length of a measured run, s.
+    pub fn block_s(&self) -> Option<f64> {
+        self.measured.as_ref().map(|m| m.block_s)
+    }
+}
+
+/// "N of M runs failed: first <job>: <error>; ..." naming up to `shown`
+/// of them; None when every run is ok.
+pub fn failure_summary(settings: &Settings, runs: &[RunRecord], shown: usize) -> Option<String> {
+    let failed: Vec<&RunRecord> = runs
+        .iter()
+        .filter(|r| r.status == RunStatus::Failed)
+        .collect();
+    if failed.is_empty() {
+        return None;
+    }
+    let named: Vec<String> = failed
+        .iter()
+        .take(shown)
+        .map(|r| {
+            format!(
+                "{}: {}",
+                describe(settings, &r.job),
+                r.error.as_deref().unwrap_or("no error recorded")
+            )
+        })
+        .collect();
+    Some(format!(
+        "{} of {} runs failed (rows with status \"failed\", not scored; every other run is in the results): {}{}",
+        failed.len(),
+        runs.len(),
+        named.join("; "),
+        if failed.len() > shown {
+            format!("; and {} more", failed.len() - shown)
+        } else {
+            String::new()
+        }
+    ))
 }
 
 /// The runs of one or more shards, checked against the job list of
@@ -265,23 +348,29 @@ pub fn describe(settings: &Settings, j: &Job) -> String {
         .scenarios
         .get(j.scenario)
         .map_or("?", |s| s.name.as_str());
-    let case = match &j.case {
+    let seed = j.seed.map_or(String::new(), |s| format!(", seed {s}"));
+    format!("scenario {scenario}, {}{seed}", case_words(&j.case))
+}
+
+/// A case in words: "no vibration", "fixed 20 kN at 10 Hz", "law adaptive".
+pub fn case_words(case: &Case) -> String {
+    match case {
         Case::Baseline => "no vibration".to_string(),
         Case::Grid {
             amplitude_kn,
             frequency_hz,
         } => format!("fixed {amplitude_kn} kN at {frequency_hz} Hz"),
         Case::Law { law } => format!("law {law}"),
-    };
-    let seed = j.seed.map_or(String::new(), |s| format!(", seed {s}"));
-    format!("scenario {scenario}, {case}{seed}")
+    }
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn settings() -> Settings {
+    /// Scenario a, and b with seeded noise; laws fixed and adaptive; a grid
+    /// of 10 and 20 kN at 5 Hz.
+    pub(crate) fn settings() -> Settings {
         let sc = |name: &str, noisy| ScenarioEntry {
             file: format!("{name}.toml"),
             name: name.into(),
@@ -342,5 +431,37 @@ mod tests {
         let mut twice = all.clone();
         twice.push(all[0].clone());
         assert!(complete(&s, twice).unwrap_err().contains("twice"));
+    }
+
+    #[test]
+    fn a_failed_run_survives_json_and_is_named_in_the_summary() {
+        let s = settings();
+        let all = jobs(&s);
+        let ok = RunRecord::new(all[0].clone(), &RunMetrics::default(), 1.0);
+        let bad = RunRecord::failed(all[1].clone(), "the model diverged".into());
+        for r in [&ok, &bad] {
+            let text = serde_json::to_string(r).unwrap();
+            let back: RunRecord = serde_json::from_str(&text).unwrap();
+            assert_eq!(&back, r, "{text}");
+        }
+        let text = serde_json::to_string(&bad).unwrap();
+        assert!(
+            text.contains("\"status\":\"failed\"") && !text.contains("wob_mean_kn"),
+            "{text}"
+        );
+        assert!(bad.metrics().is_none() && ok.metrics().is_some());
+        // A record of a shard from before failures were kept reads as ok.
+        let mut old = serde_json::to_value(&ok).unwrap();
+        old.as_object_mut().unwrap().remove("status");
+        let old: RunRecord = serde_json::from_value(old).unwrap();
+        assert_eq!(old.status, RunStatus::Ok);
+        let runs = vec![ok.clone(), bad.clone()];
+        let msg = failure_summary(&s, &runs, 3).unwrap();
+        assert!(
+            msg.starts_with("1 of 2 runs failed")
+                && msg.contains("fixed 10 kN at 5 Hz: the model diverged"),
+            "{msg}"
+        );
+        assert!(failure_summary(&s, &runs[..1], 3).is_none());
     }
 }

@@ -5,7 +5,7 @@
 use serde_json::{json, Value};
 use surfvib_shared::units::{m_per_s2_to_g, m_per_s_to_m_per_h, n_to_kn};
 
-use super::jobs::{Case, RunRecord, Settings};
+use super::jobs::{case_words, failure_summary, Case, RunRecord, RunStatus, Settings};
 use super::score::{self, Summary};
 
 /// What the harness is, as the report states it.
@@ -30,22 +30,40 @@ fn not_run_lines(sc: &Value) -> Vec<String> {
         .collect()
 }
 
+/// What the report says of failed runs.
+pub const FAILED_DEFINITION: &str = "a run that failed (the plant diverged, an external controller or its run failed) is a row with status \"failed\" and its error: not scored, and in no aggregate, ranking, oracle or target; a law's row is the mean over its runs that did not fail (failed_runs says how many did), a grid setting with a failed run is no candidate for the oracle, and the adaptive target is missed on a scenario where one of its runs failed";
+
+/// The runs of one case on one scenario: the summary of those that ran
+/// to their end (None if none did) and how many failed.
+struct CaseRuns {
+    summary: Option<Summary>,
+    failed: usize,
+}
+
 /// The scored report. `runs` must be complete (see [`super::jobs::complete`]).
 pub fn build(provenance: Value, settings: &Settings, runs: &[RunRecord]) -> Value {
+    let block_s = runs
+        .iter()
+        .find_map(RunRecord::block_s)
+        .unwrap_or(super::harness::BLOCK_S);
     let mut scenarios = Vec::new();
     let mut target_met = true;
     let mut target_scored = false;
     for (i, sc) in settings.scenarios.iter().enumerate() {
-        let of = |want: &dyn Fn(&Case) -> bool| -> Summary {
-            let ms: Vec<_> = runs
+        let of = |want: &dyn Fn(&Case) -> bool| -> CaseRuns {
+            let matching: Vec<&RunRecord> = runs
                 .iter()
                 .filter(|r| r.job.scenario == i && want(&r.job.case))
-                .map(RunRecord::metrics)
                 .collect();
-            let block_s = runs.first().map_or(1.0, |r| r.block_s);
-            score::summarize(&ms.iter().collect::<Vec<_>>(), block_s)
+            let ms: Vec<_> = matching.iter().filter_map(|r| r.metrics()).collect();
+            CaseRuns {
+                failed: matching.len() - ms.len(),
+                summary: (!ms.is_empty())
+                    .then(|| score::summarize(&ms.iter().collect::<Vec<_>>(), block_s)),
+            }
         };
         let baseline = of(&|c| *c == Case::Baseline);
+        let baseline_wob = baseline.summary.as_ref().map(|s| s.wob_mean_n);
         let mut grid = Vec::new();
         for &a in &settings.amplitudes_kn {
             for &f in &settings.frequencies_hz {
@@ -56,8 +74,20 @@ pub fn build(provenance: Value, settings: &Settings, runs: &[RunRecord]) -> Valu
                 grid.push((a, f, of(&|c| *c == want)));
             }
         }
-        let oracle = score::oracle(&grid.iter().map(|g| &g.2).collect::<Vec<_>>());
-        let oracle_wob = oracle.map(|o| grid[o].2.wob_mean_n);
+        // Only settings whose every run finished can be the oracle: a
+        // failed seed could have been the unsafe one.
+        let candidates: Vec<usize> = (0..grid.len())
+            .filter(|&g| grid[g].2.failed == 0 && grid[g].2.summary.is_some())
+            .collect();
+        let oracle = score::oracle(
+            &candidates
+                .iter()
+                .filter_map(|&g| grid[g].2.summary.as_ref())
+                .collect::<Vec<_>>(),
+        )
+        .map(|o| candidates[o]);
+        let oracle_summary = |o: usize| grid[o].2.summary.as_ref().expect("a candidate ran");
+        let oracle_wob = oracle.map(|o| oracle_summary(o).wob_mean_n);
         let has_runs = |l: &String| {
             runs.iter()
                 .any(|r| r.job.scenario == i && r.job.case == Case::Law { law: l.clone() })
@@ -70,7 +100,7 @@ pub fn build(provenance: Value, settings: &Settings, runs: &[RunRecord]) -> Valu
                 json!({"law": l, "why": "the scenario has controller events (kill, hang), which the launcher cannot apply to an external controller"})
             })
             .collect();
-        let laws: Vec<(String, Summary)> = settings
+        let law_runs: Vec<(String, CaseRuns)> = settings
             .laws
             .iter()
             .filter(|l| has_runs(l))
@@ -79,27 +109,39 @@ pub fn build(provenance: Value, settings: &Settings, runs: &[RunRecord]) -> Valu
                 (l.clone(), of(&|c| *c == want))
             })
             .collect();
-        let order = score::ranking(&laws.iter().map(|l| &l.1).collect::<Vec<_>>());
+        let laws: Vec<(&str, &Summary, usize)> = law_runs
+            .iter()
+            .filter_map(|(l, c)| c.summary.as_ref().map(|s| (l.as_str(), s, c.failed)))
+            .collect();
+        let order = score::ranking(&laws.iter().map(|l| l.1).collect::<Vec<_>>());
         let rows: Vec<Value> = order
             .iter()
             .enumerate()
             .map(|(rank, &li)| {
-                let mut row = metrics_json(&laws[li].1, oracle_wob, baseline.wob_mean_n);
-                row["law"] = json!(laws[li].0);
+                let (law, s, failed) = laws[li];
+                let mut row = metrics_json(s, oracle_wob, baseline_wob);
+                row["law"] = json!(law);
                 row["rank"] = json!(rank + 1);
+                row["failed_runs"] = json!(failed);
                 row
             })
             .collect();
-        let target = laws.iter().find(|l| l.0 == "adaptive").map(|(_, s)| {
-            let misses = score::target_misses(s, oracle_wob);
+        let target = law_runs.iter().find(|l| l.0 == "adaptive").map(|(_, c)| {
+            let mut misses = c
+                .summary
+                .as_ref()
+                .map_or_else(Vec::new, |s| score::target_misses(s, oracle_wob));
+            if c.failed > 0 {
+                misses.push(format!("{} of its runs failed", c.failed));
+            }
             target_scored = true;
             target_met &= misses.is_empty();
             json!({"met": misses.is_empty(), "misses": misses})
         });
         let sweep: Vec<Value> = grid
             .iter()
-            .map(|(a, f, s)| {
-                json!({
+            .map(|(a, f, c)| match &c.summary {
+                Some(s) => json!({
                     "amplitude_kn": a, "frequency_hz": f,
                     "wob_mean_kn": n_to_kn(s.wob_mean_n),
                     "grade2_percent": s.grade2_percent,
@@ -108,16 +150,38 @@ pub fn build(provenance: Value, settings: &Settings, runs: &[RunRecord]) -> Valu
                     "safe": s.safe(),
                     "envelope_bound_percent": s.envelope_bound_percent,
                     "within_envelope": s.within_envelope(),
-                })
+                    "failed_runs": c.failed,
+                }),
+                None => json!({
+                    "amplitude_kn": a, "frequency_hz": f,
+                    "status": "failed", "failed_runs": c.failed,
+                }),
             })
             .collect();
         let oracle_json = oracle.map_or(Value::Null, |o| {
-            let (a, f, s) = &grid[o];
-            let mut v = metrics_json(s, oracle_wob, baseline.wob_mean_n);
+            let (a, f, _) = &grid[o];
+            let mut v = metrics_json(oracle_summary(o), oracle_wob, baseline_wob);
             v["amplitude_kn"] = json!(a);
             v["frequency_hz"] = json!(f);
             v
         });
+        let no_vibration = baseline.summary.as_ref().map_or(Value::Null, |s| {
+            let mut v = metrics_json(s, oracle_wob, baseline_wob);
+            v["failed_runs"] = json!(baseline.failed);
+            v
+        });
+        let failed_runs: Vec<Value> = runs
+            .iter()
+            .filter(|r| r.job.scenario == i && r.status == RunStatus::Failed)
+            .map(|r| {
+                json!({
+                    "case": case_words(&r.job.case),
+                    "seed": r.job.seed,
+                    "status": "failed",
+                    "error": r.error,
+                })
+            })
+            .collect();
         scenarios.push(json!({
             "file": sc.file,
             "name": sc.name,
@@ -125,30 +189,36 @@ pub fn build(provenance: Value, settings: &Settings, runs: &[RunRecord]) -> Valu
             "seeds": if sc.noisy { settings.seeds.max(1) } else { 1 },
             "oracle": oracle_json,
             "oracle_note": if oracle.is_some() { Value::Null } else {
-                json!("no setting of the grid is safe and within the vibrator's envelope: no oracle, so no WOB fraction of it")
+                json!("no setting of the grid is safe and within the vibrator's envelope (with every run finished): no oracle, so no WOB fraction of it")
             },
-            "no_vibration": metrics_json(&baseline, oracle_wob, baseline.wob_mean_n),
+            "no_vibration": no_vibration,
             "laws": rows,
             "laws_not_run": not_run,
+            "failed_runs": failed_runs,
             "adaptive_target": target,
             "sweep": {
                 "amplitudes_kn": settings.amplitudes_kn,
                 "frequencies_hz": settings.frequencies_hz,
-                "safe_settings": grid.iter().filter(|g| g.2.safe()).count(),
-                "within_envelope_settings": grid.iter().filter(|g| g.2.within_envelope()).count(),
+                "safe_settings": grid.iter().filter(|g| g.2.summary.as_ref().is_some_and(Summary::safe)).count(),
+                "within_envelope_settings": grid.iter().filter(|g| g.2.summary.as_ref().is_some_and(Summary::within_envelope)).count(),
                 "settings": sweep,
             },
         }));
     }
+    let failed = runs
+        .iter()
+        .filter(|r| r.status == RunStatus::Failed)
+        .count();
     json!({
         "benchmark": "control",
         "provenance": provenance,
         "harness": HARNESS_NOTE,
         "safe_definition": score::SAFE_DEFINITION,
         "within_envelope_definition": score::WITHIN_ENVELOPE_DEFINITION,
+        "failed_definition": FAILED_DEFINITION,
         "settle_definition": format!(
             "settle_s = start of the first {} s block after which every block's mean WOB (ground truth) stays within {}% of the final WOB (mean of the last {} s); null if never",
-            runs.first().map_or(1.0, |r| r.block_s), 100.0 * score::SETTLE_BAND, score::FINAL_WINDOW_S
+            block_s, 100.0 * score::SETTLE_BAND, score::FINAL_WINDOW_S
         ),
         "statistics": "WOB and ROP means after the settle time of the run report, min(duration / 3, 10 s); times at grade over the whole run; with seeds: means of WOB, ROP and command variation, worst seed for the safety figures",
         "ranking": "laws with any time at grade >= 3 rank below every law without; then by mean WOB",
@@ -156,6 +226,8 @@ pub fn build(provenance: Value, settings: &Settings, runs: &[RunRecord]) -> Valu
             "definition": TARGET_DEFINITION,
             "met_on_every_scenario": if target_scored { json!(target_met) } else { Value::Null },
         },
+        "failed_runs": failed,
+        "failures": failure_summary(settings, runs, 3),
         "settings": settings,
         "scenarios": scenarios,
         "runs": runs,
@@ -163,13 +235,13 @@ pub fn build(provenance: Value, settings: &Settings, runs: &[RunRecord]) -> Valu
 }
 
 /// A case's figures in labelled units.
-fn metrics_json(s: &Summary, oracle_wob_n: Option<f64>, baseline_wob_n: f64) -> Value {
+fn metrics_json(s: &Summary, oracle_wob_n: Option<f64>, baseline_wob_n: Option<f64>) -> Value {
     json!({
         "safe": s.safe(),
         "wob_mean_kn": n_to_kn(s.wob_mean_n),
         "rop_mean_m_per_h": m_per_s_to_m_per_h(s.rop_mean_m_s),
         "wob_of_oracle_percent": oracle_wob_n.map(|o| score::percent(s.wob_mean_n, o)),
-        "wob_gain_percent": score::percent(s.wob_mean_n - baseline_wob_n, baseline_wob_n),
+        "wob_gain_percent": baseline_wob_n.map(|b| score::percent(s.wob_mean_n - b, b)),
         "grade2_s": s.grade2_s,
         "grade2_percent": s.grade2_percent,
         "grade3plus_s": s.grade3plus_s,
@@ -233,8 +305,51 @@ fn table_rows(sc: &Value) -> Vec<(String, String, &Value)> {
             o,
         ));
     }
-    rows.push(("ref".into(), "no vibration".into(), &sc["no_vibration"]));
+    if !sc["no_vibration"].is_null() {
+        rows.push(("ref".into(), "no vibration".into(), &sc["no_vibration"]));
+    }
+    // Failed runs last, unranked, without figures.
+    for f in sc["failed_runs"].as_array().into_iter().flatten() {
+        rows.push(("failed".into(), failed_name(f), f));
+    }
     rows
+}
+
+/// A failed run's row name: "law external", "fixed 20 kN at 10 Hz, seed 1".
+fn failed_name(f: &Value) -> String {
+    format!(
+        "{}{}",
+        f["case"].as_str().unwrap_or("?"),
+        f["seed"]
+            .as_u64()
+            .map_or(String::new(), |s| format!(", seed {s}"))
+    )
+}
+
+/// "FAILED <case>: <error>", one line per failed run of a scenario.
+fn failed_lines(sc: &Value) -> Vec<String> {
+    sc["failed_runs"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|f| {
+            format!(
+                "FAILED {}: {}",
+                failed_name(f),
+                f["error"].as_str().unwrap_or("no error recorded")
+            )
+        })
+        .collect()
+}
+
+/// The report's closing line on failed runs, if any failed.
+fn failures_line(report: &Value) -> Option<String> {
+    report["failures"].as_str().map(|f| format!("FAILED: {f}"))
+}
+
+/// One CSV field, quoted (a quote inside doubled).
+fn csv_field(text: &str) -> String {
+    format!("\"{}\"", text.replace('"', "\"\""))
 }
 
 fn target_line(sc: &Value) -> Option<String> {
@@ -286,8 +401,8 @@ pub fn text(report: &Value) -> String {
         }
         let rows = table_rows(sc);
         let name_w = rows.iter().map(|r| r.1.len()).max().unwrap_or(3).max(3);
-        let mut head = format!("  {:>4}  {:<name_w$}", "rank", "law");
-        let mut units = format!("  {:>4}  {:<name_w$}", "", "");
+        let mut head = format!("  {:>6}  {:<name_w$}", "rank", "law");
+        let mut units = format!("  {:>6}  {:<name_w$}", "", "");
         for (h, u, _, _) in COLUMNS {
             let w = h.len().max(8);
             head.push_str(&format!("  {h:>w$}"));
@@ -295,19 +410,22 @@ pub fn text(report: &Value) -> String {
         }
         out.push_str(&format!("{head}\n{units}\n"));
         for (rank, name, row) in rows {
-            let mut line = format!("  {rank:>4}  {name:<name_w$}");
+            let mut line = format!("  {rank:>6}  {name:<name_w$}");
             for (h, _, key, d) in COLUMNS {
                 let w = h.len().max(8);
                 line.push_str(&format!("  {:>w$}", cell(row, key, *d)));
             }
             out.push_str(&format!("{line}\n"));
         }
-        for n in not_run_lines(sc) {
+        for n in not_run_lines(sc).into_iter().chain(failed_lines(sc)) {
             out.push_str(&format!("  {n}\n"));
         }
         if let Some(t) = target_line(sc) {
             out.push_str(&format!("  {t}\n"));
         }
+    }
+    if let Some(f) = failures_line(report) {
+        out.push_str(&format!("\n{f}\n"));
     }
     let met = &report["target"]["met_on_every_scenario"];
     if !met.is_null() {
@@ -331,18 +449,32 @@ pub fn csv(report: &Value) -> (String, Vec<String>) {
         let _ = u;
         header.push_str(&format!(",{key}"));
     }
-    header.push_str(",safe");
+    header.push_str(",safe,status,error");
     let mut lines = Vec::new();
     for sc in report["scenarios"].as_array().into_iter().flatten() {
         for (rank, name, row) in table_rows(sc) {
-            let mut line = format!("{},{rank},\"{name}\"", sc["name"].as_str().unwrap_or("?"));
+            let mut line = format!(
+                "{},{rank},{}",
+                sc["name"].as_str().unwrap_or("?"),
+                csv_field(&name)
+            );
             for (_, _, key, _) in COLUMNS {
                 line.push_str(&format!(
                     ",{}",
                     row[*key].as_f64().map_or(String::new(), |x| x.to_string())
                 ));
             }
-            line.push_str(&format!(",{}", row["safe"]));
+            let failed = row["status"] == "failed";
+            line.push_str(&format!(
+                ",{},{},{}",
+                if failed {
+                    String::new()
+                } else {
+                    row["safe"].to_string()
+                },
+                if failed { "failed" } else { "ok" },
+                row["error"].as_str().map_or(String::new(), csv_field)
+            ));
             lines.push(line);
         }
     }
@@ -393,6 +525,9 @@ pub fn markdown(report: &Value) -> String {
         for n in not_run_lines(sc) {
             md.push_str(&format!("\n{n}.\n"));
         }
+        for n in failed_lines(sc) {
+            md.push_str(&format!("\n**{n}**\n"));
+        }
         if let Some(t) = target_line(sc) {
             md.push_str(&format!("\n{t}.\n"));
         }
@@ -409,5 +544,66 @@ pub fn markdown(report: &Value) -> String {
             }
         ));
     }
+    if let Some(f) = failures_line(report) {
+        md.push_str(&format!("\n**{f}**\n"));
+    }
     md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench_control::jobs::jobs;
+    use crate::bench_control::RunMetrics;
+
+    fn ran(wob_kn: f64) -> RunMetrics {
+        RunMetrics {
+            sim_time_s: 10.0,
+            wob_mean_n: wob_kn * 1e3,
+            time_in_grade_s: vec![10.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            ..RunMetrics::default()
+        }
+    }
+
+    /// A failed grid run is no oracle candidate (it might have been the
+    /// best), a failed law run is in no row and misses the target, and
+    /// every view names the failures.
+    #[test]
+    fn failed_runs_are_kept_out_of_every_aggregate_and_named() {
+        let settings = crate::bench_control::jobs::tests::settings();
+        // Scenario a: baseline, 10 kN, 20 kN, fixed, adaptive.
+        let all = jobs(&settings);
+        let runs = vec![
+            RunRecord::new(all[0].clone(), &ran(50.0), 1.0),
+            RunRecord::new(all[1].clone(), &ran(55.0), 1.0),
+            RunRecord::failed(all[2].clone(), "the model diverged at tick 7".into()),
+            RunRecord::new(all[3].clone(), &ran(54.0), 1.0),
+            RunRecord::failed(all[4].clone(), "the controller crashed".into()),
+        ];
+        let r = build(Value::Null, &settings, &runs);
+        let sc = &r["scenarios"][0];
+        assert_eq!(sc["oracle"]["amplitude_kn"], 10.0, "{sc}");
+        assert_eq!(sc["sweep"]["settings"][1]["status"], "failed");
+        let laws = sc["laws"].as_array().unwrap();
+        assert_eq!(laws.len(), 1);
+        assert_eq!(laws[0]["law"], "fixed");
+        assert_eq!(sc["adaptive_target"]["met"], false);
+        assert_eq!(sc["adaptive_target"]["misses"][0], "1 of its runs failed");
+        assert_eq!(r["target"]["met_on_every_scenario"], false);
+        assert_eq!(r["failed_runs"], 2);
+        let t = text(&r);
+        assert!(
+            t.contains("FAILED fixed 20 kN at 5 Hz: the model diverged at tick 7")
+                && t.contains("FAILED law adaptive: the controller crashed")
+                && t.contains("FAILED: 2 of 5 runs failed"),
+            "{t}"
+        );
+        let (_, lines) = csv(&r);
+        assert_eq!(
+            lines.iter().filter(|l| l.contains(",failed,")).count(),
+            2,
+            "{lines:?}"
+        );
+        assert!(markdown(&r).contains("**FAILED law adaptive: the controller crashed**"));
+    }
 }

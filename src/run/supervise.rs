@@ -377,6 +377,13 @@ async fn run(plan: Plan) -> Outcome {
             break;
         }
         tokio::select! {
+            // In order, not at random: when the plant and the controller
+            // have both ended by the time the loop looks (a loaded machine),
+            // the plant is reaped first, so a controller that exits 3
+            // (it missed the last sample, then found the plant gone) after
+            // a plant that ended well is always the warning, never by
+            // chance a failed controller.
+            biased;
             () = ready_opt(&mut plant_ready_rx), if !plant_ready => {
                 plant_ready = true;
                 ready_deadline = None;

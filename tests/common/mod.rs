@@ -1,7 +1,9 @@
 //! The harness the end-to-end tests share (`tests/run.rs`,
-//! `tests/faults.rs`, `tests/replay.rs`, `tests/damaged_recordings.rs`): the binaries, a scratch directory and instance id per
+//! `tests/faults.rs`, `tests/replay.rs`, `tests/damaged_recordings.rs`,
+//! `tests/python_controller.rs`, `tests/bench_control.rs`): the binaries, a scratch directory and instance id per
 //! test (shared memory removed on drop), children whose stderr is watched,
-//! process lookup. Each test crate uses a part of it.
+//! process lookup, the Python that runs controller/python. Each test crate
+//! uses a part of it.
 #![allow(dead_code)]
 
 use std::io::{BufRead, BufReader};
@@ -275,4 +277,33 @@ pub fn failed_with(o: &Output, code: i32) -> String {
     assert_eq!(o.status.code(), Some(code), "{err}");
     assert!(!err.contains("panicked"), "{err}");
     err
+}
+
+/// How the Python controller's dependencies are installed.
+pub const PY_REQUIREMENTS: &str = "controller/python/requirements.txt";
+
+/// The Python that runs controller/python (`SURFVIB_PYTHON`, else python3).
+pub fn python() -> String {
+    std::env::var("SURFVIB_PYTHON").unwrap_or_else(|_| "python3".to_string())
+}
+
+/// Fails the test with the install hint unless `import iceoryx2` works.
+pub fn require_iceoryx2() {
+    let out = Command::new(python())
+        .args(["-c", "import iceoryx2"])
+        .output()
+        .unwrap_or_else(|e| {
+            panic!(
+                "cannot start `{}` ({e}): the Python controller tests need python3 with iceoryx2; \
+                 install it with `python3 -m pip install -r {PY_REQUIREMENTS}`",
+                python()
+            )
+        });
+    assert!(
+        out.status.success(),
+        "`{} -c \"import iceoryx2\"` failed: the Python controller tests need the iceoryx2 \
+         package; install it with `python3 -m pip install -r {PY_REQUIREMENTS}`\n{}",
+        python(),
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

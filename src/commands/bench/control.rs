@@ -226,7 +226,8 @@ pub fn run(args: Args) -> CliResult {
         ))
     );
     // The external law's runs keep their files: under --out, or in a
-    // scratch directory removed when every run succeeded.
+    // scratch directory removed when every run succeeded (a failed run's
+    // error names its logs there).
     let (external_dir, scratch) = match &out {
         Some(dir) => (dir.join("external"), false),
         None => (
@@ -253,12 +254,15 @@ pub fn run(args: Args) -> CliResult {
     if scratch && results.iter().all(Result::is_ok) {
         let _ = std::fs::remove_dir_all(&external_dir);
     }
-    let mut runs = Vec::with_capacity(results.len());
-    for (job, r) in mine.iter().zip(results) {
-        let m =
-            r.map_err(|e| CliError::failed(format!("{}: {e}", jobs::describe(&settings, job))))?;
-        runs.push(RunRecord::new(job.clone(), &m, BLOCK_S));
-    }
+    // A failed run is a row of its own: the others are kept and written.
+    let runs: Vec<RunRecord> = mine
+        .iter()
+        .zip(results)
+        .map(|(job, r)| match r {
+            Ok(m) => RunRecord::new(job.clone(), &m, BLOCK_S),
+            Err(e) => RunRecord::failed(job.clone(), e),
+        })
+        .collect();
     let command = command_line();
     let provenance = super::provenance(&command);
     let wall = started.elapsed().as_secs_f64();
@@ -279,7 +283,16 @@ pub fn run(args: Args) -> CliResult {
     };
     write_outputs(&report, args.json, out.as_deref(), args.markdown.as_deref())?;
     errln!("surfvib bench control: {} runs in {wall:.1} s", runs.len());
-    Ok(ExitCode::SUCCESS)
+    failed_exit(&settings, &runs)
+}
+
+/// Exit 1 naming the first failed runs when any failed (after every
+/// output is written), else success.
+pub fn failed_exit(settings: &Settings, runs: &[RunRecord]) -> CliResult {
+    match jobs::failure_summary(settings, runs, 3) {
+        Some(msg) => Err(CliError::failed(format!("surfvib bench control: {msg}"))),
+        None => Ok(ExitCode::SUCCESS),
+    }
 }
 
 /// Prints the report (JSON or text) and writes `--out` and `--markdown`.

@@ -5,7 +5,6 @@
 //! together hold every job exactly once.
 
 use std::path::PathBuf;
-use std::process::ExitCode;
 use surfvib_shared::input_file;
 
 use serde_json::Value;
@@ -66,5 +65,6 @@ pub fn run(args: Args) -> CliResult {
     let command = super::control::command_line();
     let report = report::build(super::provenance(&command), &settings, &runs);
     super::control::write_outputs(&report, args.json, out.as_deref(), args.markdown.as_deref())?;
-    Ok(ExitCode::SUCCESS)
+    // The shards' failed runs are rows of the merge too, and fail it.
+    super::control::failed_exit(&settings, &runs)
 }

@@ -27,6 +27,13 @@ pub struct Args {
 
 /// One benchmark run as a child `surfvib` process, printing JSON.
 fn surfvib_json(args: &[String]) -> Result<Value, CliError> {
+    surfvib_json_with(args, false)
+}
+
+/// As [`surfvib_json`]; with `keep_failed_runs`, a `bench control` that
+/// exits 1 because some runs failed still gives its report (the failed
+/// runs are rows of it, and the markdown says so).
+fn surfvib_json_with(args: &[String], keep_failed_runs: bool) -> Result<Value, CliError> {
     let exe = std::env::current_exe()
         .map_err(|e| CliError::failed(format!("cannot find the surfvib executable: {e}")))?;
     errln!("surfvib bench report: running surfvib {}", args.join(" "));
@@ -35,6 +42,16 @@ fn surfvib_json(args: &[String]) -> Result<Value, CliError> {
         .stderr(Stdio::inherit())
         .output()
         .map_err(|e| CliError::failed(format!("cannot start {}: {e}", exe.display())))?;
+    let failed_runs = || {
+        serde_json::from_slice::<Value>(&out.stdout)
+            .ok()
+            .filter(|v| v["failed_runs"].as_u64().is_some_and(|n| n > 0))
+    };
+    if keep_failed_runs && out.status.code() == Some(1) {
+        if let Some(v) = failed_runs() {
+            return Ok(v);
+        }
+    }
     if !out.status.success() {
         return Err(CliError::failed(format!(
             "`surfvib {}` failed ({})",
@@ -213,7 +230,7 @@ pub fn run(args: Args) -> CliResult {
     if quick {
         control_args.extend(strings(&["--seeds", "1"]));
     }
-    let control = surfvib_json(&control_args)?;
+    let control = surfvib_json_with(&control_args, true)?;
     sections.push(crate::bench_control::report::markdown(&control));
 
     // Transport latency and tick lateness.
@@ -296,5 +313,11 @@ pub fn run(args: Args) -> CliResult {
     }
     write_text(&args.markdown, &md)?;
     errln!("surfvib bench report: wrote {}", args.markdown.display());
+    if let Some(f) = control["failures"].as_str() {
+        return Err(CliError::failed(format!(
+            "{} is written, but in the control-law benchmark {f} (the markdown lists them)",
+            args.markdown.display()
+        )));
+    }
     Ok(ExitCode::SUCCESS)
 }
