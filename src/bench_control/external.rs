@@ -12,6 +12,13 @@
 //! the recording (ground truth per tick for the peak RMS and the WOB
 //! blocks; the commands received for their count and total variation).
 //!
+//! Which process ends first does not decide a run (a controller may exit
+//! at the final sample, long before the launcher has written its report
+//! and plots): a controller that fails (non-zero, a signal) fails the run
+//! whenever it ends; otherwise the run is scored if the launcher succeeded
+//! and the recording holds the command answering the last control
+//! boundary, the plant's own proof that the controller stayed to the end.
+//!
 //! A built-in law run this way (`CMD` = `surfvib-controller --law ...`)
 //! scores exactly as its in-process row: the test
 //! `an_external_controller_scores_as_the_same_law_in_process` checks it.
