@@ -240,6 +240,8 @@ fn an_external_controller_scores_as_the_same_law_in_process() {
         "20",
         "--frequencies",
         "10",
+        "--out",
+        &s.path("dies"),
     ]);
     assert_eq!(o.code, Some(1), "{}", o.stderr);
     assert!(
@@ -433,7 +435,8 @@ fn a_failed_run_is_a_row_and_every_other_run_is_kept() {
         md.contains("**FAILED law external:") && md.contains("1 of 4 runs failed"),
         "{md}"
     );
-    let text = surfvib(&tiny_external(cmd, "1", &[]));
+    // (Each run below keeps its failed run's logs under its own --out.)
+    let text = surfvib(&tiny_external(cmd, "1", &["--out", &s.path("text")]));
     assert_eq!(text.code, Some(1));
     assert!(
         text.stdout.contains("FAILED law external"),
@@ -448,7 +451,13 @@ fn a_failed_run_is_a_row_and_every_other_run_is_kept() {
         let shard = surfvib(&tiny_external(
             cmd,
             "1",
-            &["--shard", &format!("{i}/2"), "--json"],
+            &[
+                "--shard",
+                &format!("{i}/2"),
+                "--json",
+                "--out",
+                &s.path(&format!("shard{i}")),
+            ],
         ));
         codes.push(shard.code);
         fs::write(s.path(&format!("s{i}.json")), shard.stdout).unwrap();
@@ -480,6 +489,33 @@ fn a_failed_run_is_a_row_and_every_other_run_is_kept() {
     let merged_sc = &merged["scenarios"][0];
     assert_eq!(merged_sc["laws"], sc["laws"]);
     assert_eq!(merged_sc["failed_runs"][0]["case"], "law external");
+
+    // A model that diverges (fault injection in the external run's plant:
+    // a NaN at tick 500) is a failed row naming the tick, the others kept.
+    let controller =
+        std::path::Path::new(env!("CARGO_BIN_EXE_surfvib")).with_file_name("surfvib-controller");
+    let cmd = format!(
+        "{} --instance {{instance}} --law fixed --wait event",
+        controller.display()
+    );
+    let o = surfvib_env(
+        &tiny_external(&cmd, "1", &["--json", "--out", &s.path("diverged")]),
+        &[("SURFVIB_FAULT_NAN_AT_TICK", "500")],
+    );
+    let diverged = failed_json(&o);
+    let runs = diverged["runs"].as_array().unwrap();
+    assert_eq!(
+        runs.iter().filter(|r| r["status"] == "ok").count(),
+        3,
+        "{runs:?}"
+    );
+    let why = diverged["scenarios"][0]["failed_runs"][0]["error"]
+        .as_str()
+        .unwrap();
+    assert!(
+        why.contains("the model diverged") && why.contains("tick 500"),
+        "{why}"
+    );
 }
 
 /// An external controller that exits at once upon the final sample
@@ -535,7 +571,7 @@ fn an_external_controller_that_leaves_at_the_final_sample_ends_normally_whatever
     let o = surfvib(&tiny_external(
         &format!("{py} {early} --instance {{instance}}"),
         "1",
-        &["--json"],
+        &["--json", "--out", &s.path("early")],
     ));
     let bench = failed_json(&o);
     let bad = &bench["scenarios"][0]["failed_runs"][0];
