@@ -784,6 +784,11 @@ fn commands_of_another_protocol_version_are_rejected_naming_both() {
     assert_eq!(r["commands_wrong_version"], 3, "{r:#}");
     assert_eq!(r["commands_applied"], 0, "{r:#}");
     let rec = recording(&dir);
+    let refused = rec
+        .events()
+        .filter(|e| e.kind == EventKind::CommandRefusedWrongVersion)
+        .count();
+    assert_eq!(refused, 3, "one event per command of another version");
     assert!(rec
         .samples()
         .all(|x| x.last_command_seq == 0 && x.applied_amplitude_n == 0.0));
@@ -859,6 +864,23 @@ fn bad_commands_are_rejected_counted_and_never_reach_the_model() {
         samples.iter().any(|x| x.applied_frequency_hz > idle),
         "the good command was applied"
     );
+    // One event per refused command, the reason in its name, its seq as value.
+    use EventKind::CommandRefusedNotFinite as NotFinite;
+    use EventKind::{CommandRefusedAmplitude as Amp, CommandRefusedFrequency as Freq};
+    let refused: Vec<(EventKind, f64)> = rec
+        .events()
+        .filter(|e| e.kind.name().starts_with("command_refused"))
+        .map(|e| (e.kind, e.value))
+        .collect();
+    let want = [
+        NotFinite, NotFinite, NotFinite, NotFinite, Amp, Freq, Amp, Freq, Freq,
+    ];
+    let want: Vec<(EventKind, f64)> = want
+        .iter()
+        .enumerate()
+        .map(|(k, &kind)| (kind, k as f64 + 1.0))
+        .collect();
+    assert_eq!(refused, want);
 }
 
 // ---- a model that diverges ----

@@ -1010,6 +1010,86 @@ fn the_controller_takes_the_period_and_the_limits_from_the_plant() {
     );
 }
 
+#[test]
+fn a_derated_vibrator_is_a_new_revision_of_the_published_settings() {
+    use surfvib_shared::wire::PlantSettings;
+    let s = Scratch::new("derate");
+    let paper = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/paper.toml");
+    let scenario = s.path("derate.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "[scenario]\nname = \"derate\"\nbase = {:?}\nmode = \"real_time\"\n\
+             duration_s = 1.0\ncontroller = \"fixed\"\n\n\
+             [[scenario.events]]\nat_s = 0.5\nkind = \"actuator_limits\"\nmax_amplitude_kn = 30.0\n",
+            paper.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    let mut plant = Watched::spawn(Command::new(sibling("surfvib-plant")).args([
+        "--instance",
+        &s.instance,
+        "--config",
+        scenario.to_str().unwrap(),
+        "--duration",
+        "1",
+        "--wait-for-controller-s",
+        "60",
+    ]));
+    plant.wait_for("surfvib-plant: ready", Duration::from_secs(30));
+    // Subscribe first, then make a command publisher: the plant starts its
+    // clock for it, so the derating comes after the subscription.
+    let inst = Instance::new(&s.instance).unwrap();
+    let node = inst.node("test").unwrap();
+    let settings = node
+        .service_builder(&inst.service_name(Service::Settings))
+        .publish_subscribe::<PlantSettings>()
+        .open()
+        .unwrap()
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    let commands = node
+        .service_builder(&inst.service_name(Service::Commands))
+        .publish_subscribe::<WireCommand>()
+        .open()
+        .unwrap();
+    let _publisher = commands.publisher_builder().create().unwrap();
+    let mut got: Vec<PlantSettings> = Vec::new();
+    let until = Instant::now() + Duration::from_secs(60);
+    while plant.child.try_wait().unwrap().is_none() && Instant::now() < until {
+        while let Ok(Some(x)) = settings.receive() {
+            got.push(*x);
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    while let Ok(Some(x)) = settings.receive() {
+        got.push(*x);
+    }
+    let (st, err) = plant.finish(Duration::from_secs(30));
+    assert!(st.success(), "{err}");
+    let revisions: Vec<(u64, f64)> = got
+        .iter()
+        .map(|x| (x.revision, x.max_amplitude_n))
+        .collect();
+    assert_eq!(
+        revisions,
+        [(1, 50e3), (2, 30e3)],
+        "the start, then the derating"
+    );
+    assert_eq!(
+        got[1],
+        PlantSettings {
+            revision: 2,
+            max_amplitude_n: 30e3,
+            ..got[0]
+        },
+        "nothing else changed"
+    );
+    assert_eq!(got[0].control_period_ticks, 100);
+    assert_eq!(got[0].ticks, 1000);
+}
+
 // ---- controller events (scenario timeline, applied by the launcher) ----
 
 #[test]

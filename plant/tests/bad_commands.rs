@@ -8,7 +8,7 @@ use proptest::prelude::*;
 use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
 use surfvib_plant::model::{Model, ModelSpec};
 use surfvib_plant::rt::actuator::{Actuator, Limits};
-use surfvib_plant::rt::core::{CommandOutcome, CoreSettings, PlantCore, Rejections};
+use surfvib_plant::rt::core::{CommandOutcome, CoreSettings, PlantCore, Refusal, Rejections};
 use surfvib_shared::config::{Config, PAPER_TOML};
 use surfvib_shared::wire::{Command, PROTOCOL_VERSION};
 
@@ -127,7 +127,7 @@ proptest! {
                     target = (if c.enable != 0 { c.amplitude } else { 0.0 }, f);
                 }
                 Some(why) => {
-                    prop_assert_eq!(outcome, CommandOutcome::Rejected, "{:?}", c);
+                    prop_assert!(matches!(outcome, CommandOutcome::Rejected(_)), "{:?}", c);
                     match why {
                         "not_finite" => want.not_finite += 1,
                         "amplitude" => want.amplitude_out_of_range += 1,
@@ -181,17 +181,26 @@ fn each_reason_is_counted_on_its_own() {
     // NaN with a payload and the sign bit set, still NaN.
     let nan = f64::from_bits(0xfff0_0000_dead_beef);
     assert!(nan.is_nan());
-    assert_eq!(send(&mut core, 1, nan, 10.0), CommandOutcome::Rejected);
+    assert_eq!(
+        send(&mut core, 1, nan, 10.0),
+        CommandOutcome::Rejected(Refusal::NotFinite)
+    );
     assert_eq!(
         send(&mut core, 0, 0.0, f64::NEG_INFINITY),
-        CommandOutcome::Rejected
+        CommandOutcome::Rejected(Refusal::NotFinite)
     );
-    assert_eq!(send(&mut core, 1, -1e-310, 10.0), CommandOutcome::Rejected);
+    assert_eq!(
+        send(&mut core, 1, -1e-310, 10.0),
+        CommandOutcome::Rejected(Refusal::AmplitudeOutOfRange)
+    );
     assert_eq!(
         send(&mut core, 1, 50e3 + 1e-9, 10.0),
-        CommandOutcome::Rejected
+        CommandOutcome::Rejected(Refusal::AmplitudeOutOfRange)
     );
-    assert_eq!(send(&mut core, 1, 20e3, 0.499), CommandOutcome::Rejected);
+    assert_eq!(
+        send(&mut core, 1, 20e3, 0.499),
+        CommandOutcome::Rejected(Refusal::FrequencyOutOfRange)
+    );
     // Disabled: the frequency is not used, so it need only be finite.
     assert_eq!(send(&mut core, 0, 0.0, 1e9), CommandOutcome::Applied);
     assert_eq!(
@@ -226,7 +235,10 @@ fn enable_must_be_0_or_1() {
     let mut core = core();
     core.tick(0, false);
     for (seq, enable) in [(1, 2), (2, 0xFFFF_FFFF), (3, 1 << 31)] {
-        assert_eq!(core.command(&cmd(seq, 0, enable)), CommandOutcome::Rejected);
+        assert_eq!(
+            core.command(&cmd(seq, 0, enable)),
+            CommandOutcome::Rejected(Refusal::BadEnable)
+        );
     }
     assert_eq!(core.stats().rejections.bad_enable, 3);
     assert_eq!(core.actuator().target().0, 0.0, "nothing was switched on");
@@ -238,8 +250,14 @@ fn a_command_answering_a_future_tick_is_refused() {
     let mut core = core();
     core.tick(0, false);
     core.tick(1, false);
-    assert_eq!(core.command(&cmd(1, 2, 1)), CommandOutcome::Rejected);
-    assert_eq!(core.command(&cmd(2, u64::MAX, 1)), CommandOutcome::Rejected);
+    assert_eq!(
+        core.command(&cmd(1, 2, 1)),
+        CommandOutcome::Rejected(Refusal::FutureTick)
+    );
+    assert_eq!(
+        core.command(&cmd(2, u64::MAX, 1)),
+        CommandOutcome::Rejected(Refusal::FutureTick)
+    );
     assert_eq!(core.stats().rejections.future_tick, 2);
     assert_eq!(core.command(&cmd(3, 1, 1)), CommandOutcome::Applied);
 }

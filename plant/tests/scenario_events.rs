@@ -276,7 +276,7 @@ fn actuator_limits_clamp_the_target_and_reject_beyond() {
     assert_eq!(core.actuator().limits.max_amplitude, 30e3);
     assert_eq!(
         core.command(&command(2, 500, 40e3)),
-        CommandOutcome::Rejected
+        CommandOutcome::Rejected(surfvib_plant::rt::core::Refusal::AmplitudeOutOfRange)
     );
     assert_eq!(
         core.command(&command(3, 500, 30e3)),

@@ -3,10 +3,12 @@
 //! Each run of the external law is a real `surfvib run --lockstep
 //! --controller external` of the job's scenario (this executable, so the
 //! plant is the one every other row ran in-process), with `CMD` started
-//! beside it through `sh -c` to connect over iceoryx2. `{instance}` in
-//! `CMD` is replaced by the run's instance id, which is also in the
-//! environment as `SURFVIB_INSTANCE` (with `SURFVIB_PERIOD_MS` and
-//! `SURFVIB_TICK_MS`). The run is scored from the files it leaves: the
+//! beside it through `sh -c` to connect over iceoryx2. In `CMD`,
+//! `{instance}` is replaced by the run's instance id, `{period_ms}` by the
+//! control period and `{tick_ms}` by the tick, ms; the same are in the
+//! environment as `SURFVIB_INSTANCE`, `SURFVIB_PERIOD_MS` and
+//! `SURFVIB_TICK_MS` (and on the plant's settings service, where the
+//! controller needs nothing from the command line but the instance). The run is scored from the files it leaves: the
 //! plant report (WOB, ROP, time at grade, watchdog trips, as the harness
 //! reads them from [`PlantCore`](surfvib_plant::rt::core::PlantCore)) and
 //! the recording (ground truth per tick for the peak RMS and the WOB
@@ -54,7 +56,7 @@ const LEFT_GUARD_S: f64 = 60.0;
 
 /// What an external run needs besides the [`RunSpec`].
 pub struct ExternalRun<'a> {
-    /// The shell command (`{instance}` is replaced).
+    /// The shell command (`{instance}`, `{period_ms}`, `{tick_ms}` are replaced).
     pub command: &'a str,
     /// The directory of the scenario file (a survey path is relative to it).
     pub scenario_dir: &'a Path,
@@ -99,7 +101,7 @@ pub fn run(r: &RunSpec, x: &ExternalRun) -> Result<RunMetrics, String> {
         .stderr(log("run-stderr.txt")?)
         .spawn()
         .map_err(|e| format!("starting surfvib run: {e}"))?;
-    let command = x.command.replace("{instance}", &x.instance);
+    let command = expand(x.command, &x.instance, r.period_ms, r.tick_ms);
     let controller = Command::new("sh")
         .args(["-c", &command])
         .process_group(0)
@@ -323,4 +325,28 @@ fn tail(path: &Path) -> String {
     let text = std::fs::read_to_string(path).unwrap_or_default();
     let lines: Vec<&str> = text.lines().collect();
     lines[lines.len().saturating_sub(3)..].join(" | ")
+}
+
+/// `command` with the run's placeholders filled in.
+fn expand(command: &str, instance: &str, period_ms: f64, tick_ms: f64) -> String {
+    command
+        .replace("{instance}", instance)
+        .replace("{period_ms}", &period_ms.to_string())
+        .replace("{tick_ms}", &tick_ms.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn placeholders_are_filled_in() {
+        assert_eq!(
+            super::expand(
+                "c --instance {instance} --period-ms {period_ms} --tick-ms {tick_ms}",
+                "r1",
+                50.0,
+                0.5
+            ),
+            "c --instance r1 --period-ms 50 --tick-ms 0.5"
+        );
+    }
 }

@@ -74,6 +74,31 @@ event_kinds! {
     RunFinished = "run_finished", derived: true;
     /// A command was ignored as stale. Value: its `seq`. (Tick loop.)
     CommandStale = "command_stale", derived: false;
+    /// A command was refused: amplitude or frequency NaN or infinite.
+    /// Value: its `seq`. (Tick loop; one event per refused command, the
+    /// reason in the name, as in `commands_rejected_by_reason`.)
+    CommandRefusedNotFinite = "command_refused_not_finite", derived: false;
+    /// A command was refused: amplitude negative or above the drive's limit.
+    /// Value: its `seq`. (Tick loop.)
+    CommandRefusedAmplitude = "command_refused_amplitude_out_of_range", derived: false;
+    /// A command was refused: an enabled frequency outside the drive's
+    /// limits. Value: its `seq`. (Tick loop.)
+    CommandRefusedFrequency = "command_refused_frequency_out_of_range", derived: false;
+    /// A command was refused: `enable` neither 0 nor 1. Value: its `seq`.
+    /// (Tick loop.)
+    CommandRefusedBadEnable = "command_refused_bad_enable", derived: false;
+    /// A command was refused: it answers a tick the plant has not sent yet.
+    /// Value: its `seq`. (Tick loop.)
+    CommandRefusedFutureTick = "command_refused_future_tick", derived: false;
+    /// A command was refused: another protocol version. Value: its `seq`.
+    /// (Tick loop.)
+    CommandRefusedWrongVersion = "command_refused_wrong_version", derived: false;
+    /// A command was dropped by a scenario's `command_loss` window. Value:
+    /// its `seq`. (Tick loop.)
+    CommandLost = "command_lost", derived: false;
+    /// Commands were overwritten in the plant's buffer before it read them
+    /// (a gap in `seq` before this command). Value: how many. (Tick loop.)
+    CommandsOverwritten = "commands_overwritten", derived: false;
     /// Lockstep: no answering command within the timeout. Value: timeouts so
     /// far. (Tick loop.)
     LockstepTimeout = "lockstep_timeout", derived: false;

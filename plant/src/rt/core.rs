@@ -53,8 +53,8 @@ pub struct CoreSettings {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CommandOutcome {
     Applied,
-    /// Out of the actuator's limits or not finite: counted, the last good one stays.
-    Rejected,
+    /// Refused (why: the [`Refusal`]): counted, the last good one stays.
+    Rejected(Refusal),
     /// Built by a peer of another protocol version.
     WrongVersion,
     /// An answer to a sample older than the watchdog time, or a repeat.
@@ -66,6 +66,31 @@ pub enum CommandOutcome {
 /// Most scenario events [`PlantCore::fired`] lists for one tick (more in
 /// one tick are applied all the same, but not listed).
 pub const MAX_FIRED_PER_TICK: usize = 16;
+
+/// Why a command of the right protocol version was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Refusal {
+    /// NaN or infinite amplitude or frequency.
+    NotFinite,
+    /// Amplitude negative or above the limit.
+    AmplitudeOutOfRange,
+    /// Frequency outside the limits (only checked when enabled).
+    FrequencyOutOfRange,
+    /// `enable` neither 0 nor 1.
+    BadEnable,
+    /// `answers_tick` after the last sample sent.
+    FutureTick,
+}
+
+impl From<Rejection> for Refusal {
+    fn from(r: Rejection) -> Refusal {
+        match r {
+            Rejection::NotFinite => Refusal::NotFinite,
+            Rejection::AmplitudeOutOfRange => Refusal::AmplitudeOutOfRange,
+            Rejection::FrequencyOutOfRange => Refusal::FrequencyOutOfRange,
+        }
+    }
+}
 
 /// Commands the actuator refused, by reason (their sum plus the
 /// wrong-version ones is [`CoreStats::commands_rejected`]).
@@ -84,11 +109,13 @@ pub struct Rejections {
 }
 
 impl Rejections {
-    fn count(&mut self, r: Rejection) {
+    fn count(&mut self, r: Refusal) {
         match r {
-            Rejection::NotFinite => self.not_finite += 1,
-            Rejection::AmplitudeOutOfRange => self.amplitude_out_of_range += 1,
-            Rejection::FrequencyOutOfRange => self.frequency_out_of_range += 1,
+            Refusal::NotFinite => self.not_finite += 1,
+            Refusal::AmplitudeOutOfRange => self.amplitude_out_of_range += 1,
+            Refusal::FrequencyOutOfRange => self.frequency_out_of_range += 1,
+            Refusal::BadEnable => self.bad_enable += 1,
+            Refusal::FutureTick => self.future_tick += 1,
         }
     }
 }
@@ -699,13 +726,14 @@ impl PlantCore {
         // Refused before the actuator: a flag that is not a flag, and an
         // answer to a sample not sent yet.
         if c.enable > 1 || c.answers_tick > self.last_tick {
-            self.stats.commands_rejected += 1;
-            if c.enable > 1 {
-                self.stats.rejections.bad_enable += 1;
+            let why = if c.enable > 1 {
+                Refusal::BadEnable
             } else {
-                self.stats.rejections.future_tick += 1;
-            }
-            return CommandOutcome::Rejected;
+                Refusal::FutureTick
+            };
+            self.stats.commands_rejected += 1;
+            self.stats.rejections.count(why);
+            return CommandOutcome::Rejected(why);
         }
         // Stale: an answer to a sample older than the watchdog time (a
         // controller that hung and woke up sends what it meant long ago), or
@@ -732,9 +760,10 @@ impl PlantCore {
                 CommandOutcome::Applied
             }
             Err(why) => {
+                let why = Refusal::from(why);
                 self.stats.commands_rejected += 1;
                 self.stats.rejections.count(why);
-                CommandOutcome::Rejected
+                CommandOutcome::Rejected(why)
             }
         }
     }

@@ -34,7 +34,7 @@ use surfvib_shared::wire::{Command, GroundTruth, PlantSample, PlantSettings, PRO
 
 use super::actuator::{Actuator, Limits};
 use super::clock::{nap, now_ns, sleep_until};
-use super::core::{CommandOutcome, CoreSettings, PlantCore, Rejections};
+use super::core::{CommandOutcome, CoreSettings, PlantCore, Refusal, Rejections};
 use super::metrics::{Latency, Running};
 use super::recorder::{Record, RecordSink};
 use super::watchdog::Outages;
@@ -412,6 +412,24 @@ impl Settings {
     }
 }
 
+/// The event that records a command the plant did not apply (`None`:
+/// applied).
+fn refusal_event(outcome: CommandOutcome) -> Option<EventKind> {
+    Some(match outcome {
+        CommandOutcome::Applied => return None,
+        CommandOutcome::Stale => EventKind::CommandStale,
+        CommandOutcome::Lost => EventKind::CommandLost,
+        CommandOutcome::WrongVersion => EventKind::CommandRefusedWrongVersion,
+        CommandOutcome::Rejected(why) => match why {
+            Refusal::NotFinite => EventKind::CommandRefusedNotFinite,
+            Refusal::AmplitudeOutOfRange => EventKind::CommandRefusedAmplitude,
+            Refusal::FrequencyOutOfRange => EventKind::CommandRefusedFrequency,
+            Refusal::BadEnable => EventKind::CommandRefusedBadEnable,
+            Refusal::FutureTick => EventKind::CommandRefusedFutureTick,
+        },
+    })
+}
+
 /// What one drain of the command queue found.
 #[derive(Debug, Default, Clone, Copy)]
 struct Drained {
@@ -431,13 +449,20 @@ impl Plant<'_> {
             let now = now_ns();
             self.sink.push(Record::Command(c));
             self.report.controller_seen = true;
-            match self.core.command(&c) {
-                CommandOutcome::Stale => {
-                    self.event(tick, EventKind::CommandStale, c.seq as f64);
-                    continue;
-                }
-                CommandOutcome::WrongVersion | CommandOutcome::Lost => continue,
-                CommandOutcome::Applied | CommandOutcome::Rejected => {}
+            let overwritten_before = self.core.stats().commands_overwritten;
+            let outcome = self.core.command(&c);
+            let overwritten = self.core.stats().commands_overwritten - overwritten_before;
+            if overwritten > 0 {
+                self.event(tick, EventKind::CommandsOverwritten, overwritten as f64);
+            }
+            if let Some(kind) = refusal_event(outcome) {
+                self.event(tick, kind, c.seq as f64);
+            }
+            if matches!(
+                outcome,
+                CommandOutcome::Stale | CommandOutcome::WrongVersion | CommandOutcome::Lost
+            ) {
+                continue;
             }
             self.report
                 .command_latency

@@ -43,7 +43,10 @@ pub struct Args {
     pub laws: Vec<String>,
     /// Also score a controller of your own, started by this shell command
     /// for each run, with `{instance}` replaced by the run's iceoryx2
-    /// instance id (also in $SURFVIB_INSTANCE); each run is a real
+    /// instance id (also in $SURFVIB_INSTANCE), `{period_ms}` and
+    /// `{tick_ms}` by the control period and tick (also in
+    /// $SURFVIB_PERIOD_MS, $SURFVIB_TICK_MS, and on the plant's settings
+    /// service); each run is a real
     /// `surfvib run --lockstep --controller external`. Its rows are law
     /// `external`. Not run on scenarios with controller events.
     #[arg(long, value_name = "CMD")]
