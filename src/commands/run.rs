@@ -713,6 +713,10 @@ fn announce_external(instance: &Instance, lockstep: bool, period_ms: f64) {
         ),
         ("commands (Command, yours to publish)", Service::Commands),
         ("ground truth (GroundTruth)", Service::GroundTruth),
+        (
+            "settings (PlantSettings: period, tick, limits; read it first)",
+            Service::Settings,
+        ),
     ];
     tracing::info!(
         "external controller: instance {} (iceoryx2 global.prefix \"surfvib_{}_\"; choose it with --instance); the plant waits up to {EXTERNAL_WAIT_S} s for a command publisher{}",
