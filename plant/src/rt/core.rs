@@ -388,7 +388,9 @@ impl PlantCore {
         let tick_s = s.tick_ns as f64 * 1e-9;
         PlantCore {
             steps_per_tick: (tick_s / model.dt()).round() as u64,
-            surface_rms: RunningRms::new((1e9 / s.tick_ns as f64).round() as usize),
+            // The surface accelerometer's running RMS over the same window
+            // as the string's (`numerics.rms_window_s`), one value per tick.
+            surface_rms: RunningRms::new((model.rms_window_s() / tick_s).round().max(1.0) as usize),
             watchdog: Watchdog::new(s.watchdog_ns),
             layout: Layout::new(&model, s.sections),
             rms: RmsReadings {
