@@ -335,6 +335,11 @@ fn an_external_controller_connects_by_instance() {
         &format!("surfvib/{}/controller/commands", s.instance),
         Duration::from_secs(5),
     );
+    // The settings service too: a controller reads it before it publishes.
+    launcher.wait_for(
+        &format!("surfvib/{}/plant/settings", s.instance),
+        Duration::from_secs(5),
+    );
     // Any client speaking the contract will do; here: our own controller binary.
     let ctl = Watched::spawn(Command::new(sibling("surfvib-controller")).args([
         "--instance",
