@@ -56,7 +56,7 @@ pub const LIMIT_POWER: u32 = 1 << 3;
 /// hold the stroke or speed limit, and the piston went past it.
 pub const LIMIT_OVERRUN: u32 = 1 << 4;
 
-/// What the rig's sensors show the controller, once per control period.
+/// What the rig's sensors show the controller, once per tick.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
 #[type_name("surfvib_PlantSample_v2")]
@@ -93,7 +93,7 @@ pub struct PlantSample {
     pub applied_phase_rad: f64,
     /// Sequence number of the last command applied (0: none yet).
     pub last_command_seq: u64,
-    /// Commands rejected so far (out of range, non-finite, wrong version).
+    /// Commands refused so far, every reason (not stale or lost ones).
     pub rejected_commands: u64,
     /// Piston position relative to its mount at the end of the tick, m,
     /// signed (downhole positive); 0 without an envelope.
