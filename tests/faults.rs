@@ -1151,6 +1151,66 @@ fn a_dead_controller_in_lockstep_costs_three_timeouts_not_one_per_boundary() {
     );
 }
 
+#[test]
+fn a_restarted_controller_resumes_the_lockstep_waits_at_the_next_boundary() {
+    use surfvib_plant::rt::recorder::Record;
+    let s = Scratch::new("lockresume");
+    let dir = s.path("run");
+    let ctl_dir = s.path("ctl");
+    let mut p = Watched::spawn(&mut plant(
+        &s.instance,
+        &dir,
+        &["--lockstep", "--duration", "300"],
+    ));
+    p.wait_for("surfvib-plant: ready", GUARD);
+    let mut c = Watched::spawn(&mut controller(&s.instance, &ctl_dir, &[]));
+    c.wait_for("surfvib-controller: ready", GUARD);
+    std::thread::sleep(Duration::from_millis(100));
+    signal(c.pid(), libc::SIGKILL);
+    let _ = c.finish(GUARD);
+    // After its three timeouts the plant runs at full speed. The controller
+    // comes back (this test's peer, seq 1 again) with one answer to a sample
+    // half-way between two boundaries, so it arrives at the start of a tick
+    // (almost never in the plant's read just after a boundary sample).
+    let mut peer = Peer::open(&s.instance);
+    peer.wait_for("a mid-period tick past 20000 (given up)", |x| {
+        x.tick > 20_000 && x.tick % 100 == 50
+    });
+    peer.send(true, 10e3, 10.0, PROTOCOL_VERSION);
+    let (st, err) = p.finish(GUARD);
+    assert_eq!(st.code(), Some(0), "{err}");
+    let r = json_file(&dir.join("plant-report.json"));
+    assert_eq!(
+        r["lockstep_gave_up"], 2,
+        "gave up, resumed, gave up again: {r}"
+    );
+    // Where the peer's command arrived: after the sample of the tick before
+    // it, in the recording's order.
+    let rec = recording(&dir);
+    let mut last_tick = 0;
+    let mut gave_up = false;
+    let mut arrival = None;
+    let mut resumed = None;
+    for m in &rec.messages {
+        match &m.record {
+            Record::Sample(x) => last_tick = x.tick,
+            Record::Event(e) if e.kind == EventKind::LockstepGaveUp => gave_up = true,
+            Record::Event(e) if e.kind == EventKind::LockstepResumed => resumed = Some(e.tick),
+            Record::Command(c) if gave_up && c.seq == 1 && c.answers_tick > 20_000 => {
+                arrival = Some(last_tick + 1)
+            }
+            _ => {}
+        }
+    }
+    let arrival = arrival.expect("the peer's command is recorded");
+    let resumed = resumed.expect("the waits resumed (a lockstep_resumed event)");
+    assert!(
+        resumed >= arrival - 1 && resumed - arrival < 100,
+        "the first command arrived at tick {arrival}, the waits resumed at tick {resumed} \
+         (the next 100 ms boundary at the latest)"
+    );
+}
+
 /// A real-time 8 s run whose built-in controller gets `sig` from the test
 /// (not the launcher) after 1.5 s: the plant holds its safe state and runs
 /// to the end, the launcher exits 1. Returns the scratch and the run directory.

@@ -632,17 +632,18 @@ def run(args: argparse.Namespace) -> int:
     subscriber = samples.subscriber_builder().create()
     settings_sub = settings_svc.subscriber_builder().create()
     listener = events.listener_builder().create() if events is not None else None
-    publisher = commands.publisher_builder().create()
     try:
         settings = wait_for_settings(settings_sub, instance, deadline)
         check_settings(args, settings)
     except BaseException:
-        publisher.delete()
         subscriber.delete()
         settings_sub.delete()
         if listener is not None:
             listener.delete()
         raise
+    # Only a controller that agrees with the plant's settings makes a command
+    # publisher: the plant starts its clock for the first one.
+    publisher = commands.publisher_builder().create()
     period_ticks = settings.control_period_ticks
     wait_how = "events" if listener is not None else f"polling every {args.poll_us} us"
     law = SoftStartLaw(

@@ -259,6 +259,9 @@ struct Plant<'a> {
     /// Lockstep: waiting at control boundaries (false after giving up, until
     /// a command arrives again).
     waiting: bool,
+    /// Lockstep, after giving up: the `seq` of the last command that
+    /// arrived since (at a tick start or a boundary): the controller is back.
+    heard_since_give_up: Option<u64>,
     /// The settings last published, and the drive limits they hold.
     published: PlantSettings,
     published_limits: Limits,
@@ -311,6 +314,7 @@ pub fn run(
         report: LoopReport::default(),
         timeouts_in_a_row: 0,
         waiting: true,
+        heard_since_give_up: None,
         published,
         published_limits,
     };
@@ -364,11 +368,14 @@ pub fn run(
         if settings.lockstep && k % settings.control_ticks == 0 {
             if plant.waiting {
                 plant.await_answer(k, &ports, stop);
-            } else if let Some(seq) = plant.drain_commands(&ports, k, None).last_seq {
-                // The controller is back (restarted, or it was only slow).
-                plant.waiting = true;
-                plant.timeouts_in_a_row = 0;
-                plant.event(k, EventKind::LockstepResumed, seq as f64);
+            } else {
+                plant.drain_commands(&ports, k, None);
+                if let Some(seq) = plant.heard_since_give_up.take() {
+                    // The controller is back (restarted, or it was only slow).
+                    plant.waiting = true;
+                    plant.timeouts_in_a_row = 0;
+                    plant.event(k, EventKind::LockstepResumed, seq as f64);
+                }
             }
         }
         k += 1;
@@ -446,6 +453,11 @@ impl Plant<'_> {
             let c: Command = *sample;
             drop(sample);
             drained.last_seq = Some(c.seq);
+            if !self.waiting {
+                // Most commands are read at a tick's start, not at the
+                // boundary: remember any, so the next boundary resumes.
+                self.heard_since_give_up = Some(c.seq);
+            }
             let now = now_ns();
             self.sink.push(Record::Command(c));
             self.report.controller_seen = true;
