@@ -201,18 +201,23 @@ fn each_reason_is_counted_on_its_own() {
         send(&mut core, 1, 20e3, 0.499),
         CommandOutcome::Rejected(Refusal::FrequencyOutOfRange)
     );
-    // Disabled: the frequency is not used, so it need only be finite.
+    // Disabled: the frequency is not used, so it need only be finite; the
+    // amplitude is still checked (a disabled command is no licence for 60 kN).
     assert_eq!(send(&mut core, 0, 0.0, 1e9), CommandOutcome::Applied);
+    assert_eq!(
+        send(&mut core, 0, 60e3, 10.0),
+        CommandOutcome::Rejected(Refusal::AmplitudeOutOfRange)
+    );
     assert_eq!(
         core.stats().rejections,
         Rejections {
             not_finite: 2,
-            amplitude_out_of_range: 2,
+            amplitude_out_of_range: 3,
             frequency_out_of_range: 1,
             ..Rejections::default()
         }
     );
-    assert_eq!(core.stats().commands_rejected, 5);
+    assert_eq!(core.stats().commands_rejected, 6);
     assert_eq!(core.actuator().target(), (0.0, 10.0));
 }
 
