@@ -88,6 +88,17 @@ pub fn with_limits(published: &PlantSettings, limits: &Limits, revision: u64) ->
     }
 }
 
+/// The drive limits `published` holds.
+pub fn limits_of(published: &PlantSettings) -> Limits {
+    Limits {
+        max_amplitude: published.max_amplitude_n,
+        min_frequency: published.min_frequency_hz,
+        max_frequency: published.max_frequency_hz,
+        amplitude_rate: published.amplitude_rate_n_per_s,
+        frequency_rate: published.frequency_rate_hz_per_s,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -170,6 +181,8 @@ mod tests {
         };
         let q = with_limits(&p, &derated, 2);
         assert_eq!((q.revision, q.max_amplitude_n), (2, 20e3));
+        assert_eq!(limits_of(&q), derated);
+        assert_eq!(limits_of(&p), limits);
         assert_eq!(
             q,
             PlantSettings {

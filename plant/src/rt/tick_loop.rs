@@ -32,7 +32,7 @@ use surfvib_shared::ipc::{Instance, Service as SvService};
 use surfvib_shared::scenario::Event as ScenarioEvent;
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample, PlantSettings, PROTOCOL_VERSION};
 
-use super::actuator::{Actuator, Limits};
+use super::actuator::Actuator;
 use super::clock::{nap, now_ns, sleep_until};
 use super::core::{CommandOutcome, CoreSettings, PlantCore, Refusal, Rejections};
 use super::metrics::{Latency, Running};
@@ -262,9 +262,8 @@ struct Plant<'a> {
     /// Lockstep, after giving up: the `seq` of the last command that
     /// arrived since (at a tick start or a boundary): the controller is back.
     heard_since_give_up: Option<u64>,
-    /// The settings last published, and the drive limits they hold.
+    /// The settings last published (they hold the drive limits).
     published: PlantSettings,
-    published_limits: Limits,
 }
 
 /// Lockstep: timeouts in a row after which the plant stops waiting for a
@@ -301,7 +300,6 @@ pub fn run(
     );
     // Before the controller is waited for: it reads them on connecting.
     let _ = ports.settings.send_copy(published);
-    let published_limits = actuator.limits;
     let mut core = PlantCore::new(model, telemetry, actuator, settings.core());
     core.set_scenario(events).map_err(LoopError::Scenario)?;
     if let Some(k) = settings.fault_nan_at_tick {
@@ -316,7 +314,6 @@ pub fn run(
         waiting: true,
         heard_since_give_up: None,
         published,
-        published_limits,
     };
 
     // Give a controller the chance to connect before time starts.
@@ -437,22 +434,14 @@ fn refusal_event(outcome: CommandOutcome) -> Option<EventKind> {
     })
 }
 
-/// What one drain of the command queue found.
-#[derive(Debug, Default, Clone, Copy)]
-struct Drained {
-    answered: bool,
-    last_seq: Option<u64>,
-}
-
 impl Plant<'_> {
     /// Drains the command queue: whether a command answering `answering`
-    /// arrived, and the `seq` of the last command that did.
-    fn drain_commands(&mut self, ports: &Ports, tick: u64, answering: Option<u64>) -> Drained {
-        let mut drained = Drained::default();
+    /// arrived.
+    fn drain_commands(&mut self, ports: &Ports, tick: u64, answering: Option<u64>) -> bool {
+        let mut answered = false;
         while let Ok(Some(sample)) = ports.commands.receive() {
             let c: Command = *sample;
             drop(sample);
-            drained.last_seq = Some(c.seq);
             if !self.waiting {
                 // Most commands are read at a tick's start, not at the
                 // boundary: remember any, so the next boundary resumes.
@@ -485,10 +474,10 @@ impl Plant<'_> {
                     .record(now.saturating_sub(c.sample_send_time_ns));
             }
             if answering == Some(c.answers_tick) {
-                drained.answered = true;
+                answered = true;
             }
         }
-        drained
+        answered
     }
 
     /// Lockstep: waits for the command answering tick `k` (not during a
@@ -500,7 +489,7 @@ impl Plant<'_> {
                 self.drain_commands(ports, k, Some(k));
                 return;
             }
-            if self.drain_commands(ports, k, Some(k)).answered {
+            if self.drain_commands(ports, k, Some(k)) {
                 self.timeouts_in_a_row = 0;
                 return;
             }
@@ -534,10 +523,9 @@ impl Plant<'_> {
     #[inline]
     fn publish_settings(&mut self, k: u64, ports: &Ports) {
         let limits = self.core.actuator().limits;
-        if limits != self.published_limits {
+        if limits != super::settings::limits_of(&self.published) {
             let revision = self.published.revision + 1;
             self.published = super::settings::with_limits(&self.published, &limits, revision);
-            self.published_limits = limits;
             let _ = ports.settings.send_copy(self.published);
         } else if k % self.s.control_ticks == 0 {
             let _ = ports.settings.update_connections();
