@@ -35,4 +35,11 @@ impl CliError {
     }
 }
 
+/// The plant's setup checks the user's input: a problem there is a usage error.
+impl From<surfvib_plant::setup::SetupError> for CliError {
+    fn from(e: surfvib_plant::setup::SetupError) -> CliError {
+        CliError::Usage(e.0)
+    }
+}
+
 pub type CliResult = Result<std::process::ExitCode, CliError>;

@@ -2,12 +2,9 @@
 //! validated model spec. Every problem becomes a `CliError::Usage` that
 //! names the flag, file, line or field.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use surfvib_plant::model::trajectory::Trajectory;
-use surfvib_plant::model::{Model, ModelSpec};
-use surfvib_shared::config::{Config, NormalForce, PAPER_TOML};
-use surfvib_shared::input_file;
+use surfvib_shared::config::{Config, NormalForce};
 
 use crate::error::CliError;
 
@@ -21,89 +18,15 @@ pub struct Source {
     pub survey: Option<PathBuf>,
 }
 
-/// A config and the trajectory it resolves to.
-pub struct Loaded {
-    pub config: Config,
-    /// Where the config came from, for messages and reports.
-    pub origin: String,
-    pub survey: Option<Trajectory>,
-}
+pub use surfvib_plant::setup::Loaded;
 
 impl Source {
     /// Reads and validates the config and any survey.
     pub fn load(&self) -> Result<Loaded, CliError> {
-        let (config, origin, dir) = match &self.config {
-            Some(path) => {
-                let bytes = input_file::read(path, input_file::CONFIG).map_err(|e| {
-                    CliError::usage(format!("cannot read config {}: {e}", path.display()))
-                })?;
-                let origin = path.display().to_string();
-                let cfg = Config::from_toml_bytes(&bytes, &origin).map_err(CliError::usage)?;
-                let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-                (cfg, origin, dir)
-            }
-            None => {
-                let origin = surfvib_shared::config::PAPER_ORIGIN.to_string();
-                let cfg = Config::from_toml_str(PAPER_TOML, &origin).map_err(CliError::usage)?;
-                (cfg, origin, PathBuf::new())
-            }
-        };
-        let survey_path = match (&self.survey, &config.well.survey) {
-            (Some(p), _) => Some(p.clone()),
-            (None, Some(rel)) => Some(dir.join(rel)),
-            (None, None) => None,
-        };
-        let survey = survey_path.map(|p| read_survey(&p)).transpose()?;
-        Ok(Loaded {
-            config,
-            origin,
-            survey,
-        })
-    }
-}
-
-/// Reads a survey CSV; errors name the file and the line.
-pub fn read_survey(path: &Path) -> Result<Trajectory, CliError> {
-    let bytes = input_file::read(path, input_file::SURVEY)
-        .map_err(|e| CliError::usage(format!("cannot read survey {}: {e}", path.display())))?;
-    let text = String::from_utf8(bytes).map_err(|e| {
-        CliError::usage(format!(
-            "survey {}: not UTF-8 text (invalid byte at offset {}); expected a CSV with header md_m,inc_deg,azi_deg",
-            path.display(),
-            e.utf8_error().valid_up_to()
-        ))
-    })?;
-    Trajectory::from_survey_csv(&text)
-        .map_err(|e| CliError::usage(format!("survey {}: {e}", path.display())))
-}
-
-impl Loaded {
-    /// The SI spec of the (possibly overridden) config.
-    pub fn spec(&self) -> Result<ModelSpec, CliError> {
-        self.config
-            .validate()
-            .map_err(|e| CliError::usage(format!("{} (after command-line overrides)", e)))?;
-        let spec = ModelSpec::from_config(&self.config, self.survey.clone())
-            .map_err(|e| CliError::usage(format!("{}: {e}", self.origin)))?;
-        // A survey (from the config or --survey) fixes the TD only now: check
-        // the scenario's depth triggers and friction intervals against it.
-        if let Some(scenario) = &self.config.scenario {
-            if let Some(e) = scenario
-                .validate_for_td(spec.trajectory.td())
-                .into_iter()
-                .next()
-            {
-                return Err(CliError::usage(format!("{}: {e}", self.origin)));
-            }
-        }
-        Ok(spec)
-    }
-
-    /// The model of the (possibly overridden) config; an unstable time step is a usage error.
-    pub fn model(&self) -> Result<(ModelSpec, Model), CliError> {
-        let spec = self.spec()?;
-        let model = Model::new(&spec).map_err(CliError::usage)?;
-        Ok((spec, model))
+        Ok(surfvib_plant::setup::load(
+            self.config.as_deref(),
+            self.survey.as_deref(),
+        )?)
     }
 }
 

@@ -21,5 +21,6 @@ pub mod offline;
 pub mod recording;
 pub mod replay;
 pub mod rt;
+pub mod setup;
 pub mod throughput;
 pub mod validation;

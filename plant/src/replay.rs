@@ -34,6 +34,23 @@ pub struct RecordedSettings {
     pub idle_frequency_hz: f64,
 }
 
+/// [`RecordedSettings`] as the recording's metadata holds them (JSON, SI
+/// units in the key names).
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+struct SettingsJson {
+    tick_ns: u64,
+    watchdog_ns: u64,
+    #[serde(default)]
+    lockstep: bool,
+    settle_ticks: u64,
+    max_amplitude_n: f64,
+    min_frequency_hz: f64,
+    max_frequency_hz: f64,
+    amplitude_rate_n_per_s: f64,
+    frequency_rate_hz_per_s: f64,
+    idle_frequency_hz: f64,
+}
+
 impl RecordedSettings {
     /// The settings a recording's plant ran with (`None`: the recording has
     /// none, or they do not parse).
@@ -43,52 +60,44 @@ impl RecordedSettings {
 
     /// As JSON for the recording's metadata.
     pub fn to_json(&self) -> String {
-        serde_json::json!({
-            "tick_ns": self.core.tick_ns,
-            "watchdog_ns": self.core.watchdog_ns,
-            "lockstep": self.core.lockstep,
-            "settle_ticks": self.core.settle_ticks,
-            "max_amplitude_n": self.limits.max_amplitude,
-            "min_frequency_hz": self.limits.min_frequency,
-            "max_frequency_hz": self.limits.max_frequency,
-            "amplitude_rate_n_per_s": self.limits.amplitude_rate,
-            "frequency_rate_hz_per_s": self.limits.frequency_rate,
-            "idle_frequency_hz": self.idle_frequency_hz,
+        let (c, l) = (&self.core, &self.limits);
+        serde_json::to_string(&SettingsJson {
+            tick_ns: c.tick_ns,
+            watchdog_ns: c.watchdog_ns,
+            lockstep: c.lockstep,
+            settle_ticks: c.settle_ticks,
+            max_amplitude_n: l.max_amplitude,
+            min_frequency_hz: l.min_frequency,
+            max_frequency_hz: l.max_frequency,
+            amplitude_rate_n_per_s: l.amplitude_rate,
+            frequency_rate_hz_per_s: l.frequency_rate,
+            idle_frequency_hz: self.idle_frequency_hz,
         })
-        .to_string()
+        .expect("plain numbers serialize")
     }
 
     fn from_json(
         text: &str,
         sections: Option<(f64, f64)>,
     ) -> Result<RecordedSettings, ReplayError> {
-        let v: serde_json::Value = serde_json::from_str(text)
+        let j: SettingsJson = serde_json::from_str(text)
             .map_err(|e| ReplayError::Setup(format!("{PLANT_SETTINGS_KEY}: {e}")))?;
-        let num = |k: &str| {
-            v[k].as_f64()
-                .ok_or_else(|| ReplayError::Setup(format!("{PLANT_SETTINGS_KEY}: no number `{k}`")))
-        };
-        let int = |k: &str| {
-            v[k].as_u64().ok_or_else(|| {
-                ReplayError::Setup(format!("{PLANT_SETTINGS_KEY}: no integer `{k}`"))
-            })
-        };
         Ok(RecordedSettings {
             core: CoreSettings {
-                tick_ns: int("tick_ns")?,
-                watchdog_ns: int("watchdog_ns")?,
-                lockstep: v["lockstep"].as_bool().unwrap_or(false),
-                settle_ticks: int("settle_ticks")?,
+                tick_ns: j.tick_ns,
+                watchdog_ns: j.watchdog_ns,
+                lockstep: j.lockstep,
+                settle_ticks: j.settle_ticks,
                 sections,
             },
             limits: Limits {
-                max_amplitude: num("max_amplitude_n")?,
-                min_frequency: num("min_frequency_hz")?,
-                max_frequency: num("max_frequency_hz")?,
-                amplitude_rate: num("amplitude_rate_n_per_s")?,
-                frequency_rate: num("frequency_rate_hz_per_s")?,
+                max_amplitude: j.max_amplitude_n,
+                min_frequency: j.min_frequency_hz,
+                max_frequency: j.max_frequency_hz,
+                amplitude_rate: j.amplitude_rate_n_per_s,
+                frequency_rate: j.frequency_rate_hz_per_s,
             },
-            idle_frequency_hz: num("idle_frequency_hz")?,
+            idle_frequency_hz: j.idle_frequency_hz,
         })
     }
 }

@@ -70,7 +70,7 @@ pub struct ExternalRun<'a> {
 pub fn run(r: &RunSpec, x: &ExternalRun) -> Result<RunMetrics, String> {
     surfvib_shared::private_fs::create_dir_all(&x.dir)
         .map_err(|e| format!("creating {}: {e}", x.dir.display()))?;
-    let mut config = r.config.clone();
+    let mut config = r.loaded.config.clone();
     if let Some(s) = config.well.survey.as_mut() {
         let abs = x.scenario_dir.join(&*s);
         *s = abs.display().to_string();

@@ -7,9 +7,11 @@
 //!   (every `period / tick` ticks) the controller answers that sample and
 //!   the plant waits for the answer, which it applies at the start of the
 //!   next tick (the command arrives after the boundary tick);
-//! - the plant's settings are those `surfvib-plant` builds from its default
-//!   flags (1 ms tick, 500 ms watchdog, the actuator limits below, settle
-//!   time min(duration / 3, 10 s)) and the law is built by
+//! - the plant is built by [`PlantSetup`] from the plant's default options
+//!   ([`PlantOptions::default`]: 500 ms watchdog, the config's drive
+//!   limits, settle time [`settle_s`](surfvib_plant::setup::settle_s)) with
+//!   the run's tick, control period and duration, as `surfvib-plant` builds
+//!   it, and the law is built by
 //!   [`surfvib_controller::laws::by_name`] exactly as the controller
 //!   process builds it.
 //!
@@ -27,19 +29,13 @@
 use surfvib_controller::law::ActuatorLimits;
 use surfvib_controller::laws::{by_name, LawArgs};
 use surfvib_controller::runner::Runner;
-use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
-use surfvib_plant::model::{Model, ModelSpec};
-use surfvib_plant::rt::actuator::{Actuator, Limits};
-use surfvib_plant::rt::core::{CoreSettings, PlantCore};
-use surfvib_shared::config::{Config, Vibrator};
+use surfvib_plant::rt::actuator::Limits;
+use surfvib_plant::setup::{Loaded, PlantOptions, PlantSetup};
+use surfvib_shared::config::Vibrator;
 use surfvib_shared::grade;
 use surfvib_shared::scenario::{Action, Trigger};
 
 use super::{Gatherer, RunMetrics};
-
-/// `surfvib-plant`'s `--watchdog-ms` default, which `surfvib run` leaves
-/// as it is (the drive limits come from the config, as in the plant).
-pub const PLANT_WATCHDOG_S: f64 = 0.5;
 
 /// The plant's vibrator limits without a `[vibrator]` section (the
 /// section's defaults): most amplitude (kN) and the frequency range (Hz).
@@ -54,8 +50,8 @@ pub const BLOCK_S: f64 = 1.0;
 /// What one run needs.
 #[derive(Debug, Clone)]
 pub struct RunSpec<'a> {
-    pub config: &'a Config,
-    pub spec: &'a ModelSpec,
+    /// The scenario (its config as this run has it, and its survey).
+    pub loaded: &'a Loaded,
     /// Law name for [`by_name`].
     pub law: &'a str,
     /// `fixed`: amplitude, N, and frequency, Hz.
@@ -92,28 +88,22 @@ pub fn law_limits(l: &Limits) -> ActuatorLimits {
 pub fn run(r: &RunSpec) -> Result<RunMetrics, String> {
     let tick_s = r.tick_ms * 1e-3;
     let period_s = r.period_ms * 1e-3;
-    let ns = |s: f64| (s * 1e9).round() as u64;
-    let model = Model::new(r.spec).map_err(|e| e.to_string())?;
-    let telemetry = Telemetry::new(TelemetryConfig::from_config(&r.config.telemetry))
-        .map_err(|e| format!("telemetry: {e}"))?;
-    let limits = Limits::from_config(&r.config.vibrator);
-    let idle = r.config.operation.frequency_hz.max(limits.min_frequency);
-    let ticks = (r.duration_s / tick_s).round() as u64;
-    let control_ticks = (period_s / tick_s).round().max(1.0) as u64;
-    let settings = CoreSettings {
-        tick_ns: ns(tick_s),
-        watchdog_ns: ns(PLANT_WATCHDOG_S),
+    let options = PlantOptions {
+        duration: r.duration_s,
+        tick_ms: r.tick_ms,
+        control_period_ms: r.period_ms,
         lockstep: true,
-        settle_ticks: ((r.duration_s / 3.0).min(10.0) / tick_s).round() as u64,
-        sections: r.spec.kickoff_landing,
+        ..PlantOptions::default()
     };
-    let mut core = PlantCore::new(model, telemetry, Actuator::new(limits, idle), settings);
-    let events = r
-        .config
-        .scenario
-        .as_ref()
-        .map_or(&[][..], |s| &s.events[..]);
-    core.set_scenario(events)?;
+    let plant = PlantSetup::new(r.loaded, &options).map_err(|e| e.to_string())?;
+    let (ticks, control_ticks, tick_ns) = (
+        plant.settings.ticks,
+        plant.settings.control_ticks,
+        plant.settings.tick_ns,
+    );
+    let limits = plant.limits;
+    let events = plant.events.clone();
+    let mut core = plant.into_core().map_err(|e| e.to_string())?;
     let law_args = LawArgs {
         amplitude_n: r.amplitude_n,
         frequency_hz: r.frequency_hz,
@@ -182,7 +172,7 @@ pub fn run(r: &RunSpec) -> Result<RunMetrics, String> {
                 if let Some(mut c) = step.command {
                     // A monotonic send time, as the process's clock gives:
                     // the plant tells a restarted controller from a repeat by it.
-                    c.send_time_ns = (k + 1) * settings.tick_ns;
+                    c.send_time_ns = (k + 1) * tick_ns;
                     gathered.command(&c);
                     core.command(&c);
                 }

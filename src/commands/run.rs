@@ -27,6 +27,7 @@ use crate::plot;
 use crate::run::report::{self, RunInfo};
 use crate::run::supervise::{self, ControllerAction, ControllerEvent, Plan, Proc};
 use crate::run::{after, logging};
+use surfvib_plant::setup::{PlantArgs, PlantOptions, PlantSetup};
 
 /// How long the plant waits for an external controller before tick 0, s.
 const EXTERNAL_WAIT_S: f64 = 300.0;
@@ -40,9 +41,6 @@ pub const EVENT_LOCKSTEP_TIMEOUT_MS: f64 = 50.0;
 /// Longest plant tick, ms (a tick is one sample: longer than a second is no
 /// longer a real-time plant).
 const MAX_TICK_MS: f64 = 1000.0;
-
-/// Sim time when neither `--duration` nor a scenario gives one, s.
-const DEFAULT_DURATION_S: f64 = 30.0;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -206,7 +204,7 @@ pub fn run(args: Args) -> CliResult {
     let scenario = loaded.config.scenario.as_ref();
     let duration = duration_flag
         .or(scenario.map(|s| s.duration_s))
-        .unwrap_or(DEFAULT_DURATION_S);
+        .unwrap_or(PlantOptions::default().duration);
     let lockstep = if args.lockstep || args.real_time {
         args.lockstep
     } else {
@@ -235,51 +233,6 @@ pub fn run(args: Args) -> CliResult {
     } else {
         WaitArg::Busy
     });
-    let (_, model) = loaded.model()?;
-    let steps = tick_ms * 1e-3 / model.dt();
-    if (steps - steps.round()).abs() > 1e-6 || steps.round() < 1.0 {
-        return Err(CliError::usage(format!(
-            "--tick-ms {tick_ms} is not a whole number of solver steps of dt = {:.3e} s: use a multiple of {} ms or set numerics.dt_s",
-            model.dt(),
-            model.dt() * 1e3
-        )));
-    }
-    drop(model);
-    let out_dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| Path::new("runs").join(instance.id()));
-    claim_run_dir(&out_dir, args.overwrite)?;
-    let out = prepare_dir(&out_dir)?;
-    let (config_path, survey_path) = write_config(&out, &source, &loaded)?;
-
-    let plant_exe = sibling("surfvib-plant")?;
-    let controller_exe = match law {
-        Some(_) => Some(sibling("surfvib-controller")?),
-        None => None,
-    };
-
-    logging::init();
-    let mut plant_args: Vec<OsString> = vec![
-        "--instance".into(),
-        instance.id().into(),
-        "--config".into(),
-        config_path.clone().into(),
-        "--duration".into(),
-        duration.to_string().into(),
-        "--tick-ms".into(),
-        tick_ms.to_string().into(),
-        "--control-period-ms".into(),
-        period_ms.to_string().into(),
-        "--out".into(),
-        out.clone().into(),
-    ];
-    if let Some(s) = &survey_path {
-        plant_args.extend(["--survey".into(), s.clone().into()]);
-    }
-    if lockstep {
-        plant_args.push("--lockstep".into());
-    }
     // The scenario's controller events, for the launcher (not with an
     // external controller: the config check refuses that).
     let controller_events: Vec<ControllerEvent> = match (&law, scenario) {
@@ -302,19 +255,47 @@ pub fn run(args: Args) -> CliResult {
             .collect(),
         _ => Vec::new(),
     };
-    let lockstep_timeout_ms = (lockstep && !controller_events.is_empty()).then(|| {
-        plant_args.extend([
-            "--lockstep-timeout-ms".into(),
-            EVENT_LOCKSTEP_TIMEOUT_MS.to_string().into(),
-        ]);
-        EVENT_LOCKSTEP_TIMEOUT_MS
-    });
-    if law.is_none() {
-        plant_args.extend([
-            "--wait-for-controller-s".into(),
-            EXTERNAL_WAIT_S.to_string().into(),
-        ]);
+    let lockstep_timeout_ms =
+        (lockstep && !controller_events.is_empty()).then_some(EVENT_LOCKSTEP_TIMEOUT_MS);
+    let defaults = PlantOptions::default();
+    let plant_options = PlantOptions {
+        duration,
+        tick_ms,
+        control_period_ms: period_ms,
+        lockstep,
+        lockstep_timeout_ms: lockstep_timeout_ms.unwrap_or(defaults.lockstep_timeout_ms),
+        wait_for_controller_s: if law.is_none() {
+            EXTERNAL_WAIT_S
+        } else {
+            defaults.wait_for_controller_s
+        },
+        ..defaults
+    };
+    // The plant's own checks of the same options, before anything starts.
+    drop(PlantSetup::new(&loaded, &plant_options)?);
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("runs").join(instance.id()));
+    claim_run_dir(&out_dir, args.overwrite)?;
+    let out = prepare_dir(&out_dir)?;
+    let (config_path, survey_path) = write_config(&out, &source, &loaded)?;
+
+    let plant_exe = sibling("surfvib-plant")?;
+    let controller_exe = match law {
+        Some(_) => Some(sibling("surfvib-controller")?),
+        None => None,
+    };
+
+    logging::init();
+    let plant_args = PlantArgs {
+        instance: instance.id().to_string(),
+        config: Some(config_path.clone()),
+        survey: survey_path.clone(),
+        out: Some(out.clone()),
+        options: plant_options,
     }
+    .to_args();
     let controller = law.as_ref().zip(controller_exe).map(|(law, exe)| {
         let mut a: Vec<OsString> = vec![
             "--instance".into(),
@@ -408,7 +389,7 @@ pub fn run(args: Args) -> CliResult {
     let sim_time = plant_report["sim_time_s"].as_f64().unwrap_or(duration);
     let settle = plant_report["settle_s"]
         .as_f64()
-        .unwrap_or_else(|| (duration / 3.0).min(10.0));
+        .unwrap_or_else(|| surfvib_plant::setup::settle_s(duration));
     // A run stopped before the settle time has no statistics to compare.
     let mut baseline_applied = Vec::new();
     let baseline = if sim_time > settle {

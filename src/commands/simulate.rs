@@ -68,7 +68,7 @@ pub fn run(args: Args) -> CliResult {
     let duration = crate::input::duration("--duration", args.duration)?;
     let settle = match args.settle {
         Some(s) => non_negative("--settle", s, "s")?,
-        None => (duration / 3.0).min(10.0),
+        None => surfvib_plant::setup::settle_s(duration),
     };
     let sample_interval = positive("--sample-interval", args.sample_interval, "s")?;
     // The time series is kept in memory (the outputs and every probe's

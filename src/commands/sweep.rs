@@ -79,7 +79,7 @@ pub fn run(args: Args) -> CliResult {
     let duration = crate::input::duration("--duration", args.duration)?;
     let settle = match args.settle {
         Some(s) => non_negative("--settle", s, "s")?,
-        None => (duration / 3.0).min(10.0),
+        None => surfvib_plant::setup::settle_s(duration),
     };
     if settle >= duration {
         return Err(CliError::usage(format!(
@@ -124,8 +124,7 @@ pub fn run(args: Args) -> CliResult {
         l.operation.frequency_hz = c.frequency_hz;
         let case_loaded = crate::input::Loaded {
             config: l,
-            origin: loaded.origin.clone(),
-            survey: loaded.survey.clone(),
+            ..loaded.clone()
         };
         let (_, mut model) = case_loaded.model()?;
         let r = offline::run(&mut model, &opts, &mut |_| {});

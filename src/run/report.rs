@@ -216,8 +216,7 @@ pub fn baseline(
         .unwrap_or_default();
     let still = Loaded {
         config,
-        origin: loaded.origin.clone(),
-        survey: loaded.survey.clone(),
+        ..loaded.clone()
     };
     let (_, mut model) = still.model()?;
     let dt = model.dt();

@@ -5,95 +5,19 @@
 //! writes its report (and the recording) when the run ends or on SIGINT /
 //! SIGTERM. Usually started by `surfvib run`; see `--help`.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use surfvib_shared::errln;
-use surfvib_shared::flags::{at_most, non_negative, positive, shown, DAY_S};
 
 use clap::Parser;
 use serde_json::json;
-use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
-use surfvib_plant::model::trajectory::Trajectory;
-use surfvib_plant::model::{Model, ModelSpec};
 use surfvib_plant::recording::RunMeta;
 use surfvib_plant::replay::{RecordedSettings, PLANT_SETTINGS_KEY};
-use surfvib_plant::rt::actuator::{Actuator, Limits};
 use surfvib_plant::rt::tick_loop::{self, LoopReport, Settings};
 use surfvib_plant::rt::{os, recorder};
-use surfvib_shared::config::{Config, Vibrator, MAX_FORCE_KN, PAPER_ORIGIN, PAPER_TOML};
+use surfvib_plant::setup::{self, Loaded, PlantArgs, PlantSetup, SetupError};
 use surfvib_shared::ipc::Instance;
-use surfvib_shared::scenario::Event as ScenarioEvent;
 use surfvib_shared::units::{m_per_s_to_m_per_h, n_to_kn, STANDARD_GRAVITY};
-use surfvib_shared::vibrator::{
-    MAX_AMPLITUDE_RATE_KN_PER_S, MAX_DRIVE_FREQUENCY_HZ, MAX_FREQUENCY_RATE_HZ_PER_S,
-};
-
-#[derive(Parser, Debug)]
-#[command(
-    name = "surfvib-plant",
-    version,
-    about = "The surfvib drill-string plant process"
-)]
-struct Args {
-    /// Run instance id (isolates this run's shared memory).
-    #[arg(long)]
-    instance: String,
-    /// Config TOML (default: the embedded paper well).
-    #[arg(long)]
-    config: Option<PathBuf>,
-    /// Survey CSV instead of the config's trajectory.
-    #[arg(long)]
-    survey: Option<PathBuf>,
-    /// Simulated time to run, s.
-    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
-    duration: f64,
-    /// Tick period, ms.
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-    tick_ms: f64,
-    /// Control period, ms (lockstep waits for a command at each boundary).
-    #[arg(long, default_value_t = 100.0, allow_negative_numbers = true)]
-    control_period_ms: f64,
-    /// Lockstep: deterministic, as fast as plant and controller go.
-    #[arg(long)]
-    lockstep: bool,
-    /// Lockstep: wait this long for the answering command, ms.
-    #[arg(long, default_value_t = 1000.0, allow_negative_numbers = true)]
-    lockstep_timeout_ms: f64,
-    /// No fresh command for this long -> vibrator to its safe state, ms.
-    #[arg(long, default_value_t = 500.0, allow_negative_numbers = true)]
-    watchdog_ms: f64,
-    /// Spin this long before each deadline instead of sleeping, us.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    spin_us: f64,
-    /// Pin the tick thread to this CPU (default in real time: the last CPU).
-    #[arg(long)]
-    cpu: Option<usize>,
-    /// SCHED_FIFO priority of the tick thread (default in real time: 80; 0 = none).
-    #[arg(long)]
-    fifo: Option<i32>,
-    /// Wait this long for a controller before tick 0, s.
-    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
-    wait_for_controller_s: f64,
-    /// Largest force amplitude, kN (default: the config's vibrator.max_amplitude_kn).
-    #[arg(long, allow_negative_numbers = true)]
-    max_amplitude_kn: Option<f64>,
-    /// Lowest frequency, Hz (default: the config's vibrator.min_frequency_hz).
-    #[arg(long, allow_negative_numbers = true)]
-    min_frequency_hz: Option<f64>,
-    /// Highest frequency, Hz (default: the config's vibrator.max_frequency_hz).
-    #[arg(long, allow_negative_numbers = true)]
-    max_frequency_hz: Option<f64>,
-    /// Amplitude rate limit, kN/s (default: the config's vibrator.amplitude_rate_kn_per_s).
-    #[arg(long, allow_negative_numbers = true)]
-    amplitude_rate_kn_per_s: Option<f64>,
-    /// Frequency rate limit, Hz/s (default: the config's vibrator.frequency_rate_hz_per_s).
-    #[arg(long, allow_negative_numbers = true)]
-    frequency_rate_hz_per_s: Option<f64>,
-    /// Write plant-report.json, latency .hgrm files and the recording here.
-    #[arg(long)]
-    out: Option<PathBuf>,
-}
 
 static STOP: AtomicBool = AtomicBool::new(false);
 
@@ -119,198 +43,16 @@ fn usage(msg: impl std::fmt::Display) -> ExitCode {
     ExitCode::from(2)
 }
 
-struct Prepared {
-    model: Model,
-    telemetry: Telemetry,
-    /// The scenario timeline (`scenario.events`; empty without a scenario).
-    events: Vec<ScenarioEvent>,
-    settings: Settings,
-    limits: Limits,
-    idle_frequency: f64,
-    /// For the recording: the resolved config, where it came from, the survey.
-    config_toml: String,
-    config_origin: String,
-    survey_csv: Option<String>,
-}
-
-fn prepare(a: &Args) -> Result<Prepared, String> {
-    let duration = at_most(
-        "duration",
-        positive("duration", a.duration, "s")?,
-        DAY_S,
-        "s",
-    )?;
-    let tick_s = at_most("tick-ms", positive("tick-ms", a.tick_ms, "ms")?, 1e3, "ms")? * 1e-3;
-    let control_s = at_most(
-        "control-period-ms",
-        positive("control-period-ms", a.control_period_ms, "ms")?,
-        DAY_S * 1e3,
-        "ms",
-    )? * 1e-3;
-    let config = match &a.config {
-        Some(p) => Config::from_file(p).map_err(|e| e.to_string())?,
-        None => Config::from_toml_str(PAPER_TOML, PAPER_ORIGIN).map_err(|e| e.to_string())?,
-    };
-    let config_toml = toml::to_string(&config)
-        .unwrap_or_else(|e| format!("# cannot serialize the config: {e}\n"));
-    let config_origin = a
-        .config
-        .as_ref()
-        .map_or(PAPER_ORIGIN.to_string(), |p| p.display().to_string());
-    let mut survey_csv = None;
-    let survey = match &a.survey {
-        Some(p) => {
-            let text =
-                surfvib_shared::input_file::read_to_string(p, surfvib_shared::input_file::SURVEY)
-                    .map_err(|e| format!("cannot read survey {}: {e}", p.display()))?;
-            let t = Trajectory::from_survey_csv(&text)
-                .map_err(|e| format!("survey {}: {e}", p.display()))?;
-            survey_csv = Some(text);
-            Some(t)
-        }
-        None => None,
-    };
-    let spec = ModelSpec::from_config(&config, survey).map_err(|e| e.to_string())?;
-    let model = Model::new(&spec).map_err(|e| e.to_string())?;
-    let steps = tick_s / model.dt();
-    if (steps - steps.round()).abs() > 1e-6 || steps.round() < 1.0 {
-        return Err(format!(
-            "--tick-ms {} is not a whole number of solver steps of dt = {:.3e} s; use a multiple of {} ms or set numerics.dt_s",
-            a.tick_ms,
-            model.dt(),
-            model.dt() * 1e3
-        ));
-    }
-    let control_ticks = (control_s / tick_s).round().max(1.0) as u64;
-    let ticks = (duration / tick_s).round() as u64;
-    let limits = drive_limits(a, &config.vibrator)?;
-    let ns = |s: f64| (s * 1e9).round() as u64;
-    // A timeout in ms, > 0 and at most a day, as ns.
-    let timeout_ns = |flag: &str, ms: f64| -> Result<u64, String> {
-        Ok(ns(at_most(
-            flag,
-            positive(flag, ms, "ms")?,
-            DAY_S * 1e3,
-            "ms",
-        )? * 1e-3))
-    };
-    let settings = Settings {
-        tick_ns: ns(tick_s),
-        ticks,
-        control_ticks,
-        lockstep: a.lockstep,
-        lockstep_timeout_ns: timeout_ns("lockstep-timeout-ms", a.lockstep_timeout_ms)?,
-        watchdog_ns: timeout_ns("watchdog-ms", a.watchdog_ms)?,
-        spin_guard_ns: ns(at_most(
-            "spin-us",
-            non_negative("spin-us", a.spin_us, "us")?,
-            1e6,
-            "us",
-        )? * 1e-6),
-        max_catchup_ticks: 10,
-        wait_for_controller_ns: ns(at_most(
-            "wait-for-controller-s",
-            non_negative("wait-for-controller-s", a.wait_for_controller_s, "s")?,
-            DAY_S,
-            "s",
-        )?),
-        settle_ticks: ((duration / 3.0).min(10.0) / tick_s).round() as u64,
-        sections: spec.kickoff_landing,
-        fault_nan_at_tick: nan_fault()?,
-    };
-    let telemetry = Telemetry::new(TelemetryConfig::from_config(&config.telemetry))
-        .map_err(|e| format!("telemetry: {e}"))?;
-    Ok(Prepared {
-        telemetry,
-        events: config
-            .scenario
-            .as_ref()
-            .map_or_else(Vec::new, |s| s.events.clone()),
-        idle_frequency: config.operation.frequency_hz.max(limits.min_frequency),
-        model,
-        settings,
-        limits,
-        config_toml,
-        config_origin,
-        survey_csv,
-    })
-}
-
-/// The config's drive limits (`[vibrator]`) with each flag that was given
-/// in place of its key. A flag's value is checked against the key's range
-/// and named as the flag; the config's own values were checked when it loaded.
-fn drive_limits(a: &Args, config: &Vibrator) -> Result<Limits, String> {
-    let mut v = *config;
-    // (flag, its value, the key it replaces, 0 allowed, largest, unit).
-    let flags = [
-        (
-            "max-amplitude-kn",
-            a.max_amplitude_kn,
-            &mut v.max_amplitude_kn,
-            true,
-            MAX_FORCE_KN,
-            "kN",
-        ),
-        (
-            "min-frequency-hz",
-            a.min_frequency_hz,
-            &mut v.min_frequency_hz,
-            false,
-            MAX_DRIVE_FREQUENCY_HZ,
-            "Hz",
-        ),
-        (
-            "max-frequency-hz",
-            a.max_frequency_hz,
-            &mut v.max_frequency_hz,
-            false,
-            MAX_DRIVE_FREQUENCY_HZ,
-            "Hz",
-        ),
-        (
-            "amplitude-rate-kn-per-s",
-            a.amplitude_rate_kn_per_s,
-            &mut v.amplitude_rate_kn_per_s,
-            false,
-            MAX_AMPLITUDE_RATE_KN_PER_S,
-            "kN/s",
-        ),
-        (
-            "frequency-rate-hz-per-s",
-            a.frequency_rate_hz_per_s,
-            &mut v.frequency_rate_hz_per_s,
-            false,
-            MAX_FREQUENCY_RATE_HZ_PER_S,
-            "Hz/s",
-        ),
-    ];
-    for (flag, given, key, zero_ok, max, unit) in flags {
-        if let Some(x) = given {
-            let x = if zero_ok {
-                non_negative(flag, x, unit)?
-            } else {
-                positive(flag, x, unit)?
-            };
-            *key = at_most(flag, x, max, unit)?;
-        }
-    }
-    if v.min_frequency_hz > v.max_frequency_hz {
-        // Name each side as the user set it: a flag, or the config's key.
-        let side = |flag: Option<f64>, key: &str, x: f64| match flag {
-            Some(_) => format!("--{} {}", key.replace('_', "-"), shown(x)),
-            None => format!("the config's vibrator.{key} = {}", shown(x)),
-        };
-        return Err(format!(
-            "{} must not exceed {}",
-            side(a.min_frequency_hz, "min_frequency_hz", v.min_frequency_hz),
-            side(a.max_frequency_hz, "max_frequency_hz", v.max_frequency_hz)
-        ));
-    }
-    Ok(Limits::from_config(&v))
+/// The config and survey, and the plant built from them with the flags.
+fn prepare(args: &PlantArgs) -> Result<(Loaded, PlantSetup), SetupError> {
+    let loaded = setup::load(args.config.as_deref(), args.survey.as_deref())?;
+    let mut plant = PlantSetup::new(&loaded, &args.options)?;
+    plant.settings.fault_nan_at_tick = nan_fault()?;
+    Ok((loaded, plant))
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
+    let args = PlantArgs::parse();
     if let Err(e) = surfvib_shared::limits::check_run_limits("surfvib-plant") {
         errln!("surfvib-plant: failed: {e}");
         return ExitCode::from(1);
@@ -319,7 +61,7 @@ fn main() -> ExitCode {
         Ok(i) => i,
         Err(e) => return usage(e),
     };
-    let p = match prepare(&args) {
+    let (loaded, p) = match prepare(&args) {
         Ok(p) => p,
         Err(e) => return usage(e),
     };
@@ -353,23 +95,27 @@ fn main() -> ExitCode {
         Ok(o) => o,
         Err(e) => return usage(e),
     };
-    let (mut sink, mut recorder) =
-        match recorder::start_with_options(args.out.as_deref(), &run_meta(&args, &p), options) {
-            Ok(r) => r,
-            Err(e) => return usage(format!("--out: cannot create the recording: {e}")),
-        };
-    let lockstep = args.lockstep;
-    let fifo = match args.fifo {
+    let (mut sink, mut recorder) = match recorder::start_with_options(
+        args.out.as_deref(),
+        &run_meta(&args, &loaded, &p),
+        options,
+    ) {
+        Ok(r) => r,
+        Err(e) => return usage(format!("--out: cannot create the recording: {e}")),
+    };
+    let lockstep = args.options.lockstep;
+    let fifo = match args.options.fifo {
         Some(0) => None,
         Some(p) => Some(p),
         None if lockstep => None,
         None => Some(80),
     };
     let cpu = args
+        .options
         .cpu
         .or((!lockstep).then(|| os::cpus().saturating_sub(1)));
     let settings = p.settings;
-    let actuator = Actuator::new(p.limits, p.idle_frequency);
+    let actuator = p.actuator();
     let inst = instance.clone();
     let rt = std::thread::Builder::new()
         .name("surfvib-rt".into())
@@ -512,11 +258,15 @@ fn recorder_options() -> Result<recorder::Options, String> {
 }
 
 /// What the recording holds besides the records.
-fn run_meta(a: &Args, p: &Prepared) -> RunMeta {
-    let mode = if a.lockstep { "lockstep" } else { "real-time" };
+fn run_meta(a: &PlantArgs, loaded: &Loaded, p: &PlantSetup) -> RunMeta {
+    let mode = if a.options.lockstep {
+        "lockstep"
+    } else {
+        "real-time"
+    };
     let mut meta = RunMeta {
         version: env!("CARGO_PKG_VERSION").to_string(),
-        config_toml: Some(p.config_toml.clone()),
+        config_toml: Some(loaded.config_toml()),
         ..RunMeta::default()
     };
     let recorded = RecordedSettings {
@@ -526,13 +276,13 @@ fn run_meta(a: &Args, p: &Prepared) -> RunMeta {
     };
     for (k, v) in [
         ("program", "surfvib-plant"),
-        ("config_origin", p.config_origin.as_str()),
+        ("config_origin", loaded.origin.as_str()),
         ("mode", mode),
         (PLANT_SETTINGS_KEY, recorded.to_json().as_str()),
     ] {
         meta.metadata.insert(k.into(), v.into());
     }
-    if let Some(csv) = &p.survey_csv {
+    if let Some(csv) = &loaded.survey_csv {
         let csv = csv.clone().into_bytes();
         meta.attachments
             .push(("survey.csv".into(), "text/csv".into(), csv));

@@ -8,12 +8,11 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
+use surfvib_plant::setup::{Loaded, PlantOptions, PlantSetup};
 use surfvib_shared::{errln, out, outln};
 
 use serde_json::{json, Value};
 use surfvib_controller::laws::LAW_NAMES;
-use surfvib_plant::model::ModelSpec;
-use surfvib_shared::config::Config;
 use surfvib_shared::scenario::{Action, FaultKind};
 
 use crate::bench_control::external::{self, ExternalRun};
@@ -110,12 +109,6 @@ pub struct Args {
     pub markdown: Option<PathBuf>,
 }
 
-/// A scenario ready to run.
-struct Loaded {
-    config: Config,
-    spec: ModelSpec,
-}
-
 pub fn run(args: Args) -> CliResult {
     let started = Instant::now();
     let shard = args
@@ -192,7 +185,7 @@ pub fn run(args: Args) -> CliResult {
     let mut loaded = Vec::new();
     let mut entries = Vec::new();
     for f in &files {
-        let (entry, l) = load(f, duration, tick_ms)?;
+        let (entry, l) = load(f, duration, tick_ms, period_ms)?;
         entries.push(entry);
         loaded.push(l);
     }
@@ -434,6 +427,7 @@ fn load(
     file: &Path,
     duration: Option<f64>,
     tick_ms: f64,
+    period_ms: f64,
 ) -> Result<(ScenarioEntry, Loaded), CliError> {
     if !file.is_file() {
         return Err(CliError::usage(format!(
@@ -452,15 +446,17 @@ fn load(
             file.display()
         )));
     };
-    let (spec, model) = l.model()?;
-    let steps = tick_ms * 1e-3 / model.dt();
-    if (steps - steps.round()).abs() > 1e-6 || steps.round() < 1.0 {
-        return Err(CliError::usage(format!(
-            "--tick-ms {tick_ms} is not a whole number of solver steps of dt = {:.3e} s in {}",
-            model.dt(),
-            file.display()
-        )));
-    }
+    // The plant the runs build, checked once here (a tick that is not a
+    // whole number of solver steps, ...), named by the file.
+    let options = PlantOptions {
+        duration: duration.unwrap_or(scenario.duration_s),
+        tick_ms,
+        control_period_ms: period_ms,
+        lockstep: true,
+        ..PlantOptions::default()
+    };
+    PlantSetup::new(&l, &options)
+        .map_err(|e| CliError::usage(format!("{}: {e}", file.display())))?;
     let noisy = scenario
         .events
         .iter()
@@ -478,13 +474,7 @@ fn load(
             )
         }),
     };
-    Ok((
-        entry,
-        Loaded {
-            config: l.config,
-            spec,
-        },
-    ))
+    Ok((entry, l))
 }
 
 /// One job: the scenario's config with the job's seed, through the harness.
@@ -505,9 +495,12 @@ fn run_job(
         }
     }
     let (law, amplitude_n, frequency_hz) = job.law();
+    let loaded = Loaded {
+        config,
+        ..l.clone()
+    };
     let spec = RunSpec {
-        config: &config,
-        spec: &l.spec,
+        loaded: &loaded,
         law,
         amplitude_n,
         frequency_hz,
