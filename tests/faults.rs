@@ -1,5 +1,4 @@
-//! Fault injection on real processes (issue 6, docs/reliability.md
-//! "Faults"): the plant and controller binaries and the `surfvib run`
+//! Fault injection on real processes (docs/reliability.md "Faults"): the plant and controller binaries and the `surfvib run`
 //! launcher over real iceoryx2 shared memory, with real files.
 //!
 //! What each test asserts is on simulated time (ticks in the recording) or

@@ -4,8 +4,8 @@
 //! paper as a library with no I/O and no clocks: trajectory, string grid,
 //! friction, solver, bit, excitation and sensors. [`offline`] runs a model as
 //! fast as it goes and gathers statistics and profiles; [`throughput`]
-//! times the solver (ns per node-step, real-time factor). The real-time plant
-//! process that steps the model in fixed ticks is built on top (issue 3).
+//! times the solver (ns per node-step, real-time factor). [`rt`] is the
+//! real-time plant process built on top, which steps the model in fixed ticks.
 //!
 //! ```no_run
 //! use surfvib_plant::model::{Model, ModelSpec};

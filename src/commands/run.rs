@@ -458,8 +458,9 @@ pub fn run(args: Args) -> CliResult {
         &(serde_json::to_string_pretty(&report).expect("JSON values serialize") + "\n"),
     )?;
     write_text(&out.join("run-report.txt"), &text)?;
-    // The recording carries the run report too (issue 4): added to a cleanly
-    // closed file by rewriting it beside itself and renaming.
+    // The recording carries the run report too, so one file holds the whole
+    // run: added to a cleanly closed file by rewriting it beside itself and
+    // renaming.
     let recording = out.join(surfvib_plant::recording::FILE_NAME);
     if recording.exists() {
         let json = serde_json::to_vec_pretty(&report).expect("JSON values serialize");

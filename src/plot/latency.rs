@@ -32,30 +32,6 @@ pub fn latency_percentiles(
     save(dir, stem, &Curves { title, curves })
 }
 
-/// As [`latency_percentiles`], from `(percentile 0..100, latency µs)` pairs
-/// (a `.hgrm` file or a JSON report read back).
-#[allow(dead_code)] // for `bench latency`, which is being built in parallel
-pub fn latency_percentile_points(
-    dir: &Path,
-    stem: &str,
-    title: &str,
-    series: &[(&str, &[(f64, f64)])],
-) -> PlotResult<Vec<PathBuf>> {
-    let curves: Vec<(String, Vec<(f64, f64)>)> = series
-        .iter()
-        .map(|(label, pts)| {
-            let mut v: Vec<(f64, f64)> = pts
-                .iter()
-                .filter(|(p, us)| (0.0..100.0).contains(p) && us.is_finite() && *us > 0.0)
-                .map(|&(p, us)| (percentile_x(p), us))
-                .collect();
-            v.sort_by(|a, b| a.0.total_cmp(&b.0));
-            (label.to_string(), v)
-        })
-        .collect();
-    save(dir, stem, &Curves { title, curves })
-}
-
 /// `(x on the percentile axis, µs)` of a nanosecond histogram.
 fn histogram_points(h: &Histogram<u64>) -> Vec<(f64, f64)> {
     if h.is_empty() {

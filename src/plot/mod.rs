@@ -24,8 +24,7 @@ pub use bars::grouped_bars;
 pub use heatmap::{
     grade_map, value_map, value_maps, GradeColumn, GradePanel, ValueGrid, ValueGrids,
 };
-#[allow(unused_imports)] // the points form is for percentile data read back from JSON or .hgrm
-pub use latency::{latency_percentile_points, latency_percentiles};
+pub use latency::latency_percentiles;
 pub use profile::{depth_profile, DepthProfile, ProfileLine};
 pub use timeseries::{stacked_panels, Line, Panel};
 
@@ -178,7 +177,7 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn latency_curves_from_histograms_and_points() {
+    fn latency_curves_from_histograms() {
         let dir = scratch("latency");
         let mut fast =
             hdrhistogram::Histogram::<u64>::new_with_bounds(1, 1_000_000_000, 3).unwrap();
@@ -196,11 +195,16 @@ pub(crate) mod tests {
             &[("iceoryx2 busy-poll", &fast), ("UDP loopback", &slow)],
         )
         .unwrap();
-        check(&paths, &["latency (µs)", "99.99%", "UDP loopback"]);
-        let pts = [(50.0, 3.0), (90.0, 5.0), (99.0, 9.0), (99.9, 30.0)];
-        let paths =
-            latency_percentile_points(&dir, "points", "From points", &[("uds", &pts)]).unwrap();
-        check(&paths, &["percentile", "99.9%", "uds"]);
+        check(
+            &paths,
+            &[
+                "latency (µs)",
+                "percentile",
+                "99.9%",
+                "99.99%",
+                "UDP loopback",
+            ],
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 

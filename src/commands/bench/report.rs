@@ -93,7 +93,8 @@ fn pictures(dir: &Path, prefix: &str, md_dir: &Path) -> Vec<String> {
     found
 }
 
-/// The issue-3 targets of the plant and controller processes, from two run reports.
+/// The latency and speed targets of the plant and controller processes (tick
+/// compute, sample latency, lockstep speed-up), from two run reports.
 fn processes_section(lockstep: &Value, realtime: &Value) -> String {
     let l = |r: &Value, path: &str| -> f64 {
         r.pointer(&format!("/latency_us/{path}"))
