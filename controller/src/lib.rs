@@ -8,7 +8,7 @@
 //!   surface sensors and the downhole telemetry delivered, with ages) and
 //!   return a [`law::Setpoint`]; they do no I/O and keep no clock, so the same
 //!   law runs in the controller process, in offline replay and in tests.
-//! - [`laws`]: laws by name (`--law NAME`), the one factory.
+//!   [`law::by_name`] builds one from its name (`--law NAME`), the one factory.
 //! - [`runner`]: the per-sample logic of the process (observation, control
 //!   schedule in simulated time, commands, counters, latency histogram), free
 //!   of iceoryx2 so it is tested in-process.
@@ -16,5 +16,8 @@
 //!   samples (busy-poll or event-driven), publish commands, notice a dead plant.
 pub mod ipc;
 pub mod law;
-pub mod laws;
 pub mod runner;
+
+/// The old path of [`law::registry`], kept so code written against
+/// `surfvib_controller::laws::...` still builds.
+pub use law::registry as laws;

@@ -16,7 +16,7 @@
 //! fixed bounds and saturates instead of growing.
 //!
 //! ```
-//! use surfvib_controller::laws::{by_name, LawArgs};
+//! use surfvib_controller::law::{by_name, LawArgs};
 //! use surfvib_controller::runner::Runner;
 //! use surfvib_shared::wire::{PlantSample, FLAG_LOCKSTEP, PROTOCOL_VERSION};
 //! let law = by_name("fixed", &LawArgs::default()).unwrap();
@@ -241,7 +241,7 @@ pub fn percentiles_us(h: &Histogram<u64>) -> serde_json::Value {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::laws::{by_name, LawArgs};
+    use crate::law::{by_name, LawArgs};
     use surfvib_shared::wire::FLAG_LOCKSTEP;
 
     fn runner() -> Runner {

@@ -16,7 +16,7 @@ use std::process::ExitCode;
 use surfvib_shared::{errln, outln};
 
 use serde_json::json;
-use surfvib_controller::laws::{self, LawArgs};
+use surfvib_controller::law::{by_name, LawArgs};
 use surfvib_controller::runner::observation;
 use surfvib_plant::recording::{read_recording, Recording};
 use surfvib_plant::replay::{replay, Verdict};
@@ -154,7 +154,7 @@ fn replay_controller(args: &Args, rec: &Recording, law: &str) -> CliResult {
         period_s,
         plant_limits,
     };
-    let mut law = laws::by_name(law, &law_args).map_err(CliError::usage)?;
+    let mut law = by_name(law, &law_args).map_err(CliError::usage)?;
     // The law sees exactly the samples the live controller answered, in the
     // same order: that makes lockstep and real-time recordings comparable.
     let samples: std::collections::HashMap<u64, &PlantSample> =

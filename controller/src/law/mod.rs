@@ -16,6 +16,7 @@
 //! Shared pieces: [`actuator`] (the vibrator's ranges and slew rates, which
 //! every law respects) and [`input`] (a law's own clock, reading downhole
 //! samples and their freshness, distrusting NaN and negative numbers).
+//! [`registry`] builds a law from its name ([`by_name`], `--law NAME`).
 //!
 //! What every law does with an observation it cannot trust: a non-finite or
 //! negative RMS counts as unsafe, a downhole value that is invalid,
@@ -31,11 +32,13 @@ pub mod actuator;
 pub mod adaptive;
 pub mod fixed;
 pub mod input;
+pub mod registry;
 pub mod scan;
 
 pub use actuator::{ActuatorLimits, Envelope};
 pub use adaptive::Adaptive;
 pub use fixed::Fixed;
+pub use registry::{by_name, LawArgs, LAW_NAMES};
 pub use scan::Scan;
 
 /// A downhole value as the telemetry delivered it.

@@ -11,7 +11,7 @@ use std::time::Instant;
 use surfvib_shared::{errln, out, outln};
 
 use serde_json::{json, Value};
-use surfvib_controller::laws::LAW_NAMES;
+use surfvib_controller::law::LAW_NAMES;
 use surfvib_plant::model::ModelSpec;
 use surfvib_shared::config::Config;
 use surfvib_shared::scenario::{Action, FaultKind};

@@ -3,13 +3,13 @@
 //! [`ControlLaw`].
 //!
 //! ```
-//! use surfvib_controller::laws::{by_name, LawArgs};
+//! use surfvib_controller::law::{by_name, LawArgs};
 //! let law = by_name("fixed", &LawArgs { amplitude_n: Some(20e3), frequency_hz: Some(10.0), ..LawArgs::default() }).unwrap();
 //! assert_eq!(law.name(), "fixed");
 //! assert!(by_name("nonsense", &LawArgs::default()).err().unwrap().contains("fixed"));
 //! ```
 
-use crate::law::{adaptive, fixed, scan, ActuatorLimits, ControlLaw};
+use super::{adaptive, fixed, scan, ActuatorLimits, ControlLaw};
 
 /// The names [`by_name`] knows.
 pub const LAW_NAMES: [&str; 3] = ["fixed", "scan", "adaptive"];
