@@ -7,75 +7,29 @@
 //! more than the file could hold (checked by a counting allocator here, and
 //! by running the binary under `ulimit -v`).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::OnceLock;
 
 use proptest::prelude::*;
 use surfvib_plant::recording::read_recording;
 use surfvib_plant::rt::recorder::Record;
+use surfvib_testkit::largest_allocation;
 
 mod common;
 use common::*;
 
 // ---- a counting allocator: the largest single allocation of a thread ----
 
-struct Counting;
-
-thread_local! {
-    static WATCH: Cell<bool> = const { Cell::new(false) };
-}
-static LARGEST: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        note(l.size());
-        // SAFETY: forwarded as is.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn alloc_zeroed(&self, l: Layout) -> *mut u8 {
-        note(l.size());
-        // SAFETY: forwarded as is.
-        unsafe { System.alloc_zeroed(l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, new: usize) -> *mut u8 {
-        note(new);
-        // SAFETY: forwarded as is.
-        unsafe { System.realloc(p, l, new) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: forwarded as is.
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-fn note(size: usize) {
-    if WATCH.try_with(Cell::get).unwrap_or(false) {
-        LARGEST.fetch_max(size, Ordering::Relaxed);
-    }
-}
-
 #[global_allocator]
-static ALLOC: Counting = Counting;
+static ALLOC: surfvib_testkit::Counting = surfvib_testkit::Counting;
 
-/// `f()` and the largest single allocation this thread made in it (only one
-/// test of this file watches, so the global maximum is this thread's).
-/// The allocation bound asserted: 8 times the file's size (the messages
+/// The allocation bound asserted on the largest single allocation
+/// ([`largest_allocation`]) reading a file: 8 times the file's size (the messages
 /// read back as structs take more room than their compressed JSON), plus
 /// 1 MiB.
 fn bound(file_size: u64) -> usize {
     8 * file_size as usize + (1 << 20)
-}
-
-fn largest_allocation<T>(f: impl FnOnce() -> T) -> (T, usize) {
-    LARGEST.store(0, Ordering::Relaxed);
-    WATCH.with(|w| w.set(true));
-    let r = f();
-    WATCH.with(|w| w.set(false));
-    (r, LARGEST.load(Ordering::Relaxed))
 }
 
 // ---- harness ----

@@ -728,47 +728,8 @@ fn a_50k_node_string_runs_and_reports_its_realtime_factor() {
 
 // ---- the controller loop allocates nothing per sample ----
 
-mod counting {
-    use std::alloc::{GlobalAlloc, Layout, System};
-    use std::cell::Cell;
-
-    /// Counts allocations per thread (only the measuring thread looks).
-    pub struct Counting;
-
-    thread_local! {
-        static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-    }
-
-    fn bump() {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-    }
-
-    pub fn allocations() -> u64 {
-        ALLOCATIONS.with(Cell::get)
-    }
-
-    // SAFETY: forwards to the system allocator unchanged.
-    unsafe impl GlobalAlloc for Counting {
-        unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-            bump();
-            System.alloc(layout)
-        }
-        unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-            bump();
-            System.alloc_zeroed(layout)
-        }
-        unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-            bump();
-            System.realloc(ptr, layout, new_size)
-        }
-        unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-            System.dealloc(ptr, layout)
-        }
-    }
-}
-
 #[global_allocator]
-static ALLOCATOR: counting::Counting = counting::Counting;
+static ALLOCATOR: surfvib_testkit::Counting = surfvib_testkit::Counting;
 
 /// Runs the controller loop in this thread against a fake plant thread
 /// sending `samples` samples (the last one FLAG_FINAL); returns the
@@ -854,9 +815,9 @@ fn loop_allocations(
     let law = by_name("adaptive", &LawArgs::default()).unwrap();
     let mut runner = Runner::new(law, 0.1);
     go_tx.send(()).unwrap();
-    let before = counting::allocations();
+    let before = surfvib_testkit::allocations();
     let ending = ports.run(&mut runner, wait, Duration::from_secs(5), &stop, &mut Quiet);
-    let made = counting::allocations() - before;
+    let made = surfvib_testkit::allocations() - before;
     assert_eq!(ending, Ending::Final);
     drop(ports);
     let answered = plant.join().unwrap();

@@ -1,28 +1,11 @@
 //! The step loop allocates nothing: a counting global allocator watches
 //! thousands of steps of every friction law and normal-force mode.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use surfvib_plant::model::{Model, ModelSpec};
 use surfvib_shared::config::{Config, FrictionModel, NormalForce, Vibrator, VibratorModel};
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: surfvib_testkit::Counting = surfvib_testkit::Counting;
 
 #[test]
 fn stepping_never_allocates() {
@@ -53,13 +36,13 @@ fn stepping_never_allocates() {
             let mut limited =
                 Model::new(&ModelSpec::from_config(&envelope, None).unwrap()).unwrap();
             limited.step();
-            let before = ALLOCATIONS.load(Ordering::Relaxed);
+            let before = surfvib_testkit::all_allocations();
             // Several RMS blocks and windows close in this span.
             model.run_steps(10_000);
             let _ = model.outputs();
             limited.run_steps(10_000);
             let _ = limited.vibrator_saturation();
-            let after = ALLOCATIONS.load(Ordering::Relaxed);
+            let after = surfvib_testkit::all_allocations();
             assert_eq!(
                 after - before,
                 0,

@@ -1,9 +1,6 @@
 //! Scenario events applied by the plant's per-tick logic (`PlantCore`),
 //! on the paper's well.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
 use surfvib_plant::model::{Model, ModelSpec};
 use surfvib_plant::rt::actuator::{Actuator, Limits};
@@ -366,25 +363,8 @@ fn a_telemetry_event_swaps_the_channel_and_keeps_the_last_values() {
     assert!(s.wob_age_s >= 2.0 - 1e-9, "{}", s.wob_age_s);
 }
 
-/// Counts allocations per thread (tests run in parallel).
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: surfvib_testkit::Counting = surfvib_testkit::Counting;
 
 #[test]
 fn firing_events_allocates_nothing() {
@@ -416,7 +396,7 @@ fn firing_events_allocates_nothing() {
     .concat();
     let mut core = core_with(&events);
     core.tick(0, false);
-    let before = ALLOCATIONS.with(Cell::get);
+    let before = surfvib_testkit::allocations();
     let mut fired = 0;
     let mut k = 1;
     while !core.ended() {
@@ -425,7 +405,7 @@ fn firing_events_allocates_nothing() {
         core.command(&command(k, k, 10e3));
         k += 1;
     }
-    assert_eq!(ALLOCATIONS.with(Cell::get) - before, 0);
+    assert_eq!(surfvib_testkit::allocations() - before, 0);
     assert_eq!((fired, k), (11, 201));
     assert_eq!(core.model().friction_coefficients(0), (0.30, 0.25));
     let md = core.model().grid().md.clone();
