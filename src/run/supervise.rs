@@ -25,7 +25,7 @@ use surfvib_shared::ipc::Instance;
 use surfvib_shared::scenario::Trigger;
 use tokio::io::{AsyncBufReadExt, AsyncRead, BufReader};
 use tokio::process::{Child, Command};
-use tokio::signal::unix::{signal, SignalKind};
+use tokio::signal::unix::{signal, Signal, SignalKind};
 use tokio::sync::{oneshot, watch};
 use tokio::task::JoinHandle;
 use tokio::time::{sleep_until, Instant};
@@ -356,241 +356,359 @@ async fn sleep_opt(at: Option<Instant>) {
 }
 
 async fn run(plan: Plan) -> Outcome {
-    let mut out = Outcome::default();
-    let status_line = StatusLine::new();
-    // SIGHUP (the terminal closed) stops the run as SIGTERM does: cleanly,
-    // with the recording closed and the reports written.
-    let (mut sigint, mut sigterm, mut sighup) = match (
-        signal(SignalKind::interrupt()),
-        signal(SignalKind::terminate()),
-        signal(SignalKind::hangup()),
-    ) {
-        (Ok(a), Ok(b), Ok(c)) => (a, b, c),
-        _ => {
-            out.problems
-                .push("cannot install the SIGINT/SIGTERM/SIGHUP handlers".into());
-            return out;
-        }
-    };
+    match Supervisor::start(&plan) {
+        Ok(s) => s.run().await,
+        Err(out) => out,
+    }
+}
 
-    let mut plant_ready = false;
-    let (mut plant, mut plant_ready_rx) = match Running::start(&plan.plant) {
-        Ok(mut r) => {
-            let rx = r.ready.take();
-            (Some(r), rx)
-        }
-        Err(e) => {
-            out.problems.push(e);
-            return out;
-        }
-    };
-    let mut controller: Option<Running> = None;
-    let mut monitor: Option<Monitor> = None;
-    let (status_tx, mut status_rx) = watch::channel::<Option<Status>>(None);
-    let mut status_tx = Some(status_tx);
-    let mut last_draw = Instant::now();
+/// The launcher's state during a run; each event the loop waits for is
+/// handled by one method.
+struct Supervisor<'p> {
+    plan: &'p Plan,
+    out: Outcome,
+    status_line: StatusLine,
+    sigint: Signal,
+    sigterm: Signal,
+    sighup: Signal,
+    plant: Option<Running>,
+    plant_ready: bool,
+    plant_ready_rx: Option<oneshot::Receiver<()>>,
+    controller: Option<Running>,
+    monitor: Option<Monitor>,
+    /// Handed to the monitor when it starts.
+    status_tx: Option<watch::Sender<Option<Status>>>,
+    status_rx: watch::Receiver<Option<Status>>,
+    last_draw: Instant,
+    /// The plant must say it is ready by then.
+    ready_deadline: Option<Instant>,
+    /// SIGKILL whatever still runs (the grace after SIGINT is over).
+    kill_at: Option<Instant>,
+    /// Stop a controller that outlives the plant.
+    controller_deadline: Option<Instant>,
+    /// The run is being ended (a failure or an interrupt): no more
+    /// controller events, and an ended plant stops the controller at once.
+    stopping: bool,
+    /// Controller events: which have applied, what is due on the sim clock.
+    events: EventState,
+    /// A controller someone else stopped (SIGTERM to it): decided after the
+    /// loop, since a Ctrl-C reaches the launcher and the controller at once
+    /// and the controller's exit may be seen before the launcher's SIGINT.
+    stopped_by_other: Option<String>,
+}
 
-    let mut ready_deadline = Some(Instant::now() + READY_TIMEOUT);
-    let mut kill_at: Option<Instant> = None;
-    let mut controller_deadline: Option<Instant> = None;
-    let mut stopping = false;
-    // Controller events: which have applied, what is due on the sim clock.
-    let mut events = EventState::new(&plan.controller_events);
-    // A controller someone else stopped (SIGTERM to it): decided after the
-    // loop, since a Ctrl-C reaches the launcher and the controller at once
-    // and the controller's exit may be seen before the launcher's SIGINT.
-    let mut stopped_by_other: Option<String> = None;
-
-    // Asks every running child to stop; SIGKILL follows after the grace.
-    let stop_all =
-        |plant: &Option<Running>, controller: &Option<Running>, kill_at: &mut Option<Instant>| {
-            for r in [plant, controller].into_iter().flatten() {
-                // A hung (SIGSTOPped) child must run again to see SIGINT.
-                r.signal(libc::SIGCONT);
-                r.signal(libc::SIGINT);
+impl<'p> Supervisor<'p> {
+    /// Installs the signal handlers and starts the plant; the outcome to
+    /// return if either fails.
+    fn start(plan: &'p Plan) -> Result<Supervisor<'p>, Outcome> {
+        let mut out = Outcome::default();
+        let status_line = StatusLine::new();
+        // SIGHUP (the terminal closed) stops the run as SIGTERM does: cleanly,
+        // with the recording closed and the reports written.
+        let (sigint, sigterm, sighup) = match (
+            signal(SignalKind::interrupt()),
+            signal(SignalKind::terminate()),
+            signal(SignalKind::hangup()),
+        ) {
+            (Ok(a), Ok(b), Ok(c)) => (a, b, c),
+            _ => {
+                out.problems
+                    .push("cannot install the SIGINT/SIGTERM/SIGHUP handlers".into());
+                return Err(out);
             }
-            kill_at.get_or_insert(Instant::now() + STOP_GRACE);
         };
+        let (plant, plant_ready_rx) = match Running::start(&plan.plant) {
+            Ok(mut r) => {
+                let rx = r.ready.take();
+                (Some(r), rx)
+            }
+            Err(e) => {
+                out.problems.push(e);
+                return Err(out);
+            }
+        };
+        let (status_tx, status_rx) = watch::channel::<Option<Status>>(None);
+        Ok(Supervisor {
+            plan,
+            out,
+            status_line,
+            sigint,
+            sigterm,
+            sighup,
+            plant,
+            plant_ready: false,
+            plant_ready_rx,
+            controller: None,
+            monitor: None,
+            status_tx: Some(status_tx),
+            status_rx,
+            last_draw: Instant::now(),
+            ready_deadline: Some(Instant::now() + READY_TIMEOUT),
+            kill_at: None,
+            controller_deadline: None,
+            stopping: false,
+            events: EventState::new(&plan.controller_events),
+            stopped_by_other: None,
+        })
+    }
 
-    loop {
-        let plant_running = plant.as_ref().is_some_and(Running::running);
-        let controller_running = controller.as_ref().is_some_and(Running::running);
-        if !plant_running && !controller_running {
-            break;
+    /// Waits for both children to exit, handling what happens meanwhile.
+    async fn run(mut self) -> Outcome {
+        loop {
+            let plant_running = self.plant.as_ref().is_some_and(Running::running);
+            let controller_running = self.controller.as_ref().is_some_and(Running::running);
+            if !plant_running && !controller_running {
+                break;
+            }
+            tokio::select! {
+                // In order, not at random: when the plant and the controller
+                // have both ended by the time the loop looks (a loaded machine),
+                // the plant is reaped first, so a controller that exits 3
+                // (it missed the last sample, then found the plant gone) after
+                // a plant that ended well is always the warning, never by
+                // chance a failed controller.
+                biased;
+                () = ready_opt(&mut self.plant_ready_rx), if !self.plant_ready => self.plant_became_ready(),
+                st = wait_opt(&mut self.plant) => self.plant_exited(st).await,
+                st = wait_opt(&mut self.controller) => self.controller_exited(st).await,
+                _ = self.sigint.recv() => self.stop_signal(),
+                _ = self.sigterm.recv() => self.stop_signal(),
+                _ = self.sighup.recv() => self.stop_signal(),
+                () = sleep_opt(self.ready_deadline) => self.ready_timed_out(),
+                () = sleep_opt(self.controller_deadline) => self.controller_outlived_plant(),
+                () = sleep_opt(self.kill_at) => self.stop_grace_over(),
+                Ok(()) = self.status_rx.changed() => self.status_changed().await,
+            }
         }
-        tokio::select! {
-            // In order, not at random: when the plant and the controller
-            // have both ended by the time the loop looks (a loaded machine),
-            // the plant is reaped first, so a controller that exits 3
-            // (it missed the last sample, then found the plant gone) after
-            // a plant that ended well is always the warning, never by
-            // chance a failed controller.
-            biased;
-            () = ready_opt(&mut plant_ready_rx), if !plant_ready => {
-                plant_ready = true;
-                ready_deadline = None;
-                plant_ready_rx = None;
-                if let Some(c) = &plan.controller {
-                    match Running::start(c) {
-                        Ok(r) => controller = Some(r),
-                        Err(e) => {
-                            out.problems.push(e);
-                            stopping = true;
-                            stop_all(&plant, &controller, &mut kill_at);
-                        }
-                    }
-                }
-                if status_line.enabled() || !plan.controller_events.is_empty() {
-                    if let Some(tx) = status_tx.take() {
-                        let poll = if plan.controller_events.is_empty() {
-                            super::monitor::POLL
-                        } else {
-                            EVENT_POLL
-                        };
-                        monitor = Some(Monitor::start(plan.instance.clone(), tx, poll));
-                    }
-                }
-            }
-            st = wait_opt(&mut plant) => {
-                let st = reap(&mut plant, st, &mut out);
-                if let Some(st) = st {
-                    if !st.success() && !out.interrupted {
-                        let how = match plant.as_mut() {
-                            Some(p) => p.ending(&st).await,
-                            None => describe(&st),
-                        };
-                        out.problems.push(format!("the plant {how}"));
-                    }
-                    if !plant_ready && !out.interrupted && st.success() {
-                        out.problems.push("the plant exited before it was ready".into());
-                    }
-                }
-                // Nothing more happens to the controller: no restart, and a
-                // hung one runs again (it is never left stopped).
-                events.restart_at = None;
-                if events.hung {
-                    events.hung = false;
-                    events.resume_at = None;
-                    if let Some(c) = &controller {
-                        c.signal(libc::SIGCONT);
-                    }
-                }
-                if controller.as_ref().is_some_and(Running::running) {
-                    if out.problems.is_empty() && !stopping {
-                        controller_deadline = Some(Instant::now() + CONTROLLER_AFTER_PLANT);
-                    } else {
-                        stop_all(&plant, &controller, &mut kill_at);
-                    }
-                }
-            }
-            st = wait_opt(&mut controller) => {
-                let st = reap(&mut controller, st, &mut out);
-                let requested = events.kill_requested
-                    && st.is_some_and(|st| st.signal() == Some(libc::SIGKILL));
-                if events.kill_requested {
-                    events.kill_requested = false;
-                    events.hung = false;
-                    events.resume_at = None;
-                }
-                if requested {
-                    tracing::info!("[controller] killed as the scenario asks");
-                } else if let Some(why) = st
-                    .filter(|st| st.success() && !out.interrupted)
-                    .and(controller.as_ref())
-                    .and_then(Running::stopped_by_someone_else)
-                {
-                    // As for a crash: the watchdog holds the safe state and
-                    // the plant runs on to its end.
-                    tracing::warn!("[controller] {why}: the plant holds its safe state and runs on");
-                    stopped_by_other = Some(why);
-                } else if let Some(st) = st {
-                    let plant_done = plant.as_ref().is_some_and(|p| p.status.is_some_and(|s| s.success()));
-                    if st.code() == Some(3) && plant_done {
-                        out.warnings.push("the controller missed the plant's last sample and noticed the plant was gone".into());
-                    } else if !st.success() && !out.interrupted {
-                        let how = match controller.as_mut() {
-                            Some(c) => c.ending(&st).await,
-                            None => describe(&st),
-                        };
-                        // What a rig does when its controller crashes: the
-                        // plant's watchdog holds the vibrator's safe state and
-                        // drilling goes on; the outage is in the report and
-                        // the run fails at the end.
-                        tracing::warn!("[controller] {how}: the plant holds its safe state and runs on");
-                        out.controller_failed = Some(format!("the controller {how}"));
-                    }
-                }
-                if plant.as_ref().is_some_and(Running::running) && !out.problems.is_empty() {
-                    // Nobody is controlling any more: end the plant cleanly.
-                    stopping = true;
-                    stop_all(&plant, &controller, &mut kill_at);
-                }
-            }
-            _ = sigint.recv() => {
-                interrupt(&mut out, &mut stopping);
-                stop_all(&plant, &controller, &mut kill_at);
-            }
-            _ = sigterm.recv() => {
-                interrupt(&mut out, &mut stopping);
-                stop_all(&plant, &controller, &mut kill_at);
-            }
-            _ = sighup.recv() => {
-                interrupt(&mut out, &mut stopping);
-                stop_all(&plant, &controller, &mut kill_at);
-            }
-            () = sleep_opt(ready_deadline) => {
-                ready_deadline = None;
-                out.problems.push(format!("the plant was not ready within {} s", READY_TIMEOUT.as_secs()));
-                stopping = true;
-                stop_all(&plant, &controller, &mut kill_at);
-            }
-            () = sleep_opt(controller_deadline) => {
-                controller_deadline = None;
-                out.warnings.push(format!(
-                    "the controller was still running {} s after the plant ended; stopped it",
-                    CONTROLLER_AFTER_PLANT.as_secs()
-                ));
-                stop_all(&plant, &controller, &mut kill_at);
-            }
-            () = sleep_opt(kill_at) => {
-                kill_at = None;
-                for r in [&mut plant, &mut controller].into_iter().flatten() {
-                    if r.running() {
-                        tracing::warn!("[{}] did not stop within {} s of SIGINT: SIGKILL", r.name, STOP_GRACE.as_secs());
-                        let _ = r.child.start_kill();
-                    }
-                }
-            }
-            Ok(()) = status_rx.changed() => {
-                let now = *status_rx.borrow_and_update();
-                if let Some(s) = now {
-                    let plant_running = plant.as_ref().is_some_and(Running::running);
-                    if plant_running && !stopping {
-                        if let Some(c) = &plan.controller {
-                            events.apply(&s, c, &plan.instance, &mut controller, &mut out).await;
-                        }
-                    }
-                    if status_line.enabled() && last_draw.elapsed() >= STATUS_EVERY {
-                        last_draw = Instant::now();
-                        status_line.draw(&s.line(plan.duration_s));
-                    }
+        self.finish().await
+    }
+
+    /// The plant's services exist: start the controller and the monitor.
+    fn plant_became_ready(&mut self) {
+        self.plant_ready = true;
+        self.ready_deadline = None;
+        self.plant_ready_rx = None;
+        if let Some(c) = &self.plan.controller {
+            match Running::start(c) {
+                Ok(r) => self.controller = Some(r),
+                Err(e) => {
+                    self.out.problems.push(e);
+                    self.stopping = true;
+                    self.stop_all();
                 }
             }
         }
+        if self.status_line.enabled() || !self.plan.controller_events.is_empty() {
+            if let Some(tx) = self.status_tx.take() {
+                let poll = if self.plan.controller_events.is_empty() {
+                    super::monitor::POLL
+                } else {
+                    EVENT_POLL
+                };
+                self.monitor = Some(Monitor::start(self.plan.instance.clone(), tx, poll));
+            }
+        }
     }
-    if let Some(why) = stopped_by_other.filter(|_| !out.interrupted) {
-        out.controller_failed.get_or_insert(why);
+
+    /// The plant exited: say why if it failed, and end the controller's
+    /// events; the controller gets [`CONTROLLER_AFTER_PLANT`] to follow.
+    async fn plant_exited(&mut self, st: std::io::Result<ExitStatus>) {
+        let out = &mut self.out;
+        let st = reap(&mut self.plant, st, out);
+        if let Some(st) = st {
+            if !st.success() && !out.interrupted {
+                let how = match self.plant.as_mut() {
+                    Some(p) => p.ending(&st).await,
+                    None => describe(&st),
+                };
+                out.problems.push(format!("the plant {how}"));
+            }
+            if !self.plant_ready && !out.interrupted && st.success() {
+                out.problems
+                    .push("the plant exited before it was ready".into());
+            }
+        }
+        // Nothing more happens to the controller: no restart, and a
+        // hung one runs again (it is never left stopped).
+        let events = &mut self.events;
+        events.restart_at = None;
+        if events.hung {
+            events.hung = false;
+            events.resume_at = None;
+            if let Some(c) = &self.controller {
+                c.signal(libc::SIGCONT);
+            }
+        }
+        if self.controller.as_ref().is_some_and(Running::running) {
+            if self.out.problems.is_empty() && !self.stopping {
+                self.controller_deadline = Some(Instant::now() + CONTROLLER_AFTER_PLANT);
+            } else {
+                self.stop_all();
+            }
+        }
     }
-    if let Some(mut m) = monitor.take() {
-        m.stop();
+
+    /// The controller exited: a kill the scenario asked for, a stop someone
+    /// else sent, a late exit after the plant, or a failure the plant rides
+    /// out in its safe state.
+    async fn controller_exited(&mut self, st: std::io::Result<ExitStatus>) {
+        let out = &mut self.out;
+        let events = &mut self.events;
+        let st = reap(&mut self.controller, st, out);
+        let requested =
+            events.kill_requested && st.is_some_and(|st| st.signal() == Some(libc::SIGKILL));
+        if events.kill_requested {
+            events.kill_requested = false;
+            events.hung = false;
+            events.resume_at = None;
+        }
+        if requested {
+            tracing::info!("[controller] killed as the scenario asks");
+        } else if let Some(why) = st
+            .filter(|st| st.success() && !out.interrupted)
+            .and(self.controller.as_ref())
+            .and_then(Running::stopped_by_someone_else)
+        {
+            // As for a crash: the watchdog holds the safe state and
+            // the plant runs on to its end.
+            tracing::warn!("[controller] {why}: the plant holds its safe state and runs on");
+            self.stopped_by_other = Some(why);
+        } else if let Some(st) = st {
+            let plant_done = self
+                .plant
+                .as_ref()
+                .is_some_and(|p| p.status.is_some_and(|s| s.success()));
+            if st.code() == Some(3) && plant_done {
+                out.warnings.push(
+                    "the controller missed the plant's last sample and noticed the plant was gone"
+                        .into(),
+                );
+            } else if !st.success() && !out.interrupted {
+                let how = match self.controller.as_mut() {
+                    Some(c) => c.ending(&st).await,
+                    None => describe(&st),
+                };
+                // What a rig does when its controller crashes: the
+                // plant's watchdog holds the vibrator's safe state and
+                // drilling goes on; the outage is in the report and
+                // the run fails at the end.
+                tracing::warn!("[controller] {how}: the plant holds its safe state and runs on");
+                out.controller_failed = Some(format!("the controller {how}"));
+            }
+        }
+        if self.plant.as_ref().is_some_and(Running::running) && !self.out.problems.is_empty() {
+            // Nobody is controlling any more: end the plant cleanly.
+            self.stopping = true;
+            self.stop_all();
+        }
     }
-    for r in [&mut plant, &mut controller].into_iter().flatten() {
-        r.finish_output().await;
+
+    /// Ctrl-C, SIGTERM or SIGHUP reached the launcher.
+    fn stop_signal(&mut self) {
+        if !self.out.interrupted {
+            tracing::info!(
+                "interrupted: asking the processes to stop (they flush and write their reports)"
+            );
+        }
+        self.out.interrupted = true;
+        self.stopping = true;
+        self.stop_all();
     }
-    status_line.clear();
-    out.plant = plant.and_then(|p| p.status);
-    out.controller = controller.and_then(|c| c.status);
-    out
+
+    /// The plant did not say it was ready within [`READY_TIMEOUT`].
+    fn ready_timed_out(&mut self) {
+        self.ready_deadline = None;
+        self.out.problems.push(format!(
+            "the plant was not ready within {} s",
+            READY_TIMEOUT.as_secs()
+        ));
+        self.stopping = true;
+        self.stop_all();
+    }
+
+    /// The controller still runs [`CONTROLLER_AFTER_PLANT`] after the plant ended.
+    fn controller_outlived_plant(&mut self) {
+        self.controller_deadline = None;
+        self.out.warnings.push(format!(
+            "the controller was still running {} s after the plant ended; stopped it",
+            CONTROLLER_AFTER_PLANT.as_secs()
+        ));
+        self.stop_all();
+    }
+
+    /// [`STOP_GRACE`] after SIGINT: SIGKILL whatever still runs.
+    fn stop_grace_over(&mut self) {
+        self.kill_at = None;
+        for r in [&mut self.plant, &mut self.controller]
+            .into_iter()
+            .flatten()
+        {
+            if r.running() {
+                tracing::warn!(
+                    "[{}] did not stop within {} s of SIGINT: SIGKILL",
+                    r.name,
+                    STOP_GRACE.as_secs()
+                );
+                let _ = r.child.start_kill();
+            }
+        }
+    }
+
+    /// The monitor saw a new sample: apply the controller events due and
+    /// redraw the status line (at most every [`STATUS_EVERY`]).
+    async fn status_changed(&mut self) {
+        let now = *self.status_rx.borrow_and_update();
+        let Some(s) = now else { return };
+        let plant_running = self.plant.as_ref().is_some_and(Running::running);
+        if plant_running && !self.stopping {
+            if let Some(c) = &self.plan.controller {
+                self.events
+                    .apply(
+                        &s,
+                        c,
+                        &self.plan.instance,
+                        &mut self.controller,
+                        &mut self.out,
+                    )
+                    .await;
+            }
+        }
+        if self.status_line.enabled() && self.last_draw.elapsed() >= STATUS_EVERY {
+            self.last_draw = Instant::now();
+            self.status_line.draw(&s.line(self.plan.duration_s));
+        }
+    }
+
+    /// Asks every running child to stop; SIGKILL follows after the grace.
+    fn stop_all(&mut self) {
+        for r in [&self.plant, &self.controller].into_iter().flatten() {
+            // A hung (SIGSTOPped) child must run again to see SIGINT.
+            r.signal(libc::SIGCONT);
+            r.signal(libc::SIGINT);
+        }
+        self.kill_at.get_or_insert(Instant::now() + STOP_GRACE);
+    }
+
+    /// Both children have exited: stop the monitor, drain their output.
+    async fn finish(mut self) -> Outcome {
+        let mut out = self.out;
+        if let Some(why) = self.stopped_by_other.filter(|_| !out.interrupted) {
+            out.controller_failed.get_or_insert(why);
+        }
+        if let Some(mut m) = self.monitor.take() {
+            m.stop();
+        }
+        for r in [&mut self.plant, &mut self.controller]
+            .into_iter()
+            .flatten()
+        {
+            r.finish_output().await;
+        }
+        self.status_line.clear();
+        out.plant = self.plant.and_then(|p| p.status);
+        out.controller = self.controller.and_then(|c| c.status);
+        out
+    }
 }
 
 /// The launcher's side of the scenario's controller events.
@@ -706,16 +824,6 @@ impl ControllerAction {
             ControllerAction::Hang { .. } => "controller_hang",
         }
     }
-}
-
-fn interrupt(out: &mut Outcome, stopping: &mut bool) {
-    if !out.interrupted {
-        tracing::info!(
-            "interrupted: asking the processes to stop (they flush and write their reports)"
-        );
-    }
-    out.interrupted = true;
-    *stopping = true;
 }
 
 /// Records a child's exit (or the failure to wait on it).
