@@ -12,7 +12,7 @@ use surfvib_plant::setup::{Loaded, PlantOptions, PlantSetup};
 use surfvib_shared::{errln, out, outln};
 
 use serde_json::{json, Value};
-use surfvib_controller::laws::LAW_NAMES;
+use surfvib_controller::law::LAW_NAMES;
 use surfvib_shared::scenario::{Action, FaultKind};
 
 use crate::bench_control::external::{self, ExternalRun};
