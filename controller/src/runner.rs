@@ -27,6 +27,7 @@
 //! ```
 
 use hdrhistogram::Histogram;
+use surfvib_shared::report::controller::SampleLatency;
 use surfvib_shared::wire::{
     Command, PlantSample, FLAG_DOWNHOLE_RMS_VALID, FLAG_ENVELOPE, FLAG_FINAL, FLAG_WATCHDOG,
     FLAG_WOB_VALID, PROTOCOL_VERSION,
@@ -220,22 +221,20 @@ pub fn observation(s: &PlantSample) -> Observation {
 }
 
 /// Percentiles of a nanosecond histogram in microseconds, as the reports
-/// write them: `{p50, p90, p99, p999, max, count}` (all null when empty).
-pub fn percentiles_us(h: &Histogram<u64>) -> serde_json::Value {
+/// write them: `{p50, p90, p99, p999, max, count}` (all `None` when empty).
+pub fn percentiles_us(h: &Histogram<u64>) -> SampleLatency {
     if h.is_empty() {
-        return serde_json::json!({
-            "p50": null, "p90": null, "p99": null, "p999": null, "max": null, "count": 0
-        });
+        return SampleLatency::default();
     }
-    let us = |ns: u64| ns as f64 / 1e3;
-    serde_json::json!({
-        "p50": us(h.value_at_quantile(0.5)),
-        "p90": us(h.value_at_quantile(0.9)),
-        "p99": us(h.value_at_quantile(0.99)),
-        "p999": us(h.value_at_quantile(0.999)),
-        "max": us(h.max()),
-        "count": h.len(),
-    })
+    let us = |ns: u64| Some(ns as f64 / 1e3);
+    SampleLatency {
+        p50: us(h.value_at_quantile(0.5)),
+        p90: us(h.value_at_quantile(0.9)),
+        p99: us(h.value_at_quantile(0.99)),
+        p999: us(h.value_at_quantile(0.999)),
+        max: us(h.max()),
+        count: h.len(),
+    }
 }
 
 #[cfg(test)]

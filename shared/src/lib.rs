@@ -9,6 +9,8 @@
 //!   Hughes INTEQ) used by the plant, the controller and every report;
 //! - [`wire`]: the iceoryx2 payloads between plant and controllers
 //!   (`#[repr(C)]`, `ZeroCopySend`, versioned type names);
+//! - [`report`]: the plant's, the controller's and the run's reports as
+//!   typed structs, written and read with serde;
 //! - [`scenario`]: the `[scenario]` section of a config: run mode and
 //!   duration, controller, a timeline of events triggered by sim time or bit
 //!   depth, the expected outcome; inheritance from a base config file;
@@ -42,6 +44,7 @@ pub mod input_file;
 pub mod ipc;
 pub mod limits;
 pub mod private_fs;
+pub mod report;
 pub mod scenario;
 pub mod stdio;
 pub mod units;

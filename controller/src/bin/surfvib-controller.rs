@@ -18,12 +18,13 @@ use surfvib_shared::errln;
 use surfvib_shared::flags::{at_most, non_negative, positive, DAY_S};
 
 use clap::{Parser, ValueEnum};
-use serde_json::json;
 use surfvib_controller::ipc::{self, Ending, Hooks, Ports, Wait};
 use surfvib_controller::law::ActuatorLimits;
 use surfvib_controller::laws::{by_name, LawArgs};
 use surfvib_controller::runner::{percentiles_us, Runner};
 use surfvib_shared::ipc::Instance;
+use surfvib_shared::report::controller::{ControllerLatency, PlantSettingsSeen};
+use surfvib_shared::report::ControllerReport;
 
 const NAME: &str = "surfvib-controller";
 
@@ -314,37 +315,39 @@ fn main() -> ExitCode {
         Ending::Protocol(_) => ("protocol_mismatch", 2),
         Ending::Failed(_) => ("failed", 1),
     };
-    let report = json!({
-        "law": runner.law_name(),
-        "wait": wait.name(),
-        "instance": instance.id(),
-        "period_ms": period_s * 1e3,
-        "plant_settings": {
-            "revision": plant.revision,
-            "tick_s": plant.tick_s,
-            "control_period_s": plant.control_period_s,
-            "max_amplitude_kn": plant.max_amplitude_n * 1e-3,
-            "min_frequency_hz": plant.min_frequency_hz,
-            "max_frequency_hz": plant.max_frequency_hz,
+    let report = ControllerReport {
+        law: runner.law_name().into(),
+        wait: wait.name().into(),
+        instance: instance.id().into(),
+        period_ms: period_s * 1e3,
+        plant_settings: PlantSettingsSeen {
+            revision: plant.revision,
+            tick_s: plant.tick_s,
+            control_period_s: plant.control_period_s,
+            max_amplitude_kn: plant.max_amplitude_n * 1e-3,
+            min_frequency_hz: plant.min_frequency_hz,
+            max_frequency_hz: plant.max_frequency_hz,
         },
-        "ending": ending_name,
-        "commands_sent": counts.commands_sent,
-        "samples_seen": counts.samples_seen,
-        "samples_missed": counts.samples_missed,
-        "plant_restarts": counts.plant_restarts,
+        ending: ending_name.into(),
+        commands_sent: counts.commands_sent,
+        samples_seen: counts.samples_seen,
+        samples_missed: counts.samples_missed,
+        plant_restarts: counts.plant_restarts,
         // The newest sample when the loop ended: where a stop came.
-        "last_tick": runner.last_sample().map(|(t, _)| t),
-        "last_sim_time_s": runner.last_sample().map(|(_, t)| t),
-        "stopped_by_signal": match ending {
-            Ending::Stopped => signal_name(STOP_SIGNAL.load(Ordering::Relaxed)),
+        last_tick: runner.last_sample().map(|(t, _)| t),
+        last_sim_time_s: runner.last_sample().map(|(_, t)| t),
+        stopped_by_signal: match ending {
+            Ending::Stopped => signal_name(STOP_SIGNAL.load(Ordering::Relaxed)).map(Into::into),
             _ => None,
         },
-        "plant_silent_s": match ending {
-            Ending::PlantGone { silent_s } => json!(silent_s),
-            _ => serde_json::Value::Null,
+        plant_silent_s: match ending {
+            Ending::PlantGone { silent_s } => Some(silent_s),
+            _ => None,
         },
-        "latency_us": { "sample": percentiles_us(runner.latency_ns()) },
-    });
+        latency_us: ControllerLatency {
+            sample: percentiles_us(runner.latency_ns()),
+        },
+    };
     if let Some(dir) = &args.out {
         let path = dir.join("controller-report.json");
         let text = serde_json::to_string_pretty(&report).expect("JSON values serialize");
@@ -353,9 +356,7 @@ fn main() -> ExitCode {
             return ExitCode::from(1);
         }
     }
-    let p50 = report["latency_us"]["sample"]["p50"]
-        .as_f64()
-        .unwrap_or(f64::NAN);
+    let p50 = report.latency_us.sample.p50.unwrap_or(f64::NAN);
     match ending {
         Ending::Final | Ending::Stopped => errln!(
             "{NAME}: done ({ending_name}): {} samples seen, {} missed, {} commands sent, sample latency p50 {p50:.1} us",

@@ -12,19 +12,17 @@ use surfvib_shared::errln;
 use surfvib_shared::flags::{at_most, non_negative, positive, shown, DAY_S};
 
 use clap::Parser;
-use serde_json::json;
 use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
 use surfvib_plant::model::trajectory::Trajectory;
 use surfvib_plant::model::{Model, ModelSpec};
 use surfvib_plant::recording::RunMeta;
 use surfvib_plant::replay::{RecordedSettings, PLANT_SETTINGS_KEY};
 use surfvib_plant::rt::actuator::{Actuator, Limits};
-use surfvib_plant::rt::tick_loop::{self, LoopReport, Settings};
-use surfvib_plant::rt::{os, recorder};
+use surfvib_plant::rt::tick_loop::{self, Settings};
+use surfvib_plant::rt::{os, recorder, report};
 use surfvib_shared::config::{Config, Vibrator, MAX_FORCE_KN, PAPER_ORIGIN, PAPER_TOML};
 use surfvib_shared::ipc::Instance;
 use surfvib_shared::scenario::Event as ScenarioEvent;
-use surfvib_shared::units::{m_per_s_to_m_per_h, n_to_kn, STANDARD_GRAVITY};
 use surfvib_shared::vibrator::{
     MAX_AMPLITUDE_RATE_KN_PER_S, MAX_DRIVE_FREQUENCY_HZ, MAX_FREQUENCY_RATE_HZ_PER_S,
 };
@@ -420,7 +418,7 @@ fn main() -> ExitCode {
             return ExitCode::from(1);
         }
     };
-    let json = report_json(&report, &settings, &setup, &recorded);
+    let json = report::plant_report(&report, &settings, &setup, &recorded);
     let recorded = recorder.finish(Some(serde_json::to_string_pretty(&json).expect("JSON")));
     if let Some(dir) = &args.out {
         let write = |name: &str, text: &str| {
@@ -538,106 +536,4 @@ fn run_meta(a: &Args, p: &Prepared) -> RunMeta {
             .push(("survey.csv".into(), "text/csv".into(), csv));
     }
     meta
-}
-
-fn report_json(
-    r: &LoopReport,
-    s: &Settings,
-    setup: &os::RtSetup,
-    rec: &recorder::RecorderReport,
-) -> serde_json::Value {
-    let grades: serde_json::Map<String, serde_json::Value> = r
-        .time_in_grade_s
-        .iter()
-        .enumerate()
-        .map(|(g, t)| (g.to_string(), json!(t)))
-        .collect();
-    json!({
-        "mode": if s.lockstep { "lockstep" } else { "real-time" },
-        "tick_s": s.tick_ns as f64 * 1e-9,
-        "control_period_s": (s.control_ticks * s.tick_ns) as f64 * 1e-9,
-        "ticks": r.ticks,
-        "sim_time_s": r.sim_time_s,
-        "wall_time_s": r.wall_time_s,
-        "realtime_factor": r.sim_time_s / r.wall_time_s.max(1e-9),
-        "stopped_early": r.stopped_early,
-        "diverged": r.diverged.map(|(tick, d)| json!({
-            "tick": tick,
-            "step": d.step,
-            "time_s": d.time_s,
-            "node": d.node,
-            "md_m": d.md_m,
-            "message": d.to_string(),
-        })),
-        "overruns": r.overruns,
-        "slipped_ticks": r.slipped_ticks,
-        "watchdog_trips": r.watchdog_trips,
-        "watchdog_time_s": r.watchdog_time_s,
-        "controller_outages": r.outages.count,
-        "controller_outage_s": r.outages.total_ns as f64 * 1e-9,
-        "controller_outage_longest_s": r.outages.longest_ns as f64 * 1e-9,
-        "commands_applied": r.commands_applied,
-        "commands_rejected": r.commands_rejected,
-        "commands_rejected_by_reason": {
-            "not_finite": r.rejections.not_finite,
-            "amplitude_out_of_range": r.rejections.amplitude_out_of_range,
-            "frequency_out_of_range": r.rejections.frequency_out_of_range,
-            "bad_enable": r.rejections.bad_enable,
-            "future_tick": r.rejections.future_tick,
-            "wrong_version": r.commands_wrong_version,
-        },
-        "commands_overwritten": r.commands_overwritten,
-        "commands_stale": r.commands_stale,
-        "commands_wrong_version": r.commands_wrong_version,
-        "lockstep_timeouts": r.lockstep_timeouts,
-        "lockstep_gave_up": r.lockstep_gave_up,
-        "commands_lost": r.commands_lost,
-        "controller_seen": r.controller_seen,
-        "dropped_records": r.dropped_records,
-        "recorded": {"samples": rec.samples, "commands": rec.commands, "ground_truth": rec.truths,
-                     "files": rec.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
-                     "error": rec.error},
-        "settle_s": s.settle_ticks as f64 * s.tick_ns as f64 * 1e-9,
-        "wob_mean_kn": n_to_kn(r.wob.mean()),
-        "wob_std_kn": n_to_kn(r.wob.std()),
-        "rop_mean_m_per_h": m_per_s_to_m_per_h(r.rop.mean()),
-        "rms_max_g": r.rms_max_m_s2 / STANDARD_GRAVITY,
-        "time_in_grade_s": grades,
-        "latency_us": {
-            "tick_lateness": r.tick_lateness.summary_us(),
-            "tick_compute": r.tick_compute.summary_us(),
-            "command": r.command_latency.summary_us(),
-            "round_trip": r.round_trip.summary_us(),
-        },
-        "rt_setup": setup.lines,
-        "vibrator": vibrator_json(r),
-    })
-}
-
-/// The vibrator's envelope and the seconds each limit bound (`null`: no
-/// `[vibrator]`, an ideal force source).
-fn vibrator_json(r: &LoopReport) -> serde_json::Value {
-    let Some((spec, sat)) = r.vibrator else {
-        return serde_json::Value::Null;
-    };
-    json!({
-        "envelope": {
-            "stroke_m": spec.stroke,
-            "max_piston_speed_m_s": spec.max_speed,
-            "max_force_kn": n_to_kn(spec.max_force),
-            "max_power_kw": spec.max_power * 1e-3,
-        },
-        "bound_s": {
-            "stroke": sat.stroke_s,
-            "speed": sat.speed_s,
-            "force": sat.force_s,
-            "power": sat.power_s,
-            "any": sat.any_s,
-            "overrun": sat.overrun_s,
-        },
-        "peak_stroke_m": sat.peak_stroke,
-        "peak_piston_speed_m_s": sat.peak_speed,
-        "peak_force_kn": n_to_kn(sat.peak_force),
-        "peak_power_kw": sat.peak_power * 1e-3,
-    })
 }

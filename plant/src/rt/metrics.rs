@@ -2,7 +2,8 @@
 //! allocates), and the run statistics the report needs.
 
 use hdrhistogram::Histogram;
-use serde_json::{json, Value};
+use serde_json::Value;
+use surfvib_shared::report::LatencySummary;
 
 /// A latency histogram in ns, 1 ns .. 100 s at 3 significant digits.
 #[derive(Debug, Clone)]
@@ -60,17 +61,22 @@ impl Latency {
     }
 
     /// p50, p90, p99, p99.9, p99.99 and max in microseconds, and the count.
-    pub fn summary_us(&self) -> Value {
+    pub fn summary(&self) -> LatencySummary {
         let q = |p: f64| self.hist.value_at_quantile(p) as f64 / 1e3;
-        json!({
-            "p50": q(0.5),
-            "p90": q(0.9),
-            "p99": q(0.99),
-            "p999": q(0.999),
-            "p9999": q(0.9999),
-            "max": self.hist.max() as f64 / 1e3,
-            "count": self.hist.len(),
-        })
+        LatencySummary {
+            p50: q(0.5),
+            p90: q(0.9),
+            p99: q(0.99),
+            p999: q(0.999),
+            p9999: q(0.9999),
+            max: self.hist.max() as f64 / 1e3,
+            count: self.hist.len(),
+        }
+    }
+
+    /// [`Latency::summary`] as JSON (the benches add keys to it).
+    pub fn summary_us(&self) -> Value {
+        serde_json::to_value(self.summary()).expect("a summary serializes")
     }
 
     /// The classic `.hgrm` percentile distribution (values in microseconds),

@@ -8,6 +8,7 @@
 //! - [`surface`]: running RMS of the surface accelerometer;
 //! - [`metrics`]: HdrHistograms of lateness, compute and latency;
 //! - [`recorder`]: the bounded queue and the I/O thread behind it;
+//! - [`report`]: the plant's report from what the loop counted;
 //! - [`saturation`]: vibrator saturation episodes as debounced events (pure);
 //! - [`core`]: the per-tick logic without I/O (shared with replay);
 //! - [`settings`]: what the plant publishes about itself to controllers;
@@ -19,6 +20,7 @@ pub mod core;
 pub mod metrics;
 pub mod os;
 pub mod recorder;
+pub mod report;
 pub mod saturation;
 pub mod settings;
 pub mod surface;

@@ -1,0 +1,81 @@
+//! `controller-report.json`: what `surfvib-controller` did, written at its
+//! end whatever the ending.
+
+use serde::{Deserialize, Serialize};
+
+/// The controller's report.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ControllerReport {
+    /// The control law's name.
+    pub law: String,
+    /// How it waited for samples: "busy", "event" or "listener".
+    pub wait: String,
+    /// The run's instance id.
+    pub instance: String,
+    /// Control period, ms.
+    pub period_ms: f64,
+    /// The plant's settings as the controller read them.
+    pub plant_settings: PlantSettingsSeen,
+    /// "final", "stopped", "plant_gone", "protocol_mismatch" or "failed".
+    pub ending: String,
+    /// Commands published.
+    pub commands_sent: u64,
+    /// Samples read.
+    pub samples_seen: u64,
+    /// Samples skipped (gaps in their ticks).
+    pub samples_missed: u64,
+    /// Times the plant started again under the controller.
+    pub plant_restarts: u64,
+    /// The newest sample's tick when the loop ended (where a stop came).
+    pub last_tick: Option<u64>,
+    /// The newest sample's simulated time when the loop ended, s.
+    pub last_sim_time_s: Option<f64>,
+    /// "SIGINT" or "SIGTERM" when a signal stopped it.
+    pub stopped_by_signal: Option<String>,
+    /// How long no sample came before the plant counted as gone, s.
+    pub plant_silent_s: Option<f64>,
+    /// Latency histograms, us.
+    pub latency_us: ControllerLatency,
+}
+
+/// The plant's settings the controller ran with.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlantSettingsSeen {
+    /// The settings' revision.
+    pub revision: u64,
+    /// Plant tick, s.
+    pub tick_s: f64,
+    /// Control period, s.
+    pub control_period_s: f64,
+    /// Largest amplitude a command may ask for, kN.
+    pub max_amplitude_kn: f64,
+    /// Lowest frequency of an enabled command, Hz.
+    pub min_frequency_hz: f64,
+    /// Highest frequency of an enabled command, Hz.
+    pub max_frequency_hz: f64,
+}
+
+/// The controller's latency histograms, us.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ControllerLatency {
+    /// Plant -> controller sample (one way), us.
+    pub sample: SampleLatency,
+}
+
+/// A controller latency histogram summarized (`None`: nothing recorded,
+/// `count` 0).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SampleLatency {
+    /// Median, us.
+    pub p50: Option<f64>,
+    /// 90th percentile, us.
+    pub p90: Option<f64>,
+    /// 99th percentile, us.
+    pub p99: Option<f64>,
+    /// 99.9th percentile, us.
+    pub p999: Option<f64>,
+    /// Largest value, us.
+    pub max: Option<f64>,
+    /// Values recorded.
+    pub count: u64,
+}

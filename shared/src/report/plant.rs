@@ -1,0 +1,133 @@
+//! `plant-report.json`: what the plant process did, written when its run
+//! ends (also embedded in the recording).
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use super::{LatencySummary, RejectedByReason, VibratorReport};
+
+/// The plant's report.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlantReport {
+    /// "lockstep" or "real-time".
+    pub mode: String,
+    /// Tick period, s.
+    pub tick_s: f64,
+    /// Control period, s.
+    pub control_period_s: f64,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Simulated time, s.
+    pub sim_time_s: f64,
+    /// Wall time of the tick loop, s.
+    pub wall_time_s: f64,
+    /// Simulated over wall time, 1.
+    pub realtime_factor: f64,
+    /// Stopped by SIGINT/SIGTERM before the duration.
+    pub stopped_early: bool,
+    /// Where the model's state stopped being finite (the run ended there).
+    pub diverged: Option<Diverged>,
+    /// Ticks that started after their deadline, ticks.
+    pub overruns: u64,
+    /// Deadlines skipped to catch up, ticks.
+    pub slipped_ticks: u64,
+    /// Watchdog trips (no fresh command), trips.
+    pub watchdog_trips: u64,
+    /// Simulated time in the watchdog's safe state, s.
+    pub watchdog_time_s: f64,
+    /// Watchdog trips after the first command, outages.
+    pub controller_outages: u64,
+    /// Simulated time of all outages, s.
+    pub controller_outage_s: f64,
+    /// Simulated time of the longest outage, s.
+    pub controller_outage_longest_s: f64,
+    /// Commands applied.
+    pub commands_applied: u64,
+    /// Commands refused (every reason).
+    pub commands_rejected: u64,
+    /// The refusals by reason, commands.
+    pub commands_rejected_by_reason: RejectedByReason,
+    /// Commands overwritten in the plant's buffer (gaps in seq).
+    pub commands_overwritten: u64,
+    /// Commands answering an older sample than the newest applied.
+    pub commands_stale: u64,
+    /// Commands of another protocol version.
+    pub commands_wrong_version: u64,
+    /// Lockstep boundaries no command answered in time.
+    pub lockstep_timeouts: u64,
+    /// Lockstep: times the plant gave up waiting for a silent controller.
+    pub lockstep_gave_up: u64,
+    /// Commands lost to a scenario's `command_loss` window.
+    pub commands_lost: u64,
+    /// A controller sent at least one command.
+    pub controller_seen: bool,
+    /// Records the recorder's queue had no room for.
+    pub dropped_records: u64,
+    /// What the recorder wrote.
+    pub recorded: Recorded,
+    /// Statistics start after this much simulated time, s.
+    pub settle_s: f64,
+    /// Mean weight on bit after `settle_s`, kN.
+    pub wob_mean_kn: f64,
+    /// Standard deviation of the weight on bit after `settle_s`, kN.
+    pub wob_std_kn: f64,
+    /// Mean rate of penetration after `settle_s`, m/h.
+    pub rop_mean_m_per_h: f64,
+    /// Largest windowed RMS acceleration along the string, whole run, g.
+    pub rms_max_g: f64,
+    /// Simulated time per vibration grade (key: grade number), s.
+    pub time_in_grade_s: BTreeMap<u32, f64>,
+    /// Latency histograms, us.
+    pub latency_us: PlantLatency,
+    /// One line per real-time request: what was asked, whether granted.
+    pub rt_setup: Vec<String>,
+    /// The vibrator's envelope and the seconds each limit bound (`None`:
+    /// no `[vibrator]`, an ideal force source).
+    pub vibrator: Option<VibratorReport>,
+}
+
+/// Where and when the model diverged.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Diverged {
+    /// The plant tick it happened in.
+    pub tick: u64,
+    /// The solver step it happened in.
+    pub step: u64,
+    /// Simulated time, s.
+    pub time_s: f64,
+    /// The first node not finite (index along the string).
+    pub node: u64,
+    /// Measured depth of that node, m.
+    pub md_m: f64,
+    /// The plant's error message.
+    pub message: String,
+}
+
+/// The recorder's counts.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Recorded {
+    /// Sample records written.
+    pub samples: u64,
+    /// Command records written.
+    pub commands: u64,
+    /// Ground-truth records written.
+    pub ground_truth: u64,
+    /// The recording's path(s).
+    pub files: Vec<String>,
+    /// The first write error, if any.
+    pub error: Option<String>,
+}
+
+/// The plant's latency histograms, us.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlantLatency {
+    /// Tick start after its deadline, us.
+    pub tick_lateness: LatencySummary,
+    /// Tick compute time, us.
+    pub tick_compute: LatencySummary,
+    /// Controller -> plant command (one way), us.
+    pub command: LatencySummary,
+    /// Sample sent -> its command received, us.
+    pub round_trip: LatencySummary,
+}
