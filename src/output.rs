@@ -54,7 +54,7 @@ pub fn write_text(path: &Path, text: &str) -> Result<(), CliError> {
 }
 
 /// Prints a JSON value to stdout.
-pub fn print_json(v: &serde_json::Value) {
+pub fn print_json<T: serde::Serialize + ?Sized>(v: &T) {
     outln!(
         "{}",
         serde_json::to_string_pretty(v).expect("JSON values serialize")

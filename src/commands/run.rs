@@ -27,6 +27,7 @@ use crate::plot;
 use crate::run::report::{self, RunInfo};
 use crate::run::supervise::{self, ControllerAction, ControllerEvent, Plan, Proc};
 use crate::run::{after, logging};
+use surfvib_shared::report::{ControllerReport, PlantReport};
 
 /// How long the plant waits for an external controller before tick 0, s.
 const EXTERNAL_WAIT_S: f64 = 300.0;
@@ -384,7 +385,7 @@ pub fn run(args: Args) -> CliResult {
         instance.id()
     );
 
-    let plant_report = read_json(&out.join("plant-report.json"));
+    let plant_report: Option<PlantReport> = read_json(&out.join("plant-report.json"));
     if !outcome.problems.is_empty() {
         let mut msg = outcome.problems.join("; ");
         if plant_report.is_none() {
@@ -403,12 +404,10 @@ pub fn run(args: Args) -> CliResult {
             out.join("plant-report.json").display()
         )));
     };
-    let controller_report = read_json(&out.join("controller-report.json"));
+    let controller_report: Option<ControllerReport> =
+        read_json(&out.join("controller-report.json"));
 
-    let sim_time = plant_report["sim_time_s"].as_f64().unwrap_or(duration);
-    let settle = plant_report["settle_s"]
-        .as_f64()
-        .unwrap_or_else(|| (duration / 3.0).min(10.0));
+    let (sim_time, settle) = (plant_report.sim_time_s, plant_report.settle_s);
     // A run stopped before the settle time has no statistics to compare.
     let mut baseline_applied = Vec::new();
     let baseline = if sim_time > settle {
@@ -503,8 +502,8 @@ pub fn run(args: Args) -> CliResult {
 
 /// The plant stopped early (SIGINT/SIGTERM) although this launcher did not
 /// ask it to: someone else ended it, and the run is shorter than asked.
-fn stopped_by_someone_else(plant: &serde_json::Value, interrupted: bool) -> bool {
-    !interrupted && plant["stopped_early"].as_bool() == Some(true)
+fn stopped_by_someone_else(plant: &PlantReport, interrupted: bool) -> bool {
+    !interrupted && plant.stopped_early
 }
 
 /// The warnings plus the controller's failure, if it failed.
@@ -520,15 +519,14 @@ fn with_controller_failure(mut warnings: Vec<String>, failed: Option<&str>) -> V
 /// The launcher's warnings plus one for a plant someone else stopped.
 fn with_stop_warning(
     mut warnings: Vec<String>,
-    plant: &serde_json::Value,
+    plant: &PlantReport,
     interrupted: bool,
 ) -> Vec<String> {
     if stopped_by_someone_else(plant, interrupted) {
         warnings.push(format!(
             "the plant was stopped by a signal this launcher did not send, at {:.3} s of \
              simulated time (tick {}); the run is shorter than asked and exits 1",
-            plant["sim_time_s"].as_f64().unwrap_or(f64::NAN),
-            plant["ticks"].as_u64().unwrap_or(0)
+            plant.sim_time_s, plant.ticks
         ));
     }
     warnings
@@ -691,7 +689,9 @@ fn sibling(name: &str) -> Result<PathBuf, CliError> {
     }
 }
 
-fn read_json(path: &Path) -> Option<serde_json::Value> {
+/// A report a process wrote (`None`: missing, unreadable or not the
+/// report's schema, which the log says).
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
     let text = surfvib_shared::input_file::read_to_string(path, surfvib_shared::input_file::REPORT)
         .ok()?;
     match serde_json::from_str(&text) {
@@ -734,8 +734,9 @@ fn announce_external(instance: &Instance, lockstep: bool, period_ms: f64) {
 }
 
 /// The launcher's warnings plus what the plant's recorder lost.
-fn with_recorder_warnings(mut warnings: Vec<String>, plant: &serde_json::Value) -> Vec<String> {
-    if let Some(d) = plant["dropped_records"].as_u64().filter(|&d| d > 0) {
+fn with_recorder_warnings(mut warnings: Vec<String>, plant: &PlantReport) -> Vec<String> {
+    let d = plant.dropped_records;
+    if d > 0 {
         warnings.push(format!(
             "{d} records dropped: the recorder fell behind the plant (slow disk?); the recording misses them, the plant never waited for it"
         ));

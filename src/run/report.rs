@@ -6,7 +6,8 @@
 //! `latency_us`). A value a process did not report is `null`, never a
 //! made-up zero.
 
-use serde_json::{json, Map, Value};
+use surfvib_shared::report::run::{BaselineReport, RunLatency};
+use surfvib_shared::report::{ControllerReport, PlantReport, RunReport};
 use surfvib_shared::scenario::{Action, Trigger};
 use surfvib_shared::units::{kn_to_n, m_per_s2_to_g, m_per_s_to_m_per_h, n_to_kn};
 
@@ -60,135 +61,100 @@ pub struct RunInfo {
     pub baseline_events_applied: Vec<String>,
 }
 
-fn num(v: &Value, key: &str) -> Value {
-    v.get(key).cloned().unwrap_or(Value::Null)
+fn gain_percent(with: f64, without: f64) -> Option<f64> {
+    (without.abs() > 1e-12).then(|| 100.0 * (with - without) / without)
 }
 
-fn gain_percent(with: Option<f64>, without: f64) -> Value {
-    match with {
-        Some(w) if without.abs() > 1e-12 => json!(100.0 * (w - without) / without),
-        _ => Value::Null,
-    }
-}
-
-/// The run report as JSON.
+/// The run report.
 /// `baseline` is None when the run ended before the settle time: then the
 /// WOB/ROP statistics are null (the plant counted nothing).
 pub fn build(
     info: &RunInfo,
-    plant: &Value,
-    controller: Option<&Value>,
+    plant: &PlantReport,
+    controller: Option<&ControllerReport>,
     baseline: Option<&Baseline>,
-) -> Value {
-    let mut latency = Map::new();
-    let plant_latency = plant.get("latency_us");
-    for (path, _) in LATENCY_PATHS {
-        let v = if path == "sample" {
-            controller
-                .and_then(|c| c.pointer("/latency_us/sample"))
-                .cloned()
-        } else {
-            plant_latency.and_then(|l| l.get(path)).cloned()
-        };
-        latency.insert(path.to_string(), v.unwrap_or(Value::Null));
-    }
-    let grades = plant
-        .get("time_in_grade_s")
-        .cloned()
-        .unwrap_or_else(|| json!({}));
-    let max_grade = grades.as_object().and_then(|g| {
-        g.iter()
-            .filter(|(_, t)| t.as_f64().is_some_and(|t| t > 0.0))
-            .filter_map(|(k, _)| k.parse::<u32>().ok())
-            .max()
-    });
-    let c = |key: &str| controller.map_or(Value::Null, |c| num(c, key));
-    let stat = |key: &str| match baseline {
-        Some(_) => num(plant, key),
-        None => Value::Null,
-    };
-    let wob = stat("wob_mean_kn").as_f64();
-    let rop = stat("rop_mean_m_per_h").as_f64();
-    let baseline_json = match baseline {
-        Some(b) => json!({
-            "what": "the same config offline without vibration (amplitude 0), same duration and settle, with the scenario's physical events (baseline_events_applied)",
-            "wob_mean_kn": b.wob_mean_kn,
-            "wob_std_kn": b.wob_std_kn,
-            "rop_mean_m_per_h": b.rop_mean_m_per_h,
-            "rms_max_g": b.rms_max_g,
+) -> RunReport {
+    let max_grade = plant
+        .time_in_grade_s
+        .iter()
+        .filter(|(_, &t)| t > 0.0)
+        .map(|(&g, _)| g)
+        .max();
+    // The WOB/ROP statistics mean something only beside a baseline.
+    let stat = |v: f64| baseline.map(|_| v);
+    let gain = |with: f64, f: fn(&Baseline) -> f64| baseline.and_then(|b| gain_percent(with, f(b)));
+    let l = &plant.latency_us;
+    RunReport {
+        instance: info.instance.clone(),
+        mode: plant.mode.clone(),
+        controller: info.controller.clone(),
+        wait: info.wait.clone(),
+        config: info.config.clone(),
+        out: info.out.clone(),
+        interrupted: info.interrupted,
+        duration_s: info.duration_s,
+        settle_s: info.settle_s,
+        control_period_ms: info.period_ms,
+        ticks: plant.ticks,
+        sim_time_s: plant.sim_time_s,
+        wall_time_s: plant.wall_time_s,
+        realtime_factor: plant.realtime_factor,
+        launcher_wall_time_s: info.launcher_wall_time_s,
+        wob_mean_kn: stat(plant.wob_mean_kn),
+        wob_std_kn: stat(plant.wob_std_kn),
+        rop_mean_m_per_h: stat(plant.rop_mean_m_per_h),
+        rms_max_g: plant.rms_max_g,
+        baseline: baseline.map(|b| BaselineReport {
+            what: "the same config offline without vibration (amplitude 0), same duration and settle, with the scenario's physical events (baseline_events_applied)".into(),
+            wob_mean_kn: b.wob_mean_kn,
+            wob_std_kn: b.wob_std_kn,
+            rop_mean_m_per_h: b.rop_mean_m_per_h,
+            rms_max_g: b.rms_max_g,
         }),
-        None => Value::Null,
-    };
-    let gain = |with: Option<f64>, f: fn(&Baseline) -> f64| match baseline {
-        Some(b) => gain_percent(with, f(b)),
-        None => Value::Null,
-    };
-    let mut report = json!({
-        "instance": info.instance,
-        "mode": num(plant, "mode"),
-        "controller": info.controller,
-        "wait": info.wait,
-        "config": info.config,
-        "out": info.out,
-        "interrupted": info.interrupted,
-        "duration_s": info.duration_s,
-        "settle_s": info.settle_s,
-        "control_period_ms": info.period_ms,
-        "ticks": num(plant, "ticks"),
-        "sim_time_s": num(plant, "sim_time_s"),
-        "wall_time_s": num(plant, "wall_time_s"),
-        "realtime_factor": num(plant, "realtime_factor"),
-        "launcher_wall_time_s": info.launcher_wall_time_s,
-        "wob_mean_kn": stat("wob_mean_kn"),
-        "wob_std_kn": stat("wob_std_kn"),
-        "rop_mean_m_per_h": stat("rop_mean_m_per_h"),
-        "rms_max_g": num(plant, "rms_max_g"),
-        "baseline": baseline_json,
-        "wob_gain_percent": gain(wob, |b| b.wob_mean_kn),
-        "rop_gain_percent": gain(rop, |b| b.rop_mean_m_per_h),
-        "time_in_grade_s": grades,
-        "max_grade": max_grade,
-        "overruns": num(plant, "overruns"),
-        "slipped_ticks": num(plant, "slipped_ticks"),
-        "watchdog_trips": num(plant, "watchdog_trips"),
-        "watchdog_time_s": num(plant, "watchdog_time_s"),
-        "lockstep_timeouts": num(plant, "lockstep_timeouts"),
-        "dropped_records": num(plant, "dropped_records"),
-        "commands_sent": c("commands_sent"),
-        "commands_applied": num(plant, "commands_applied"),
-        "commands_rejected": num(plant, "commands_rejected"),
-        "commands_rejected_by_reason": plant["commands_rejected_by_reason"].clone(),
-        "commands_stale": num(plant, "commands_stale"),
-        "commands_overwritten": num(plant, "commands_overwritten"),
-        "samples_seen": c("samples_seen"),
-        "samples_missed": c("samples_missed"),
-        "controller_ending": c("ending"),
-        "latency_us": latency,
-        "warnings": info.warnings,
-    });
-    let extra = json!({
-        "lockstep_gave_up": num(plant, "lockstep_gave_up"),
-        "controller_outages": num(plant, "controller_outages"),
-        "controller_outage_s": num(plant, "controller_outage_s"),
-        "controller_outage_longest_s": num(plant, "controller_outage_longest_s"),
-        "commands_wrong_version": num(plant, "commands_wrong_version"),
-        "controller_kills": info.controller_kills,
-        "controller_restarts": info.controller_restarts,
-        "controller_hangs": info.controller_hangs,
-        "lockstep_timeout_ms": info.lockstep_timeout_ms,
-        "lockstep_timeout_note": info.lockstep_timeout_ms.map(|_| {
+        wob_gain_percent: gain(plant.wob_mean_kn, |b| b.wob_mean_kn),
+        rop_gain_percent: gain(plant.rop_mean_m_per_h, |b| b.rop_mean_m_per_h),
+        time_in_grade_s: plant.time_in_grade_s.clone(),
+        max_grade,
+        overruns: plant.overruns,
+        slipped_ticks: plant.slipped_ticks,
+        watchdog_trips: plant.watchdog_trips,
+        watchdog_time_s: plant.watchdog_time_s,
+        lockstep_timeouts: plant.lockstep_timeouts,
+        dropped_records: plant.dropped_records,
+        commands_sent: controller.map(|c| c.commands_sent),
+        commands_applied: plant.commands_applied,
+        commands_rejected: plant.commands_rejected,
+        commands_rejected_by_reason: plant.commands_rejected_by_reason.clone(),
+        commands_stale: plant.commands_stale,
+        commands_overwritten: plant.commands_overwritten,
+        samples_seen: controller.map(|c| c.samples_seen),
+        samples_missed: controller.map(|c| c.samples_missed),
+        controller_ending: controller.map(|c| c.ending.clone()),
+        latency_us: RunLatency {
+            sample: controller.map(|c| c.latency_us.sample.clone()),
+            command: l.command.clone(),
+            round_trip: l.round_trip.clone(),
+            tick_lateness: l.tick_lateness.clone(),
+            tick_compute: l.tick_compute.clone(),
+        },
+        warnings: info.warnings.clone(),
+        lockstep_gave_up: plant.lockstep_gave_up,
+        controller_outages: plant.controller_outages,
+        controller_outage_s: plant.controller_outage_s,
+        controller_outage_longest_s: plant.controller_outage_longest_s,
+        commands_wrong_version: plant.commands_wrong_version,
+        controller_kills: info.controller_kills,
+        controller_restarts: info.controller_restarts,
+        controller_hangs: info.controller_hangs,
+        lockstep_timeout_ms: info.lockstep_timeout_ms,
+        lockstep_timeout_note: info.lockstep_timeout_ms.map(|_| {
             "shortened by the launcher because the scenario kills or hangs the controller: \
              the plant waits this long at each control boundary nobody answers"
+                .into()
         }),
-        "baseline_events_applied": info.baseline_events_applied,
-        // The plant's envelope and the seconds each limit bound (null: no
-        // [vibrator] section, an ideal force source).
-        "vibrator": plant.get("vibrator").cloned().unwrap_or(Value::Null),
-    });
-    if let (Some(r), Value::Object(extra)) = (report.as_object_mut(), extra) {
-        r.extend(extra);
+        baseline_events_applied: info.baseline_events_applied.clone(),
+        vibrator: plant.vibrator.clone(),
     }
-    report
 }
 
 /// The same config without vibration, offline, for the same time, with the
@@ -331,87 +297,75 @@ pub fn baseline(
     ))
 }
 
-fn f(v: &Value, key: &str) -> f64 {
-    v.get(key).and_then(Value::as_f64).unwrap_or(f64::NAN)
+/// A count the report may not have, as the text shows it.
+fn opt(v: Option<u64>) -> String {
+    v.map_or_else(|| "-".into(), |n| n.to_string())
 }
 
-fn opt(v: &Value, key: &str) -> String {
-    match v.get(key) {
-        Some(Value::Null) | None => "-".into(),
-        Some(Value::Number(n)) => n.to_string(),
-        Some(Value::String(s)) => s.clone(),
-        Some(other) => other.to_string(),
-    }
-}
-
-fn gain(v: &Value, key: &str) -> String {
-    v.get(key)
-        .and_then(Value::as_f64)
-        .map_or_else(|| "-".into(), |g| format!("{g:+.1}%"))
+fn gain(g: Option<f64>) -> String {
+    g.map_or_else(|| "-".into(), |g| format!("{g:+.1}%"))
 }
 
 /// The report as the text a user reads.
-pub fn text(r: &Value) -> String {
+pub fn text(r: &RunReport) -> String {
     let mut s = String::new();
     let mut line = |l: String| {
         s.push_str(&l);
         s.push('\n');
     };
-    let b = &r["baseline"];
+    let nan = f64::NAN;
     line(format!(
         "surfvib run {}: {}, controller {}{}; {:.1} s simulated in {:.2} s wall ({:.1}x real time){}",
-        opt(r, "instance"),
-        opt(r, "mode"),
-        opt(r, "controller"),
-        r["wait"]
-            .as_str()
+        r.instance,
+        r.mode,
+        r.controller,
+        r.wait
+            .as_deref()
             .map_or(String::new(), |w| format!(" (wait {w})")),
-        f(r, "sim_time_s"),
-        f(r, "wall_time_s"),
-        f(r, "realtime_factor"),
-        if r["interrupted"].as_bool() == Some(true) {
-            " [interrupted]"
-        } else {
-            ""
-        }
+        r.sim_time_s,
+        r.wall_time_s,
+        r.realtime_factor,
+        if r.interrupted { " [interrupted]" } else { "" }
     ));
-    if b.is_null() {
-        line(format!(
-            "  no WOB/ROP statistics: the run ended before they start at {:.1} s",
-            f(r, "settle_s")
-        ));
-        line(format!(
-            "  RMS   max {:.3} g along the string (whole run)",
-            f(r, "rms_max_g")
-        ));
-    } else {
-        line(format!(
-            "  statistics after {:.1} s; without vibration = the same config offline with amplitude 0",
-            f(r, "settle_s")
-        ));
-        line(format!(
-            "  WOB   mean {:7.2} kN  std {:5.2} kN    without vibration {:7.2} kN  std {:5.2} kN   {}",
-            f(r, "wob_mean_kn"),
-            f(r, "wob_std_kn"),
-            f(b, "wob_mean_kn"),
-            f(b, "wob_std_kn"),
-            gain(r, "wob_gain_percent")
-        ));
-        line(format!(
-            "  ROP   mean {:7.2} m/h                 without vibration {:7.2} m/h              {}",
-            f(r, "rop_mean_m_per_h"),
-            f(b, "rop_mean_m_per_h"),
-            gain(r, "rop_gain_percent")
-        ));
-        line(format!(
-            "  RMS   max {:.3} g along the string (whole run)   without vibration {:.3} g",
-            f(r, "rms_max_g"),
-            f(b, "rms_max_g")
-        ));
+    match &r.baseline {
+        None => {
+            line(format!(
+                "  no WOB/ROP statistics: the run ended before they start at {:.1} s",
+                r.settle_s
+            ));
+            line(format!(
+                "  RMS   max {:.3} g along the string (whole run)",
+                r.rms_max_g
+            ));
+        }
+        Some(b) => {
+            line(format!(
+                "  statistics after {:.1} s; without vibration = the same config offline with amplitude 0",
+                r.settle_s
+            ));
+            line(format!(
+                "  WOB   mean {:7.2} kN  std {:5.2} kN    without vibration {:7.2} kN  std {:5.2} kN   {}",
+                r.wob_mean_kn.unwrap_or(nan),
+                r.wob_std_kn.unwrap_or(nan),
+                b.wob_mean_kn,
+                b.wob_std_kn,
+                gain(r.wob_gain_percent)
+            ));
+            line(format!(
+                "  ROP   mean {:7.2} m/h                 without vibration {:7.2} m/h              {}",
+                r.rop_mean_m_per_h.unwrap_or(nan),
+                b.rop_mean_m_per_h,
+                gain(r.rop_gain_percent)
+            ));
+            line(format!(
+                "  RMS   max {:.3} g along the string (whole run)   without vibration {:.3} g",
+                r.rms_max_g, b.rms_max_g
+            ));
+        }
     }
     let grades = (0..8)
         .map(|g| {
-            let t = r["time_in_grade_s"][g.to_string()].as_f64().unwrap_or(0.0);
+            let t = r.time_in_grade_s.get(&g).copied().unwrap_or(0.0);
             format!("g{g} {t:.1}")
         })
         .collect::<Vec<_>>()
@@ -421,114 +375,105 @@ pub fn text(r: &Value) -> String {
         "  {:<15} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9}   latency, us",
         "path", "p50", "p90", "p99", "p99.9", "max", "count"
     ));
+    let l = &r.latency_us;
     for (path, what) in LATENCY_PATHS {
-        let l = &r["latency_us"][path];
-        if l.is_null() || l["count"].as_u64() == Some(0) {
-            let why = if path == "tick_lateness" && r["mode"] == "lockstep" {
+        // (p50, p90, p99, p99.9, max, count) of the path, if measured.
+        let q = match path {
+            "sample" => l.sample.as_ref().map(|s| {
+                let v = |x: Option<f64>| x.unwrap_or(nan);
+                (v(s.p50), v(s.p90), v(s.p99), v(s.p999), v(s.max), s.count)
+            }),
+            _ => {
+                let s = match path {
+                    "command" => &l.command,
+                    "round_trip" => &l.round_trip,
+                    "tick_lateness" => &l.tick_lateness,
+                    _ => &l.tick_compute,
+                };
+                Some((s.p50, s.p90, s.p99, s.p999, s.max, s.count))
+            }
+        };
+        let Some((p50, p90, p99, p999, max, count)) = q.filter(|q| q.5 != 0) else {
+            let why = if path == "tick_lateness" && r.mode == "lockstep" {
                 "no deadlines in lockstep"
             } else {
                 "not measured"
             };
             line(format!("  {path:<15} {:>10}   ({what}: {why})", "-"));
             continue;
-        }
+        };
         line(format!(
-            "  {:<15} {:>10.2} {:>10.2} {:>10.2} {:>10.2} {:>10.2} {:>9}   {what}",
-            path,
-            f(l, "p50"),
-            f(l, "p90"),
-            f(l, "p99"),
-            f(l, "p999"),
-            f(l, "max"),
-            opt(l, "count")
+            "  {path:<15} {p50:>10.2} {p90:>10.2} {p99:>10.2} {p999:>10.2} {max:>10.2} {count:>9}   {what}"
         ));
     }
     line(format!(
         "  ticks {}, overruns {}, slipped ticks {}, watchdog trips {} ({:.2} s), lockstep timeouts {} (gave up waiting {} time(s)), dropped records {}",
-        opt(r, "ticks"),
-        opt(r, "overruns"),
-        opt(r, "slipped_ticks"),
-        opt(r, "watchdog_trips"),
-        f(r, "watchdog_time_s"),
-        opt(r, "lockstep_timeouts"),
-        opt(r, "lockstep_gave_up"),
-        opt(r, "dropped_records")
+        r.ticks,
+        r.overruns,
+        r.slipped_ticks,
+        r.watchdog_trips,
+        r.watchdog_time_s,
+        r.lockstep_timeouts,
+        r.lockstep_gave_up,
+        r.dropped_records
     ));
-    let v = &r["vibrator"];
-    if v.is_object() {
-        let e = &v["envelope"];
-        let b = &v["bound_s"];
+    if let Some(v) = &r.vibrator {
+        let (e, b) = (&v.envelope, &v.bound_s);
         line(format!(
             "  vibrator envelope: stroke {:.3} m, piston speed {:.2} m/s, force {:.1} kN, power {:.1} kW",
-            f(e, "stroke_m"),
-            f(e, "max_piston_speed_m_s"),
-            f(e, "max_force_kn"),
-            f(e, "max_power_kw")
+            e.stroke_m, e.max_piston_speed_m_s, e.max_force_kn, e.max_power_kw
         ));
         line(format!(
             "  vibrator limits bound, s: stroke {:.2}  speed {:.2}  force {:.2}  power {:.2}  (any {:.2}, overrun {:.2}); peak stroke used {:.4} m",
-            f(b, "stroke"),
-            f(b, "speed"),
-            f(b, "force"),
-            f(b, "power"),
-            f(b, "any"),
-            f(b, "overrun"),
-            f(v, "peak_stroke_m")
+            b.stroke, b.speed, b.force, b.power, b.any, b.overrun, v.peak_stroke_m
         ));
     }
-    if r["controller_outages"].as_u64().is_some_and(|n| n > 0) {
+    if r.controller_outages > 0 {
         line(format!(
             "  controller outages {} (no fresh command for longer than the watchdog time): {:.3} s in all, longest {:.3} s",
-            opt(r, "controller_outages"),
-            f(r, "controller_outage_s"),
-            f(r, "controller_outage_longest_s")
+            r.controller_outages, r.controller_outage_s, r.controller_outage_longest_s
         ));
     }
     line(format!(
         "  commands sent {}, applied {}, rejected {} (wrong protocol version {}), stale {}, overwritten in the plant's buffer {}; samples seen {}, missed {}",
-        opt(r, "commands_sent"),
-        opt(r, "commands_applied"),
-        opt(r, "commands_rejected"),
-        opt(r, "commands_wrong_version"),
-        opt(r, "commands_stale"),
-        opt(r, "commands_overwritten"),
-        opt(r, "samples_seen"),
-        opt(r, "samples_missed")
+        opt(r.commands_sent),
+        r.commands_applied,
+        r.commands_rejected,
+        r.commands_wrong_version,
+        r.commands_stale,
+        r.commands_overwritten,
+        opt(r.samples_seen),
+        opt(r.samples_missed)
     ));
-    let why = &r["commands_rejected_by_reason"];
-    if r["commands_rejected"].as_u64().unwrap_or(0) > 0 && why.is_object() {
+    let why = &r.commands_rejected_by_reason;
+    if r.commands_rejected > 0 {
         line(format!(
             "  rejected commands: {} not finite, {} amplitude out of range, {} frequency out of range, {} enable not 0/1, {} answering a future tick, {} wrong protocol version",
-            opt(why, "not_finite"),
-            opt(why, "amplitude_out_of_range"),
-            opt(why, "frequency_out_of_range"),
-            opt(why, "bad_enable"),
-            opt(why, "future_tick"),
-            opt(why, "wrong_version")
+            why.not_finite,
+            why.amplitude_out_of_range,
+            why.frequency_out_of_range,
+            why.bad_enable,
+            why.future_tick,
+            why.wrong_version
         ));
     }
-    let kills = r["controller_kills"].as_u64().unwrap_or(0);
-    let hangs = r["controller_hangs"].as_u64().unwrap_or(0);
+    let (kills, hangs) = (r.controller_kills, r.controller_hangs);
     if kills > 0 || hangs > 0 {
         line(format!(
             "  scenario controller events: {kills} kill(s), {} restart(s), {hangs} hang(s){}",
-            opt(r, "controller_restarts"),
-            r["lockstep_timeout_ms"]
-                .as_f64()
-                .map_or(String::new(), |ms| format!(
-                    "; plant lockstep timeout shortened to {ms} ms"
-                ))
+            r.controller_restarts,
+            r.lockstep_timeout_ms.map_or(String::new(), |ms| format!(
+                "; plant lockstep timeout shortened to {ms} ms"
+            ))
         ));
     }
-    if let Some(ws) = r["warnings"].as_array() {
-        for w in ws.iter().filter_map(Value::as_str) {
-            line(format!("  warning: {w}"));
-        }
+    for w in &r.warnings {
+        line(format!("  warning: {w}"));
     }
     line(format!(
         "  wrote {}/run-report.json, run-report.txt (beside plant-report.json{}, config.toml)",
-        opt(r, "out"),
-        if r["controller"] == "external" {
+        r.out,
+        if r.controller == "external" {
             ""
         } else {
             ", controller-report.json"
@@ -540,6 +485,9 @@ pub fn text(r: &Value) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use surfvib_shared::report::controller::{ControllerLatency, SampleLatency};
+    use surfvib_shared::report::plant::PlantLatency;
+    use surfvib_shared::report::{BoundS, Envelope, LatencySummary, VibratorReport};
 
     fn info() -> RunInfo {
         RunInfo {
@@ -569,47 +517,90 @@ mod tests {
         rms_max_g: 0.0,
     };
 
+    fn plant(mode: &str) -> PlantReport {
+        PlantReport {
+            mode: mode.into(),
+            ..PlantReport::default()
+        }
+    }
+
     #[test]
     fn shows_the_vibrator_only_with_an_envelope() {
-        let plant = json!({"mode": "lockstep", "vibrator": null});
+        let plant = plant("lockstep");
         let r = build(&info(), &plant, None, Some(&BASE));
-        assert!(r["vibrator"].is_null());
+        assert!(r.vibrator.is_none());
         assert!(!text(&r).contains("vibrator"), "{}", text(&r));
-        let plant = json!({"mode": "lockstep", "vibrator": {
-            "envelope": {"stroke_m": 0.03, "max_piston_speed_m_s": 0.5,
-                         "max_force_kn": 60.0, "max_power_kw": 30.0},
-            "bound_s": {"stroke": 4.25, "speed": 0.0, "force": 0.0, "power": 0.5,
-                        "any": 4.5, "overrun": 0.0},
-            "peak_stroke_m": 0.0301,
-        }});
+        let plant = PlantReport {
+            vibrator: Some(VibratorReport {
+                envelope: Envelope {
+                    stroke_m: 0.03,
+                    max_piston_speed_m_s: 0.5,
+                    max_force_kn: 60.0,
+                    max_power_kw: 30.0,
+                },
+                bound_s: BoundS {
+                    stroke: 4.25,
+                    speed: 0.0,
+                    force: 0.0,
+                    power: 0.5,
+                    any: 4.5,
+                    overrun: 0.0,
+                },
+                peak_stroke_m: 0.0301,
+                ..VibratorReport::default()
+            }),
+            ..plant
+        };
         let r = build(&info(), &plant, None, Some(&BASE));
-        assert_eq!(r["vibrator"]["bound_s"]["stroke"], 4.25);
+        assert_eq!(r.vibrator.as_ref().unwrap().bound_s.stroke, 4.25);
         let t = text(&r);
         assert!(t.contains("stroke 4.25") && t.contains("power 0.50"), "{t}");
         assert!(t.contains("peak stroke used 0.0301 m"), "{t}");
     }
 
+    fn p50(p50: f64) -> LatencySummary {
+        LatencySummary {
+            p50,
+            count: 1,
+            ..LatencySummary::default()
+        }
+    }
+
     #[test]
     fn merges_latency_paths_and_grades() {
-        let plant = json!({
-            "mode": "lockstep", "wob_mean_kn": 110.0, "rop_mean_m_per_h": 12.0,
-            "time_in_grade_s": {"0": 20.0, "1": 10.0, "2": 0.0},
-            "overruns": 0, "dropped_records": 0,
-            "latency_us": {"command": {"p50": 3.0}, "round_trip": {"p50": 9.0},
-                           "tick_lateness": {"p50": 1.0}, "tick_compute": {"p50": 2.0}},
-        });
-        let ctl = json!({"commands_sent": 300, "latency_us": {"sample": {"p50": 1.5}}});
+        let plant = PlantReport {
+            wob_mean_kn: 110.0,
+            rop_mean_m_per_h: 12.0,
+            time_in_grade_s: [(0, 20.0), (1, 10.0), (2, 0.0)].into(),
+            latency_us: PlantLatency {
+                command: p50(3.0),
+                round_trip: p50(9.0),
+                tick_lateness: p50(1.0),
+                tick_compute: p50(2.0),
+            },
+            ..plant("lockstep")
+        };
+        let ctl = ControllerReport {
+            commands_sent: 300,
+            latency_us: ControllerLatency {
+                sample: SampleLatency {
+                    p50: Some(1.5),
+                    ..SampleLatency::default()
+                },
+            },
+            ..ControllerReport::default()
+        };
         let r = build(&info(), &plant, Some(&ctl), Some(&BASE));
-        assert_eq!(r["latency_us"]["sample"]["p50"], 1.5);
-        assert_eq!(r["latency_us"]["command"]["p50"], 3.0);
-        assert_eq!(r["max_grade"], 1);
-        assert!((r["wob_gain_percent"].as_f64().unwrap() - 10.0).abs() < 1e-9);
-        assert!((r["rop_gain_percent"].as_f64().unwrap() - 20.0).abs() < 1e-9);
-        assert_eq!(r["commands_sent"], 300);
+        assert_eq!(r.latency_us.sample.as_ref().unwrap().p50, Some(1.5));
+        assert_eq!(r.latency_us.command.p50, 3.0);
+        assert_eq!(r.max_grade, Some(1));
+        assert!((r.wob_gain_percent.unwrap() - 10.0).abs() < 1e-9);
+        assert!((r.rop_gain_percent.unwrap() - 20.0).abs() < 1e-9);
+        assert_eq!(r.commands_sent, Some(300));
         let t = text(&r);
         assert!(t.contains("+10.0%") && t.contains("g1 10.0"), "{t}");
-        assert_eq!(r["controller_kills"], 0);
-        assert!(r["lockstep_timeout_ms"].is_null());
+        assert_eq!(r.controller_kills, 0);
+        assert!(r.lockstep_timeout_ms.is_none());
         assert!(!t.contains("controller events"), "{t}");
         let mut i = info();
         (
@@ -628,20 +619,41 @@ mod tests {
 
     #[test]
     fn an_external_controller_leaves_its_numbers_null() {
-        let r = build(&info(), &json!({}), None, Some(&BASE));
-        assert!(r["latency_us"]["sample"].is_null());
-        assert!(r["commands_sent"].is_null());
-        assert!(r["wob_gain_percent"].is_null());
+        let r = build(&info(), &PlantReport::default(), None, Some(&BASE));
+        assert!(r.latency_us.sample.is_none());
+        assert!(r.commands_sent.is_none());
+        assert!(r.wob_gain_percent.is_none());
         assert!(text(&r).contains("not measured"));
     }
 
     #[test]
     fn a_run_shorter_than_the_settle_time_has_no_statistics() {
-        let plant = json!({"wob_mean_kn": 0.0, "rop_mean_m_per_h": 0.0, "rms_max_g": 0.2});
+        let plant = PlantReport {
+            rms_max_g: 0.2,
+            ..PlantReport::default()
+        };
         let r = build(&info(), &plant, None, None);
-        assert!(r["wob_mean_kn"].is_null() && r["wob_gain_percent"].is_null());
-        assert!(r["baseline"].is_null());
-        assert_eq!(r["rms_max_g"], 0.2);
+        assert!(r.wob_mean_kn.is_none() && r.wob_gain_percent.is_none());
+        assert!(r.baseline.is_none());
+        assert_eq!(r.rms_max_g, 0.2);
         assert!(text(&r).contains("before they start"));
+    }
+
+    #[test]
+    fn the_json_keeps_null_for_what_was_not_reported() {
+        let r = build(&info(), &PlantReport::default(), None, None);
+        let v = serde_json::to_value(&r).unwrap();
+        for key in [
+            "commands_sent",
+            "wob_mean_kn",
+            "baseline",
+            "vibrator",
+            "max_grade",
+        ] {
+            assert!(v[key].is_null(), "{key}: {v:#}");
+        }
+        assert!(v["latency_us"]["sample"].is_null());
+        let back: RunReport = serde_json::from_value(v).unwrap();
+        assert_eq!(back, r);
     }
 }
