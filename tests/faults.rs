@@ -19,10 +19,10 @@ use std::time::{Duration, Instant};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use serde_json::Value;
 use surfvib_plant::recording::{read_recording, EventKind, Recording};
 use surfvib_plant::rt::tick_loop::LOCKSTEP_GIVE_UP;
 use surfvib_shared::ipc::{Instance, Service};
+use surfvib_shared::report::{ControllerReport, PlantReport, RunReport};
 use surfvib_shared::wire::{Command as WireCommand, PlantSample, FLAG_WATCHDOG, PROTOCOL_VERSION};
 
 mod common;
@@ -188,12 +188,6 @@ fn contiguous_samples(rec: &Recording) -> Vec<PlantSample> {
     samples
 }
 
-fn num(v: &Value, key: &str) -> f64 {
-    v[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("{key} is not a number in {v:#}"))
-}
-
 /// The watchdog's trip, ramp and recovery as the recording shows them.
 #[derive(Debug)]
 struct Outage {
@@ -285,7 +279,7 @@ fn controller_killed_plant_goes_safe_keeps_recording_and_resumes() {
     )
     .unwrap();
     let out = s.path("run");
-    let r = run_ok(&[
+    let r = run_report_ok(&[
         "run",
         file.to_str().unwrap(),
         "--instance",
@@ -295,21 +289,14 @@ fn controller_killed_plant_goes_safe_keeps_recording_and_resumes() {
         "--json",
     ]);
     assert_eq!(
-        (
-            r["controller_kills"].as_u64(),
-            r["controller_restarts"].as_u64()
-        ),
-        (Some(1), Some(1)),
-        "{r:#}"
+        (r.controller_kills, r.controller_restarts),
+        (1, 1),
+        "{r:#?}"
     );
     let rec = recording(&out);
     assert!(rec.complete, "{:?}", rec.incomplete);
     let samples = contiguous_samples(&rec);
-    assert_eq!(
-        samples.len() as u64,
-        r["ticks"].as_u64().unwrap() + 1,
-        "every tick recorded"
-    );
+    assert_eq!(samples.len() as u64, r.ticks + 1, "every tick recorded");
     let o = outage(&samples);
     check_trip_and_ramp(&o);
     let resumed = o.resumed.expect("commands resumed after the restart");
@@ -322,12 +309,12 @@ fn controller_killed_plant_goes_safe_keeps_recording_and_resumes() {
     // The report counts the outage: from the last fresh command to the
     // first after it, as the recording shows (the core feeds the watchdog
     // at the tick before the one that applies).
-    assert_eq!(r["controller_outages"], 1, "{r:#}");
+    assert_eq!(r.controller_outages, 1, "{r:#?}");
     let from_recording = (resumed - o.last_applied) as f64 * TICK_S;
     assert!(
-        (num(&r, "controller_outage_s") - from_recording).abs() < 1.5 * TICK_S,
+        (r.controller_outage_s - from_recording).abs() < 1.5 * TICK_S,
         "report {} s, recording {from_recording} s",
-        r["controller_outage_s"]
+        r.controller_outage_s
     );
     let text = std::fs::read_to_string(out.join("run-report.txt")).unwrap();
     assert!(text.contains("controller outages 1"), "{text}");
@@ -336,7 +323,7 @@ fn controller_killed_plant_goes_safe_keeps_recording_and_resumes() {
         (o.trip - o.last_applied) as f64 * TICK_S,
         o.amplitude_at_trip / 1e3,
         (o.safe - o.trip) as f64 * TICK_S,
-        num(&r, "controller_outage_s")
+        r.controller_outage_s
     );
 }
 
@@ -376,10 +363,10 @@ fn controller_hung_and_resumed_its_stale_command_is_counted_never_applied() {
     let (st, err) = c.finish(GUARD);
     assert!(st.success(), "{err}");
 
-    let report = json_file(&dir.join("plant-report.json"));
-    assert_eq!(report["commands_stale"], 1, "{report:#}");
-    assert_eq!(report["watchdog_trips"], 1, "{report:#}");
-    assert_eq!(report["controller_outages"], 1, "{report:#}");
+    let report: PlantReport = report(&dir.join("plant-report.json"));
+    assert_eq!(report.commands_stale, 1, "{report:#?}");
+    assert_eq!(report.watchdog_trips, 1, "{report:#?}");
+    assert_eq!(report.controller_outages, 1, "{report:#?}");
     let rec = recording(&dir);
     let samples = contiguous_samples(&rec);
     // The held command arrived, answering a sample older than the watchdog
@@ -405,7 +392,7 @@ fn controller_hung_and_resumed_its_stale_command_is_counted_never_applied() {
     check_trip_and_ramp(&o);
     let resumed = o.resumed.expect("resumed");
     let from_recording = (resumed - o.last_applied) as f64 * TICK_S;
-    assert!((num(&report, "controller_outage_s") - from_recording).abs() < 1.5 * TICK_S);
+    assert!((report.controller_outage_s - from_recording).abs() < 1.5 * TICK_S);
     println!(
         "controller hang: trip {:.3} s after the last command, ramp {:.3} s, stale command {HELD} was {:.3} s old, outage {:.3} s",
         (o.trip - o.last_applied) as f64 * TICK_S,
@@ -437,9 +424,11 @@ fn plant_killed_the_controller_says_so_and_the_recording_holds_the_run() {
     let (st, err) = c.finish(GUARD);
     assert_eq!(st.code(), Some(3), "{err}");
     assert!(err.contains("plant is gone"), "{err}");
-    let cr = json_file(&dir.join("controller-report.json"));
-    assert_eq!(cr["ending"], "plant_gone");
-    let silent = num(&cr, "plant_silent_s");
+    let cr: ControllerReport = report(&dir.join("controller-report.json"));
+    assert_eq!(cr.ending, "plant_gone");
+    let silent = cr
+        .plant_silent_s
+        .unwrap_or_else(|| panic!("plant_silent_s is not a number in {cr:#?}"));
     // Everything up to the crash but the last open chunk (<= 0.5 s of sim
     // time) is in the file, readable, tick by tick.
     let rec = recording(&dir);
@@ -451,7 +440,7 @@ fn plant_killed_the_controller_says_so_and_the_recording_holds_the_run() {
         "last recorded tick {last}, seen {}",
         seen.tick
     );
-    assert!(rec.commands().count() as u64 <= cr["commands_sent"].as_u64().unwrap());
+    assert!(rec.commands().count() as u64 <= cr.commands_sent);
     println!(
         "plant kill: the controller noticed after {silent:.3} s of silence; the recording holds ticks 0..={last} ({:.3} s), the test had seen tick {} before the kill",
         last as f64 * TICK_S,
@@ -489,9 +478,9 @@ fn a_killed_run_leaves_shared_memory_that_the_next_run_on_the_id_cleans() {
         second.finish(GUARD)
     };
     assert!(st.success(), "{err}");
-    let r = json_file(&s.path("second").join("run-report.json"));
-    assert_eq!(r["sim_time_s"], 2.0);
-    assert_eq!(r["commands_applied"], 20, "{r:#}");
+    let r: RunReport = report(&s.path("second").join("run-report.json"));
+    assert_eq!(r.sim_time_s, 2.0);
+    assert_eq!(r.commands_applied, 20, "{r:#?}");
     assert!(
         shm_files(&s.instance).is_empty(),
         "left after the clean run: {:?}",
@@ -541,44 +530,34 @@ fn a_recorder_slower_than_the_plant_drops_and_counts_a_normal_one_drops_nothing(
         }
         let o = cmd.output().unwrap();
         assert!(o.status.success(), "{}", text(&o.stderr));
-        let r: Value = serde_json::from_slice(&o.stdout).unwrap();
+        let r: RunReport = serde_json::from_slice(&o.stdout).unwrap();
         (r, recording(&out), text(&o.stderr))
     };
     let (normal, rec, _) = run("normal", false);
-    assert_eq!(normal["dropped_records"], 0, "{normal:#}");
-    assert_eq!(
-        contiguous_samples(&rec).len() as u64,
-        normal["ticks"].as_u64().unwrap() + 1
-    );
+    assert_eq!(normal.dropped_records, 0, "{normal:#?}");
+    assert_eq!(contiguous_samples(&rec).len() as u64, normal.ticks + 1);
 
     let (slow, rec, err) = run("slow", true);
     assert!(
         err.contains("fault injection: the recorder sleeps 2000 us"),
         "{err}"
     );
-    let dropped = slow["dropped_records"].as_u64().unwrap();
-    assert!(dropped > 0, "{slow:#}");
+    let dropped = slow.dropped_records;
+    assert!(dropped > 0, "{slow:#?}");
     // The plant never waited: every tick ran, in simulated time.
-    assert_eq!(slow["sim_time_s"], 3.0);
-    assert_eq!(slow["ticks"], 3000);
-    let warned = slow["warnings"].as_array().unwrap();
+    assert_eq!(slow.sim_time_s, 3.0);
+    assert_eq!(slow.ticks, 3000);
     assert!(
-        warned.iter().any(|w| w
-            .as_str()
-            .unwrap()
-            .contains(&format!("{dropped} records dropped"))),
-        "{slow:#}"
+        slow.warnings
+            .iter()
+            .any(|w| w.contains(&format!("{dropped} records dropped"))),
+        "{slow:#?}"
     );
-    let plant = json_file(&s.path("slow").join("plant-report.json"));
+    let plant: PlantReport = report(&s.path("slow").join("plant-report.json"));
     let recorded = rec.samples().count() as u64;
-    assert_eq!(recorded, plant["recorded"]["samples"].as_u64().unwrap());
+    assert_eq!(recorded, plant.recorded.samples);
     assert!(recorded < 3001);
-    let lat = |r: &Value| {
-        (
-            r["latency_us"]["tick_lateness"]["p99"].clone(),
-            r["overruns"].clone(),
-        )
-    };
+    let lat = |r: &RunReport| (r.latency_us.tick_lateness.p99, r.overruns);
     println!(
         "slow recorder: {dropped} records dropped, {recorded} of 3001 samples recorded; tick lateness p99 / overruns: slow {:?}, normal {:?}",
         lat(&slow),
@@ -684,13 +663,13 @@ fn a_disk_filling_mid_run_stops_it_cleanly_and_keeps_what_was_written() {
         "{err}"
     );
     assert!(err.contains("the run stopped at tick"), "{err}");
-    let report = json_file(&dir.join("plant-report.json"));
-    assert_eq!(report["stopped_early"], true);
+    let report: PlantReport = report(&dir.join("plant-report.json"));
+    assert!(report.stopped_early);
     let rec = recording(&dir);
     let samples = contiguous_samples(&rec);
     println!(
         "disk full mid-run: stopped at {} s simulated; the {}-byte recording holds ticks 0..={}",
-        report["sim_time_s"],
+        report.sim_time_s,
         std::fs::metadata(&path).unwrap().len(),
         samples.last().unwrap().tick
     );
@@ -780,9 +759,9 @@ fn commands_of_another_protocol_version_are_rejected_naming_both() {
     signal(p.pid(), libc::SIGINT);
     let (st, err) = p.finish(GUARD);
     assert!(st.success(), "{err}");
-    let r = json_file(&dir.join("plant-report.json"));
-    assert_eq!(r["commands_wrong_version"], 3, "{r:#}");
-    assert_eq!(r["commands_applied"], 0, "{r:#}");
+    let r: PlantReport = report(&dir.join("plant-report.json"));
+    assert_eq!(r.commands_wrong_version, 3, "{r:#?}");
+    assert_eq!(r.commands_applied, 0, "{r:#?}");
     let rec = recording(&dir);
     let refused = rec
         .events()
@@ -828,9 +807,9 @@ fn bad_commands_are_rejected_counted_and_never_reach_the_model() {
     let (st, err) = p.finish(GUARD);
     assert!(st.success(), "{err}");
 
-    let r = json_file(&dir.join("plant-report.json"));
-    assert_eq!(r["commands_rejected"], bad.len(), "{r:#}");
-    assert_eq!(r["commands_applied"], 1, "{r:#}");
+    let r: PlantReport = report(&dir.join("plant-report.json"));
+    assert_eq!(r.commands_rejected, bad.len() as u64, "{r:#?}");
+    assert_eq!(r.commands_applied, 1, "{r:#?}");
     let rec = recording(&dir);
     assert_eq!(
         rec.commands().count(),
@@ -909,17 +888,15 @@ fn a_diverged_model_stops_the_run_naming_the_tick_and_the_node() {
         err.contains("diverged") && err.contains("tick 500"),
         "{err}"
     );
-    let report = json_file(&dir.join("plant-report.json"));
-    let d = &report["diverged"];
-    assert_eq!(d["tick"], 500, "{report}");
-    assert!(
-        d["node"].as_u64().is_some() && d["md_m"].as_f64().is_some(),
-        "{d}"
-    );
+    // Read as the typed report: a null (a non-finite number written) in a
+    // plain number field would fail here.
+    let report: PlantReport = report(&dir.join("plant-report.json"));
+    let d = report.diverged.as_ref().expect("diverged");
+    assert_eq!(d.tick, 500, "{report:?}");
+    assert!(d.md_m.is_finite(), "{d:?}");
     // Every number the report holds stays a number: the statistics stop at
     // the last finite tick.
-    let rms = &report["rms_max_g"];
-    assert!(rms.as_f64().is_some_and(f64::is_finite), "{report}");
+    assert!(report.rms_max_g.is_finite(), "{report:?}");
     // The recording holds every tick up to the one that diverged, that one
     // last (FLAG_FINAL) with numbers, not NaN.
     let rec = recording(&dir);
@@ -1107,8 +1084,8 @@ fn a_plant_stopped_by_someone_else_makes_the_run_fail_with_a_warning() {
     signal(plants[0], libc::SIGTERM);
     let (st, err) = l.finish(GUARD);
     assert_eq!(st.code(), Some(1), "{err}");
-    let report = json_file(&dir.join("run-report.json"));
-    let warnings = report["warnings"].to_string();
+    let report: RunReport = report(&dir.join("run-report.json"));
+    let warnings = report.warnings.join("\n");
     assert!(
         warnings.contains("stopped by a signal this launcher did not send"),
         "{warnings}"
@@ -1136,11 +1113,11 @@ fn a_dead_controller_in_lockstep_costs_three_timeouts_not_one_per_boundary() {
     // ~3000 control boundaries (about 50 minutes).
     let (st, err) = p.finish(GUARD);
     assert_eq!(st.code(), Some(0), "{err}");
-    let r = json_file(&dir.join("plant-report.json"));
-    assert_eq!(r["ticks"], 300_000, "{r}");
-    assert_eq!(r["lockstep_timeouts"], LOCKSTEP_GIVE_UP, "{r}");
-    assert_eq!(r["lockstep_gave_up"], 1, "{r}");
-    assert!(r["watchdog_trips"].as_u64().unwrap() >= 1, "{r}");
+    let r: PlantReport = report(&dir.join("plant-report.json"));
+    assert_eq!(r.ticks, 300_000, "{r:?}");
+    assert_eq!(r.lockstep_timeouts, LOCKSTEP_GIVE_UP, "{r:?}");
+    assert_eq!(r.lockstep_gave_up, 1, "{r:?}");
+    assert!(r.watchdog_trips >= 1, "{r:?}");
     let rec = recording(&dir);
     contiguous_samples(&rec);
     assert_eq!(
@@ -1179,10 +1156,10 @@ fn a_restarted_controller_resumes_the_lockstep_waits_at_the_next_boundary() {
     peer.send(true, 10e3, 10.0, PROTOCOL_VERSION);
     let (st, err) = p.finish(GUARD);
     assert_eq!(st.code(), Some(0), "{err}");
-    let r = json_file(&dir.join("plant-report.json"));
+    let r: PlantReport = report(&dir.join("plant-report.json"));
     assert_eq!(
-        r["lockstep_gave_up"], 2,
-        "gave up, resumed, gave up again: {r}"
+        r.lockstep_gave_up, 2,
+        "gave up, resumed, gave up again: {r:?}"
     );
     // Where the peer's command arrived: after the sample of the tick before
     // it, in the recording's order.
@@ -1226,9 +1203,9 @@ fn controller_ended_by(test: &str, sig: i32) -> (Scratch, std::path::PathBuf) {
     let (st, err) = l.finish(GUARD);
     assert_eq!(st.code(), Some(1), "{err}");
     assert!(err.contains("held its safe state"), "{err}");
-    let plant = json_file(&dir.join("plant-report.json"));
-    assert_eq!(plant["ticks"], 8000, "the plant ran to the end: {plant}");
-    assert!(plant["watchdog_trips"].as_u64().unwrap() >= 1, "{plant}");
+    let plant: PlantReport = report(&dir.join("plant-report.json"));
+    assert_eq!(plant.ticks, 8000, "the plant ran to the end: {plant:?}");
+    assert!(plant.watchdog_trips >= 1, "{plant:?}");
     let rec = recording(&dir);
     assert!(rec.complete);
     contiguous_samples(&rec);
@@ -1239,24 +1216,26 @@ fn controller_ended_by(test: &str, sig: i32) -> (Scratch, std::path::PathBuf) {
 #[test]
 fn an_unscripted_controller_kill_leaves_the_plant_safe_and_the_run_complete() {
     let (_s, dir) = controller_ended_by("ctlkill", libc::SIGKILL);
-    let report = json_file(&dir.join("run-report.json"));
+    let report: RunReport = report(&dir.join("run-report.json"));
     assert!(
-        report["warnings"].to_string().contains("the controller"),
-        "{report}"
+        report.warnings.join("\n").contains("the controller"),
+        "{report:?}"
     );
 }
 
 #[test]
 fn a_controller_stopped_by_someone_else_leaves_the_plant_safe_and_fails_the_run() {
     let (_s, dir) = controller_ended_by("ctlterm", libc::SIGTERM);
-    let ctl = json_file(&dir.join("controller-report.json"));
-    assert_eq!(ctl["ending"], "stopped", "{ctl}");
-    assert_eq!(ctl["stopped_by_signal"], "SIGTERM", "{ctl}");
-    let warnings = json_file(&dir.join("run-report.json"))["warnings"].to_string();
+    let ctl: ControllerReport = report(&dir.join("controller-report.json"));
+    assert_eq!(ctl.ending, "stopped", "{ctl:?}");
+    assert_eq!(ctl.stopped_by_signal.as_deref(), Some("SIGTERM"), "{ctl:?}");
+    let warnings = report::<RunReport>(&dir.join("run-report.json"))
+        .warnings
+        .join("\n");
     let at = format!(
         "the controller was stopped by a signal this launcher did not send (SIGTERM), at {:.3} s of simulated time (tick {})",
-        ctl["last_sim_time_s"].as_f64().unwrap(),
-        ctl["last_tick"]
+        ctl.last_sim_time_s.unwrap(),
+        ctl.last_tick.unwrap()
     );
     assert!(warnings.contains(&at), "{warnings}\nwanted: {at}");
 }

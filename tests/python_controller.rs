@@ -17,6 +17,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
+use surfvib_shared::report::PlantReport;
 use surfvib_shared::wire::{self, GroundTruth, PlantSample, PROTOCOL_VERSION};
 
 mod common;
@@ -263,25 +264,20 @@ fn python_controller_drives_the_plant_in_lockstep() {
     let report_path = out_dir.join("plant-report.json");
     let text = std::fs::read_to_string(&report_path)
         .unwrap_or_else(|e| panic!("read {}: {e}\n{outputs}", report_path.display()));
-    let report: Value = serde_json::from_str(&text).expect("plant-report.json is JSON");
-    let num = |key: &str| {
-        report[key]
-            .as_u64()
-            .unwrap_or_else(|| panic!("plant-report.json has no count {key:?}\n{text}"))
-    };
-    assert_eq!(report["mode"], "lockstep", "{text}");
+    let report: PlantReport = serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("plant-report.json is not a plant report ({e})\n{text}"));
+    assert_eq!(report.mode, "lockstep", "{text}");
     assert!(
-        num("commands_applied") >= 99,
+        report.commands_applied >= 99,
         "5 s at the plant's 50 ms control period: the controller answers (nearly) every boundary\n{text}\n{outputs}"
     );
-    assert_eq!(num("commands_rejected"), 0, "{text}\n{outputs}");
+    assert_eq!(report.commands_rejected, 0, "{text}\n{outputs}");
     assert_eq!(
-        num("lockstep_timeouts"),
-        0,
+        report.lockstep_timeouts, 0,
         "the periods agree\n{text}\n{outputs}"
     );
-    assert_eq!(num("commands_wrong_version"), 0, "{text}");
-    assert_eq!(num("commands_stale"), 0, "every seq is new\n{text}");
+    assert_eq!(report.commands_wrong_version, 0, "{text}");
+    assert_eq!(report.commands_stale, 0, "every seq is new\n{text}");
 }
 
 /// Rust side of one payload: type name, size, alignment, and per field

@@ -154,8 +154,8 @@ fn the_recording_holds_config_version_and_both_reports() {
     let run = rec
         .attachment("run-report.json")
         .expect("run report attached");
-    let report: serde_json::Value = serde_json::from_slice(&run.data).unwrap();
-    let on_disk: serde_json::Value =
+    let report: surfvib_shared::report::RunReport = serde_json::from_slice(&run.data).unwrap();
+    let on_disk: surfvib_shared::report::RunReport =
         serde_json::from_str(&std::fs::read_to_string(d.join("run-report.json")).unwrap()).unwrap();
     assert_eq!(
         report, on_disk,

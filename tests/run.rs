@@ -10,9 +10,9 @@ use std::process::Command;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use serde_json::Value;
 use surfvib_plant::recording::{read_recording, EventKind};
 use surfvib_shared::ipc::{Instance, Service};
+use surfvib_shared::report::{ControllerReport, PlantReport, RunReport};
 use surfvib_shared::wire::{
     Command as WireCommand, PlantSample, FLAG_ENVELOPE, FLAG_SATURATING, LIMIT_STROKE,
     PROTOCOL_VERSION,
@@ -21,13 +21,9 @@ use surfvib_shared::wire::{
 mod common;
 use common::*;
 
-fn grade_time_at_or_above(report: &Value, g: u32) -> f64 {
+fn grade_time_at_or_above(report: &RunReport, g: u32) -> f64 {
     (g..8)
-        .map(|k| {
-            report["time_in_grade_s"][k.to_string()]
-                .as_f64()
-                .unwrap_or(0.0)
-        })
+        .map(|k| report.time_in_grade_s.get(&k).copied().unwrap_or(0.0))
         .sum()
 }
 
@@ -37,7 +33,7 @@ fn grade_time_at_or_above(report: &Value, g: u32) -> f64 {
 fn lockstep_adaptive_beats_no_vibration_and_stays_below_grade_3() {
     let s = Scratch::new("adaptive");
     let out = s.path("run");
-    let r = run_ok(&[
+    let r = run_report_ok(&[
         "run",
         "--lockstep",
         "--duration",
@@ -48,31 +44,36 @@ fn lockstep_adaptive_beats_no_vibration_and_stays_below_grade_3() {
         out.to_str().unwrap(),
         "--json",
     ]);
-    assert_eq!(r["controller"], "adaptive");
-    assert_eq!(r["mode"], "lockstep");
+    assert_eq!(r.controller, "adaptive");
+    assert_eq!(r.mode, "lockstep");
+    let baseline = r.baseline.as_ref().expect("a baseline");
+    let wob = r.wob_mean_kn.expect("WOB statistics");
     assert!(
-        f(&r, "wob_mean_kn") > f(&r["baseline"], "wob_mean_kn"),
-        "adaptive WOB {} kN not above the no-vibration {} kN",
-        r["wob_mean_kn"],
-        r["baseline"]["wob_mean_kn"]
+        wob > baseline.wob_mean_kn,
+        "adaptive WOB {wob} kN not above the no-vibration {} kN",
+        baseline.wob_mean_kn
     );
-    assert!(f(&r, "wob_gain_percent") > 0.0);
+    assert!(r.wob_gain_percent.expect("a WOB gain") > 0.0);
     assert_eq!(
         grade_time_at_or_above(&r, 3),
         0.0,
-        "time at grade >= 3: {}",
-        r["time_in_grade_s"]
+        "time at grade >= 3: {:?}",
+        r.time_in_grade_s
     );
-    assert_eq!(r["dropped_records"], 0);
-    assert_eq!(r["commands_applied"], 300, "one command per 100 ms period");
-    assert_eq!(r["commands_sent"], 300);
-    assert_eq!(r["lockstep_timeouts"], 0);
-    for path in ["sample", "command", "round_trip", "tick_compute"] {
-        let l = &r["latency_us"][path];
-        for k in ["p50", "p99", "p999", "max"] {
-            assert!(l[k].is_number(), "latency_us.{path}.{k} missing: {l}");
-        }
+    assert_eq!(r.dropped_records, 0);
+    assert_eq!(r.commands_applied, 300, "one command per 100 ms period");
+    assert_eq!(r.commands_sent, Some(300));
+    assert_eq!(r.lockstep_timeouts, 0);
+    let sample = r.latency_us.sample.as_ref().expect("latency_us.sample");
+    for (k, v) in [
+        ("p50", sample.p50),
+        ("p99", sample.p99),
+        ("p999", sample.p999),
+        ("max", sample.max),
+    ] {
+        assert!(v.is_some(), "latency_us.sample.{k} missing: {sample:?}");
     }
+    // The plant's paths (command, round_trip, tick_compute) are numbers by type.
     // The run directory holds what ran and what each process said.
     for file in [
         "config.toml",
@@ -83,7 +84,7 @@ fn lockstep_adaptive_beats_no_vibration_and_stays_below_grade_3() {
     ] {
         assert!(out.join(file).is_file(), "{file} not written");
     }
-    assert_eq!(json_file(&out.join("run-report.json")), r);
+    assert_eq!(report::<RunReport>(&out.join("run-report.json")), r);
     // The pictures, drawn from the recording after the run.
     for file in [
         "timeseries.svg",
@@ -117,14 +118,14 @@ fn fixed_50kn_1hz(
     s: &Scratch,
     name: &str,
     extra: &str,
-) -> (Value, Value, surfvib_plant::recording::Recording) {
+) -> (RunReport, PlantReport, surfvib_plant::recording::Recording) {
     let paper =
         std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/paper.toml"))
             .unwrap();
     let config = s.path(&format!("{name}.toml"));
     std::fs::write(&config, format!("{paper}\n{extra}\n")).unwrap();
     let out = s.path(name);
-    let r = run_ok(&[
+    let r = run_report_ok(&[
         "run",
         config.to_str().unwrap(),
         "--lockstep",
@@ -142,7 +143,7 @@ fn fixed_50kn_1hz(
         out.to_str().unwrap(),
         "--json",
     ]);
-    let plant = json_file(&out.join("plant-report.json"));
+    let plant = report(&out.join("plant-report.json"));
     let rec = read_recording(&out.join("recording.mcap")).unwrap();
     (r, plant, rec)
 }
@@ -156,13 +157,13 @@ fn a_binding_stroke_is_reported_recorded_and_flagged_and_none_without_an_envelop
     let s = Scratch::new("stroke");
     let (r, plant, rec) = fixed_50kn_1hz(&s, "vib", "[vibrator]\nstroke_m = 0.03");
     // The plant report: seconds bound per limit, the peak stroke.
-    let v = &plant["vibrator"];
-    let stroke_s = f(&v["bound_s"], "stroke");
-    assert!(stroke_s > 0.5, "{v:#}");
-    assert!((f(v, "peak_stroke_m") - 0.03).abs() < 1e-3, "{v:#}");
-    assert_eq!(f(&v["envelope"], "stroke_m"), 0.03);
+    let v = plant.vibrator.as_ref().expect("the vibrator's report");
+    let stroke_s = v.bound_s.stroke;
+    assert!(stroke_s > 0.5, "{v:#?}");
+    assert!((v.peak_stroke_m - 0.03).abs() < 1e-3, "{v:#?}");
+    assert_eq!(v.envelope.stroke_m, 0.03);
     // The run report carries it and its text shows it.
-    assert_eq!(r["vibrator"], *v);
+    assert_eq!(r.vibrator.as_ref(), Some(v));
     let txt = std::fs::read_to_string(s.path("vib").join("run-report.txt")).unwrap();
     assert!(txt.contains("vibrator limits bound, s: stroke"), "{txt}");
 
@@ -207,8 +208,8 @@ fn a_binding_stroke_is_reported_recorded_and_flagged_and_none_without_an_envelop
     // `model = "ideal"` (the default is the hydraulic envelope): an ideal
     // force source, none of it.
     let (r, plant, rec) = fixed_50kn_1hz(&s, "ideal", "[vibrator]\nmodel = \"ideal\"");
-    assert!(plant["vibrator"].is_null(), "{plant:#}");
-    assert!(r["vibrator"].is_null());
+    assert!(plant.vibrator.is_none(), "{plant:#?}");
+    assert!(r.vibrator.is_none());
     let txt = std::fs::read_to_string(s.path("ideal").join("run-report.txt")).unwrap();
     assert!(!txt.contains("vibrator"), "{txt}");
     assert!(rec.events().all(|e| !is_limit_event(e.kind)));
@@ -242,7 +243,7 @@ fn two_lockstep_runs_in_parallel_do_not_interfere() {
             let id = s.instance_n(n);
             let out = s.path(&format!("run{n}"));
             std::thread::spawn(move || {
-                run_ok(&[
+                run_report_ok(&[
                     "run",
                     "--lockstep",
                     "--duration",
@@ -256,17 +257,17 @@ fn two_lockstep_runs_in_parallel_do_not_interfere() {
             })
         })
         .collect();
-    let reports: Vec<Value> = runs.into_iter().map(|t| t.join().unwrap()).collect();
+    let reports: Vec<RunReport> = runs.into_iter().map(|t| t.join().unwrap()).collect();
     for r in &reports {
-        assert_eq!(r["commands_applied"], 100, "10 s / 100 ms periods: {r}");
-        assert_eq!(r["commands_rejected"], 0);
-        assert_eq!(r["commands_stale"], 0);
+        assert_eq!(r.commands_applied, 100, "10 s / 100 ms periods: {r:?}");
+        assert_eq!(r.commands_rejected, 0);
+        assert_eq!(r.commands_stale, 0);
     }
-    assert_ne!(reports[0]["instance"], reports[1]["instance"]);
+    assert_ne!(reports[0].instance, reports[1].instance);
     // Lockstep is deterministic: without timeouts the two runs are the same run.
-    if reports.iter().all(|r| r["lockstep_timeouts"] == 0) {
-        assert_eq!(reports[0]["wob_mean_kn"], reports[1]["wob_mean_kn"]);
-        assert_eq!(reports[0]["time_in_grade_s"], reports[1]["time_in_grade_s"]);
+    if reports.iter().all(|r| r.lockstep_timeouts == 0) {
+        assert_eq!(reports[0].wob_mean_kn, reports[1].wob_mean_kn);
+        assert_eq!(reports[0].time_in_grade_s, reports[1].time_in_grade_s);
     }
 }
 
@@ -285,7 +286,7 @@ fn fixed_law_in_lockstep_reproduces_offline_simulate() {
         "10",
         "--json",
     ]);
-    let r = run_ok(&[
+    let r = run_report_ok(&[
         "run",
         "--lockstep",
         "--duration",
@@ -302,14 +303,14 @@ fn fixed_law_in_lockstep_reproduces_offline_simulate() {
         s.path("run").to_str().unwrap(),
         "--json",
     ]);
-    let (a, b) = (f(&r, "wob_mean_kn"), f(&offline, "wob_mean_kn"));
+    let (a, b) = (r.wob_mean_kn.unwrap(), f(&offline, "wob_mean_kn"));
     assert!(
         (a - b).abs() <= 0.01 * b,
         "lockstep fixed 20 kN / 10 Hz: WOB {a:.2} kN, offline simulate {b:.2} kN (more than 1% apart)"
     );
     // The baseline is the same offline model without vibration.
     let still = run_ok(&["simulate", "--amplitude", "0", "--json"]);
-    let base = f(&r["baseline"], "wob_mean_kn");
+    let base = r.baseline.as_ref().unwrap().wob_mean_kn;
     assert!((base - f(&still, "wob_mean_kn")).abs() < 1e-9 * base.abs().max(1.0));
 }
 
@@ -353,11 +354,11 @@ fn an_external_controller_connects_by_instance() {
     assert!(st.success(), "controller: {st:?}\n{err}");
     let (st, err) = launcher.finish(Duration::from_secs(60));
     assert!(st.success(), "launcher: {st:?}\n{err}");
-    let r = json_file(&out.join("run-report.json"));
-    assert_eq!(r["controller"], "external");
-    assert_eq!(r["commands_applied"], 20);
+    let r: RunReport = report(&out.join("run-report.json"));
+    assert_eq!(r.controller, "external");
+    assert_eq!(r.commands_applied, 20);
     assert!(
-        r["latency_us"]["sample"].is_null(),
+        r.latency_us.sample.is_none(),
         "no controller report to take it from"
     );
 }
@@ -367,7 +368,7 @@ fn an_external_controller_connects_by_instance() {
 #[test]
 fn a_short_real_time_run_with_the_event_driven_controller() {
     let s = Scratch::new("realtime");
-    let r = run_ok(&[
+    let r = run_report_ok(&[
         "run",
         "--duration",
         "2",
@@ -381,12 +382,12 @@ fn a_short_real_time_run_with_the_event_driven_controller() {
         s.path("run").to_str().unwrap(),
         "--json",
     ]);
-    assert_eq!(r["mode"], "real-time");
-    assert_eq!(r["wait"], "event");
-    assert!(r["latency_us"]["sample"]["count"].as_u64().unwrap() > 0);
-    assert!(r["latency_us"]["tick_lateness"]["count"].as_u64().unwrap() > 0);
-    assert!(r["overruns"].is_u64() && r["dropped_records"].is_u64());
-    assert!(r["commands_applied"].as_u64().unwrap() > 0);
+    assert_eq!(r.mode, "real-time");
+    assert_eq!(r.wait.as_deref(), Some("event"));
+    assert!(r.latency_us.sample.as_ref().unwrap().count > 0);
+    assert!(r.latency_us.tick_lateness.count > 0);
+    // overruns and dropped_records are counts by type.
+    assert!(r.commands_applied > 0);
 }
 
 #[test]
@@ -410,16 +411,13 @@ fn ctrl_c_stops_both_processes_which_flush_their_reports() {
     unsafe { libc::kill(launcher.pid(), libc::SIGINT) };
     let (st, err) = launcher.finish(Duration::from_secs(30));
     assert_eq!(st.code(), Some(130), "{err}");
-    let r = json_file(&out.join("run-report.json"));
-    assert_eq!(r["interrupted"], true);
-    assert!(f(&r, "sim_time_s") < 60.0);
-    let plant = json_file(&out.join("plant-report.json"));
-    assert_eq!(plant["stopped_early"], true);
-    let ctl = json_file(&out.join("controller-report.json"));
-    assert!(
-        ctl["ending"] == "stopped" || ctl["ending"] == "final",
-        "{ctl}"
-    );
+    let r: RunReport = report(&out.join("run-report.json"));
+    assert!(r.interrupted);
+    assert!(r.sim_time_s < 60.0);
+    let plant: PlantReport = report(&out.join("plant-report.json"));
+    assert!(plant.stopped_early);
+    let ctl: ControllerReport = report(&out.join("controller-report.json"));
+    assert!(ctl.ending == "stopped" || ctl.ending == "final", "{ctl:?}");
     assert_none_left(&s.instance);
 }
 
@@ -458,9 +456,9 @@ fn the_controller_says_the_plant_is_gone_when_it_is_killed() {
         let (st, err) = ctl.finish(Duration::from_secs(30));
         assert_eq!(st.code(), Some(3), "{wait}: {err}");
         assert!(err.contains("plant is gone"), "{wait}: {err}");
-        let r = json_file(&dir.join("controller-report.json"));
-        assert_eq!(r["ending"], "plant_gone");
-        assert!(r["samples_seen"].as_u64().unwrap() > 0);
+        let r: ControllerReport = report(&dir.join("controller-report.json"));
+        assert_eq!(r.ending, "plant_gone");
+        assert!(r.samples_seen > 0);
     }
 }
 
@@ -676,7 +674,7 @@ fn shared_memory_and_run_files_are_readable_by_the_owner_only() {
 /// A short real-time run under load: it completes, and the report counts
 /// the ticks, the overruns and the real-time factor (whatever they are on
 /// this machine; docs/reliability.md has measured ones).
-fn load_run(name: &str, extra: &[&str]) -> (Value, Value) {
+fn load_run(name: &str, extra: &[&str]) -> (RunReport, PlantReport) {
     let s = Scratch::new(name);
     let dir = s.path("run");
     let mut args = vec![
@@ -691,22 +689,24 @@ fn load_run(name: &str, extra: &[&str]) -> (Value, Value) {
         "--json",
     ];
     args.extend_from_slice(extra);
-    let r = run_ok(&args);
-    (r, json_file(&dir.join("plant-report.json")))
+    let r = run_report_ok(&args);
+    (r, report(&dir.join("plant-report.json")))
 }
 
-fn assert_load_reported(r: &Value, plant: &Value, ticks: u64) {
-    assert_eq!(plant["ticks"].as_u64(), Some(ticks), "{plant}");
-    assert!(r["overruns"].is_u64() && r["slipped_ticks"].is_u64(), "{r}");
-    assert!(f(plant, "realtime_factor") > 0.0);
-    let computed = plant["latency_us"]["tick_compute"]["count"]
-        .as_u64()
-        .unwrap();
-    assert!(computed == ticks || computed == ticks + 1, "{plant}");
+fn assert_load_reported(r: &RunReport, plant: &PlantReport, ticks: u64) {
+    assert_eq!(plant.ticks, ticks, "{plant:?}");
+    // The run report's overruns and slipped_ticks are counts by type.
+    assert_eq!(
+        (r.overruns, r.slipped_ticks),
+        (plant.overruns, plant.slipped_ticks)
+    );
+    assert!(plant.realtime_factor > 0.0);
+    let computed = plant.latency_us.tick_compute.count;
+    assert!(computed == ticks || computed == ticks + 1, "{plant:?}");
     // Every tick (0..=ticks) is in the recording, or counted as dropped.
-    let recorded = plant["recorded"]["samples"].as_u64().unwrap();
-    let dropped = plant["dropped_records"].as_u64().unwrap();
-    assert!(recorded + dropped > ticks, "{plant}");
+    let recorded = plant.recorded.samples;
+    let dropped = plant.dropped_records;
+    assert!(recorded + dropped > ticks, "{plant:?}");
 }
 
 #[test]
@@ -715,7 +715,7 @@ fn ten_khz_ticks_run_and_report_their_overruns() {
         "10khz",
         &["--tick-ms", "0.1", "--dt", "5e-5", "--duration", "0.3"],
     );
-    assert!((f(&plant, "tick_s") - 1e-4).abs() < 1e-12, "{plant}");
+    assert!((plant.tick_s - 1e-4).abs() < 1e-12, "{plant:?}");
     assert_load_reported(&r, &plant, 3000);
 }
 
@@ -933,9 +933,9 @@ fn the_controller_reports_a_restarted_plant_and_follows_it() {
     let (st, err) = ctl.finish(Duration::from_secs(30));
     assert!(st.success(), "{err}");
     assert!(err.contains("the plant restarted"), "{err}");
-    let r = json_file(&dir.join("controller-report.json"));
-    assert_eq!(r["plant_restarts"], 1);
-    assert_eq!(r["ending"], "final");
+    let r: ControllerReport = report(&dir.join("controller-report.json"));
+    assert_eq!(r.plant_restarts, 1);
+    assert_eq!(r.ending, "final");
 }
 
 #[test]
@@ -991,17 +991,17 @@ fn the_controller_takes_the_period_and_the_limits_from_the_plant() {
     let (st, perr) = plant.finish(Duration::from_secs(60));
     assert!(st.success(), "{perr}");
     assert!(err.contains("period 50 ms"), "{err}");
-    let report = json_file(&rec_dir.join("plant-report.json"));
-    assert_eq!(report["commands_rejected"], 0, "{report:#}");
-    assert_eq!(report["lockstep_timeouts"], 0, "{report:#}");
+    let plant: PlantReport = report(&rec_dir.join("plant-report.json"));
+    assert_eq!(plant.commands_rejected, 0, "{plant:#?}");
+    assert_eq!(plant.lockstep_timeouts, 0, "{plant:#?}");
     // Every 50 ms from tick 0; the final sample (tick 5000) is not answered.
     assert_eq!(
-        report["commands_applied"], 100,
-        "0..5 s every 50 ms: {report:#}"
+        plant.commands_applied, 100,
+        "0..5 s every 50 ms: {plant:#?}"
     );
-    let c = json_file(&ctl_dir.join("controller-report.json"));
-    assert_eq!(c["period_ms"], 50.0, "{c:#}");
-    assert_eq!(c["plant_settings"]["max_amplitude_kn"], 20.0, "{c:#}");
+    let c: ControllerReport = report(&ctl_dir.join("controller-report.json"));
+    assert_eq!(c.period_ms, 50.0, "{c:#?}");
+    assert_eq!(c.plant_settings.max_amplitude_kn, 20.0, "{c:#?}");
     let rec = read_recording(&rec_dir.join("recording.mcap")).unwrap();
     let answered: Vec<u64> = rec.commands().map(|c| c.answers_tick).collect();
     assert_eq!(answered, (0..100).map(|k| k * 50).collect::<Vec<_>>());
@@ -1102,7 +1102,7 @@ fn a_lockstep_controller_crash_trips_the_watchdog_and_the_run_succeeds() {
     let s = Scratch::new("crash");
     let scenario =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/scenarios/09-controller-crash.toml");
-    let r = run_ok(&[
+    let r = run_report_ok(&[
         "run",
         scenario.to_str().unwrap(),
         "--lockstep",
@@ -1112,14 +1112,14 @@ fn a_lockstep_controller_crash_trips_the_watchdog_and_the_run_succeeds() {
         s.path("run").to_str().unwrap(),
         "--json",
     ]);
-    assert_eq!(r["mode"], "lockstep");
-    assert!(r["watchdog_trips"].as_u64().unwrap() >= 1, "{r:#}");
-    assert_eq!(r["controller_kills"], 1, "{r:#}");
-    assert_eq!(r["controller_restarts"], 0, "{r:#}");
+    assert_eq!(r.mode, "lockstep");
+    assert!(r.watchdog_trips >= 1, "{r:#?}");
+    assert_eq!(r.controller_kills, 1, "{r:#?}");
+    assert_eq!(r.controller_restarts, 0, "{r:#?}");
     // The launcher shortened the plant's wait for the dead controller.
-    assert_eq!(r["lockstep_timeout_ms"], 50.0, "{r:#}");
-    assert!(r["lockstep_timeouts"].as_u64().unwrap() > 0, "{r:#}");
-    assert_eq!(r["sim_time_s"], 60.0, "{r:#}");
+    assert_eq!(r.lockstep_timeout_ms, Some(50.0), "{r:#?}");
+    assert!(r.lockstep_timeouts > 0, "{r:#?}");
+    assert_eq!(r.sim_time_s, 60.0, "{r:#?}");
 }
 
 #[test]
@@ -1137,7 +1137,7 @@ fn a_real_time_controller_kill_with_restart_resumes_the_commands() {
         ),
     )
     .unwrap();
-    let r = run_ok(&[
+    let r = run_report_ok(&[
         "run",
         file.to_str().unwrap(),
         "--instance",
@@ -1146,19 +1146,19 @@ fn a_real_time_controller_kill_with_restart_resumes_the_commands() {
         s.path("run").to_str().unwrap(),
         "--json",
     ]);
-    assert_eq!(r["mode"], "real-time");
-    assert!(r["watchdog_trips"].as_u64().unwrap() >= 1, "{r:#}");
-    assert_eq!(r["controller_kills"], 1, "{r:#}");
-    assert_eq!(r["controller_restarts"], 1, "{r:#}");
-    assert!(r["lockstep_timeout_ms"].is_null(), "{r:#}");
+    assert_eq!(r.mode, "real-time");
+    assert!(r.watchdog_trips >= 1, "{r:#?}");
+    assert_eq!(r.controller_kills, 1, "{r:#?}");
+    assert_eq!(r.controller_restarts, 1, "{r:#?}");
+    assert!(r.lockstep_timeout_ms.is_none(), "{r:#?}");
     // The killed controller writes no report: the one read is the restarted
     // controller's, which sent commands the plant applied, on top of those
     // applied before the kill.
-    let sent_after = r["commands_sent"].as_u64().unwrap();
-    let applied = r["commands_applied"].as_u64().unwrap();
-    assert!(sent_after >= 5, "{r:#}");
-    assert!(applied > sent_after, "{r:#}");
-    assert_eq!(r["controller_ending"], "final", "{r:#}");
+    let sent_after = r.commands_sent.unwrap();
+    let applied = r.commands_applied;
+    assert!(sent_after >= 5, "{r:#?}");
+    assert!(applied > sent_after, "{r:#?}");
+    assert_eq!(r.controller_ending.as_deref(), Some("final"), "{r:#?}");
     // The watchdog let go once commands came again (about 3.5..5.x s).
-    assert!(f(&r, "watchdog_time_s") < 4.0, "{r:#}");
+    assert!(r.watchdog_time_s < 4.0, "{r:#?}");
 }

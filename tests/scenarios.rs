@@ -12,8 +12,8 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use serde_json::Value;
 use surfvib_shared::config::Config;
+use surfvib_shared::report::RunReport;
 use surfvib_shared::scenario::{Action, Expect, Scenario, EVENT_KINDS};
 
 /// The project root: relative paths such as `configs/scenarios` resolve here.
@@ -96,10 +96,11 @@ impl Run {
         )
     }
 
-    fn json(&self) -> Value {
+    /// The printed run report (`surfvib run --json`).
+    fn json(&self) -> RunReport {
         assert_eq!(self.code, Some(0), "expected success\n{}", self.describe());
         serde_json::from_str(&self.stdout)
-            .unwrap_or_else(|e| panic!("stdout is not JSON ({e})\n{}", self.describe()))
+            .unwrap_or_else(|e| panic!("stdout is not a run report ({e})\n{}", self.describe()))
     }
 }
 
@@ -282,11 +283,11 @@ fn every_scenario_passes_check() {
 
 /// Whether the report meets one expectation; `None` when it is not set.
 /// Returns (key, holds, what was wanted and obtained).
-fn expectations(e: &Expect, report: &Value) -> Vec<(&'static str, bool, String)> {
+fn expectations(e: &Expect, report: &RunReport) -> Vec<(&'static str, bool, String)> {
     let mut out = Vec::new();
-    let gain = report["wob_gain_percent"].as_f64();
-    let grade = report["max_grade"].as_u64();
-    let trips = report["watchdog_trips"].as_u64();
+    let gain = report.wob_gain_percent;
+    let grade = report.max_grade.map(u64::from);
+    let trips = Some(report.watchdog_trips);
     if let Some(min) = e.min_wob_gain_percent {
         let ok = gain.is_some_and(|g| g >= min);
         out.push((
@@ -306,12 +307,12 @@ fn expectations(e: &Expect, report: &Value) -> Vec<(&'static str, bool, String)>
     if let Some(max) = e.max_grade {
         // The report's max_grade is the highest grade with time spent in it
         // (time_in_grade_s); recompute it from there as well.
-        let from_table = report["time_in_grade_s"].as_object().and_then(|g| {
-            g.iter()
-                .filter(|(_, t)| t.as_f64().is_some_and(|t| t > 0.0))
-                .filter_map(|(k, _)| k.parse::<u64>().ok())
-                .max()
-        });
+        let from_table = report
+            .time_in_grade_s
+            .iter()
+            .filter(|(_, &t)| t > 0.0)
+            .map(|(&k, _)| u64::from(k))
+            .max();
         let ok = grade.is_some() && grade == from_table && grade <= Some(u64::from(max));
         out.push((
             "max_grade",
@@ -378,15 +379,15 @@ fn every_scenario_runs_in_lockstep_with_its_expected_outcome() {
             out.to_str().unwrap(),
         ]);
         let report = r.json();
-        let saved: Value = serde_json::from_str(
+        let saved: RunReport = serde_json::from_str(
             &fs::read_to_string(out.join("run-report.json")).expect("run-report.json"),
         )
-        .expect("run-report.json is JSON");
+        .expect("run-report.json is a run report");
         assert_eq!(saved, report, "{file}: printed and saved reports differ");
-        assert_eq!(report["mode"], "lockstep", "{file}");
-        assert_eq!(report["controller"], s.controller.name(), "{file}");
-        assert_eq!(report["duration_s"].as_f64(), Some(s.duration_s), "{file}");
-        let sim = report["sim_time_s"].as_f64().expect("sim_time_s");
+        assert_eq!(report.mode, "lockstep", "{file}");
+        assert_eq!(report.controller, s.controller.name(), "{file}");
+        assert_eq!(report.duration_s, s.duration_s, "{file}");
+        let sim = report.sim_time_s;
         let has_end = s.events.iter().any(|e| matches!(e.action, Action::End {}));
         if has_end {
             assert!(sim <= s.duration_s + 1e-9, "{file}: ran {sim} s");
@@ -427,9 +428,9 @@ fn flags_override_the_scenario() {
         s.path("run").to_str().unwrap(),
     ]);
     let report = r.json();
-    assert_eq!(report["mode"], "real-time", "{}", r.describe());
-    assert_eq!(report["controller"], "fixed");
-    assert_eq!(report["duration_s"].as_f64(), Some(1.0));
+    assert_eq!(report.mode, "real-time", "{}", r.describe());
+    assert_eq!(report.controller, "fixed");
+    assert_eq!(report.duration_s, 1.0);
 
     // A scenario's fixed-law settings are used without flags, and
     // --amplitude is accepted when the scenario's law is fixed.
@@ -454,12 +455,12 @@ fn flags_override_the_scenario() {
     ]);
     let report = r.json();
     assert_eq!(
-        (report["mode"].as_str(), report["controller"].as_str()),
-        (Some("lockstep"), Some("fixed")),
+        (report.mode.as_str(), report.controller.as_str()),
+        ("lockstep", "fixed"),
         "{}",
         r.describe()
     );
-    assert_eq!(report["duration_s"].as_f64(), Some(2.0));
+    assert_eq!(report.duration_s, 2.0);
     // --amplitude with a law that is not fixed is still refused.
     let r = surfvib(&[
         "run",

@@ -134,6 +134,22 @@ pub fn json_file(path: &Path) -> Value {
     serde_json::from_str(&t).unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()))
 }
 
+/// A report a run wrote (`plant-report.json`, `controller-report.json`,
+/// `run-report.json`), read as its typed struct.
+pub fn report<T: serde::de::DeserializeOwned>(path: &Path) -> T {
+    let t =
+        std::fs::read_to_string(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
+    serde_json::from_str(&t)
+        .unwrap_or_else(|e| panic!("{} is not the report's schema: {e}", path.display()))
+}
+
+/// `surfvib run ... --json`: the printed run report, typed (asserting
+/// success).
+pub fn run_report_ok(args: &[&str]) -> surfvib_shared::report::RunReport {
+    serde_json::from_value(run_ok(args))
+        .unwrap_or_else(|e| panic!("surfvib {args:?}: not a run report: {e}"))
+}
+
 /// `surfvib run ... --json`: the printed report (asserting success).
 pub fn run_ok(args: &[&str]) -> Value {
     let out = run_surfvib(args);
