@@ -61,8 +61,9 @@ pub struct RunInfo {
     pub baseline_events_applied: Vec<String>,
 }
 
+/// `None` also for a statistic that is not a number (written as null).
 fn gain_percent(with: f64, without: f64) -> Option<f64> {
-    (without.abs() > 1e-12).then(|| 100.0 * (with - without) / without)
+    (with.is_finite() && without.abs() > 1e-12).then(|| 100.0 * (with - without) / without)
 }
 
 /// The run report.
@@ -619,7 +620,12 @@ mod tests {
 
     #[test]
     fn an_external_controller_leaves_its_numbers_null() {
-        let r = build(&info(), &PlantReport::default(), None, Some(&BASE));
+        // A plant statistic that is not a number (null in its report).
+        let plant = PlantReport {
+            wob_mean_kn: f64::NAN,
+            ..PlantReport::default()
+        };
+        let r = build(&info(), &plant, None, Some(&BASE));
         assert!(r.latency_us.sample.is_none());
         assert!(r.commands_sent.is_none());
         assert!(r.wob_gain_percent.is_none());
