@@ -5,6 +5,8 @@
 //! - [`config`]: the TOML schema of a run (well, string, fluid, friction, bit,
 //!   operation, numerics), parsed with unknown keys rejected and validated once,
 //!   with errors that name the field, the value and what is allowed;
+//! - [`checks`]: the range checks of config keys, scenario events and
+//!   command-line flags, and the number spellings their messages use;
 //! - [`grade`]: the vibration grade table (the paper's Table 1, after Baker
 //!   Hughes INTEQ) used by the plant, the controller and every report;
 //! - [`wire`]: the iceoryx2 payloads between plant and controllers
@@ -35,6 +37,7 @@
 //! assert_eq!(Grade::from_rms_g(1.2).number(), 2);
 //! ```
 
+pub mod checks;
 pub mod config;
 pub mod flags;
 pub mod grade;

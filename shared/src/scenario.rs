@@ -109,10 +109,8 @@ use std::fmt;
 use serde::de::{self, DeserializeSeed, SeqAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-use crate::config::{
-    check_telemetry, num, Bound, Checks, ConfigError, Range, Telemetry, MU, ROP_COEFFICIENT,
-    WOB_CRITICAL, WOB_EXPONENT,
-};
+use crate::checks::{shown, Bound, Checks, Range};
+use crate::config::{ConfigError, Telemetry};
 use crate::units::{g_to_m_per_s2, kn_to_n};
 
 /// How far beyond TD a depth trigger may be, m: more than any test or
@@ -629,8 +627,8 @@ impl Event {
             (Some(t), Some(d)) => {
                 return Err(format!(
                     "{what} has two triggers, at_s = {} and at_bit_depth_m = {}: give exactly one",
-                    num(t),
-                    num(d)
+                    shown(t),
+                    shown(d)
                 ))
             }
             (None, None) => {
@@ -684,7 +682,7 @@ impl Scenario {
             &mut c,
             Some(&KnownTd {
                 td_m: td_md_m,
-                source: format!("the well's TD = {} m", num(td_md_m)),
+                source: format!("the well's TD = {} m", shown(td_md_m)),
             }),
         );
         c.errors
@@ -739,7 +737,7 @@ impl Scenario {
         if !fixed {
             c.fail(
                 field,
-                num(x),
+                shown(x),
                 format!(
                     "is only allowed with scenario.controller = \"fixed\" (it is {:?})",
                     self.controller.name()
@@ -760,10 +758,10 @@ impl Scenario {
             if hi < lo {
                 c.fail(
                     "scenario.expect.max_wob_gain_percent",
-                    num(hi),
+                    shown(hi),
                     format!(
                         "must be at least scenario.expect.min_wob_gain_percent = {}",
-                        num(lo)
+                        shown(lo)
                     ),
                 );
             }
@@ -827,7 +825,7 @@ impl Scenario {
                                 let why = if d.is_finite() && d > deepest {
                                     format!(
                                         "it is {} m beyond TD, more than a run drills",
-                                        num(d - td.td_m)
+                                        shown(d - td.td_m)
                                     )
                                 } else if d.is_finite() {
                                     "the bit starts at TD, so a depth at or above it has \
@@ -838,14 +836,14 @@ impl Scenario {
                                 };
                                 c.fail(
                                     &field,
-                                    num(d),
+                                    shown(d),
                                     format!(
                                         "must be in ({}, {}] m MD, below TD ({}) by at most {} m: \
                                          {why}",
-                                        num(td.td_m),
-                                        num(deepest),
+                                        shown(td.td_m),
+                                        shown(deepest),
                                         td.source,
-                                        num(DRILLING_ALLOWANCE_M),
+                                        shown(DRILLING_ALLOWANCE_M),
                                     ),
                                 );
                             }
@@ -909,39 +907,27 @@ impl Scenario {
                     if from_ok && to_md_m <= from_md_m {
                         c.fail(
                             f("to_md_m"),
-                            num(*to_md_m),
+                            shown(*to_md_m),
                             format!(
                                 "must be greater than {} = {} (the interval runs down the hole)",
                                 f("from_md_m"),
-                                num(*from_md_m)
+                                shown(*from_md_m)
                             ),
                         );
                     } else if let Some(td) = td.filter(|td| *to_md_m > td.td_m) {
                         c.fail(
                             f("to_md_m"),
-                            num(*to_md_m),
+                            shown(*to_md_m),
                             format!(
                                 "must be at most TD = {} m MD ({}): the friction interval lies \
                                  beyond TD",
-                                num(td.td_m),
+                                shown(td.td_m),
                                 td.source
                             ),
                         );
                     }
                 }
-                let ms_ok = c.number(&f("mu_static"), *mu_static, MU, "", "");
-                let md_ok = c.number(&f("mu_dynamic"), *mu_dynamic, MU, "", "");
-                if ms_ok && md_ok && mu_static < mu_dynamic {
-                    c.fail(
-                        f("mu_static"),
-                        num(*mu_static),
-                        format!(
-                            "must be at least {} = {} (sliding friction cannot exceed static friction)",
-                            f("mu_dynamic"),
-                            num(*mu_dynamic)
-                        ),
-                    );
-                }
+                crate::checks::friction_coefficients(c, p, *mu_static, *mu_dynamic);
             }
             Action::RopLaw {
                 rop_coefficient_m_per_s_per_kn,
@@ -959,23 +945,15 @@ impl Scenario {
                          wob_critical_kn, wob_exponent",
                     );
                 }
-                if let Some(x) = rop_coefficient_m_per_s_per_kn {
-                    c.number(
-                        &f("rop_coefficient_m_per_s_per_kn"),
-                        *x,
-                        ROP_COEFFICIENT,
-                        " m/s per kN^a",
-                        "",
-                    );
-                }
-                if let Some(x) = wob_critical_kn {
-                    c.number(&f("wob_critical_kn"), *x, WOB_CRITICAL, " kN", "");
-                }
-                if let Some(x) = wob_exponent {
-                    c.number(&f("wob_exponent"), *x, WOB_EXPONENT, "", "");
-                }
+                crate::checks::rop_law(
+                    c,
+                    p,
+                    *rop_coefficient_m_per_s_per_kn,
+                    *wob_critical_kn,
+                    *wob_exponent,
+                );
             }
-            Action::Telemetry(t) => check_telemetry(c, p, t),
+            Action::Telemetry(t) => t.check(c, p),
             Action::TelemetryDropout { duration_s } | Action::CommandLoss { duration_s } => {
                 c.number(&f("duration_s"), *duration_s, DURATION, " s", "");
             }
@@ -1023,22 +1001,22 @@ fn order(
     if let Some((k, at)) = end {
         c.fail(
             field,
-            num(x),
+            shown(x),
             format!(
                 "comes after the end at scenario.events[{k}].{key} = {}{unit}: it would never \
                  happen (remove it, or move the end)",
-                num(at)
+                shown(at)
             ),
         );
     } else if let Some((j, prev)) = *last {
         if x < prev {
             c.fail(
                 field,
-                num(x),
+                shown(x),
                 format!(
                     "must be at least scenario.events[{j}].{key} = {}{unit}: events out of \
                      order (list events with {key} in the order they happen)",
-                    num(prev)
+                    shown(prev)
                 ),
             );
             return;
@@ -1079,7 +1057,7 @@ fn check_sensor_fault(c: &mut Checks, p: &str, s: &SensorFault) {
         if k != s.fault {
             c.fail(
                 f(key),
-                num(x),
+                shown(x),
                 format!(
                     "is not a key of fault = {fault:?}: {}",
                     fault_keys(s.fault, unit)
@@ -1088,7 +1066,7 @@ fn check_sensor_fault(c: &mut Checks, p: &str, s: &SensorFault) {
         } else if u != unit {
             c.fail(
                 f(key),
-                num(x),
+                shown(x),
                 format!(
                     "has the wrong unit: sensor = {sensor:?} reads {}; {}",
                     unit_name(unit),

@@ -47,7 +47,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{num, Bound, Checks, Excitation, Range, MAX_FORCE_KN};
+use crate::checks::{shown as num, Bound, Checks, Range};
+use crate::config::{Excitation, MAX_FORCE_KN};
 use crate::scenario::ActuatorLimits;
 
 /// Default half-stroke, m (see the module docs for the source).

@@ -38,6 +38,8 @@
 use std::f64::consts::{PI, TAU};
 use std::fmt;
 
+use surfvib_shared::checks::shown_rounded;
+
 /// Doglegs below this (rad) are straight lines: the arc radius dMD/beta is
 /// astronomically large and the plane of the arc is numerically undefined.
 const STRAIGHT_DOGLEG: f64 = 1e-9;
@@ -282,25 +284,25 @@ impl fmt::Display for TrajectoryError {
             Self::InclinationOutOfRange { at, inc_deg } => write!(
                 f,
                 "{at}: inc_deg = {} is outside [0, 180] (inclination is measured from vertical)",
-                num(*inc_deg)
+                shown_rounded(*inc_deg)
             ),
             Self::FirstMdNotZero { at, md_m } => write!(
                 f,
                 "{at}: md_m = {} for the first station must be 0 (the string starts at the surface)",
-                num(*md_m)
+                shown_rounded(*md_m)
             ),
             Self::MdNotIncreasing { at, md_m, previous_md_m } => write!(
                 f,
                 "{at}: md_m = {} is not greater than the previous station's {} \
                  (measured depth must increase strictly)",
-                num(*md_m),
-                num(*previous_md_m)
+                shown_rounded(*md_m),
+                shown_rounded(*previous_md_m)
             ),
             Self::DoglegTooLarge { at, dogleg_deg } => write!(
                 f,
                 "{at}: dogleg of {} deg from the previous station leaves the arc's plane undefined \
                  (must be less than 180 deg; add an intermediate station)",
-                num(*dogleg_deg)
+                shown_rounded(*dogleg_deg)
             ),
             Self::TooFewStations { found } => {
                 write!(f, "trajectory: found {found} station(s), at least 2 are required")
@@ -310,24 +312,24 @@ impl fmt::Display for TrajectoryError {
                 "profile: {field} = {value} is not finite (NaN and infinity are not allowed)"
             ),
             Self::KickoffNegative { kickoff_md_m } => {
-                write!(f, "profile: kickoff_md_m = {} must be at least 0", num(*kickoff_md_m))
+                write!(f, "profile: kickoff_md_m = {} must be at least 0", shown_rounded(*kickoff_md_m))
             }
             Self::KickoffNotAboveLanding { kickoff_md_m, landing_md_m } => write!(
                 f,
                 "profile: kickoff_md_m = {} must be less than landing_md_m = {}",
-                num(*kickoff_md_m),
-                num(*landing_md_m)
+                shown_rounded(*kickoff_md_m),
+                shown_rounded(*landing_md_m)
             ),
             Self::TdAboveLanding { td_md_m, landing_md_m } => write!(
                 f,
                 "profile: td_md_m = {} must be at least landing_md_m = {}",
-                num(*td_md_m),
-                num(*landing_md_m)
+                shown_rounded(*td_md_m),
+                shown_rounded(*landing_md_m)
             ),
             Self::BuildRateNotPositive { build_rate_deg_per_30m } => write!(
                 f,
                 "profile: build_rate_deg_per_30m = {} must be greater than 0",
-                num(*build_rate_deg_per_30m)
+                shown_rounded(*build_rate_deg_per_30m)
             ),
             Self::LandingInclinationTooLarge {
                 landing_inc_deg,
@@ -337,24 +339,15 @@ impl fmt::Display for TrajectoryError {
                 f,
                 "profile: landing inclination of {} deg (build_rate_deg_per_30m = {} over \
                  landing_md_m - kickoff_md_m = {} m) exceeds 180 deg",
-                num(*landing_inc_deg),
-                num(*build_rate_deg_per_30m),
-                num(*build_length_m)
+                shown_rounded(*landing_inc_deg),
+                shown_rounded(*build_rate_deg_per_30m),
+                shown_rounded(*build_length_m)
             ),
         }
     }
 }
 
 impl std::error::Error for TrajectoryError {}
-
-/// Formats a value for a message with 12 significant digits, so a
-/// deg -> rad -> deg round trip prints "190" rather than "190.00000000000003".
-fn num(x: f64) -> String {
-    if !x.is_finite() {
-        return x.to_string();
-    }
-    format!("{x:.11e}").parse::<f64>().unwrap_or(x).to_string()
-}
 
 /// The well path: stations plus what is needed to evaluate the arcs between them.
 #[derive(Debug, Clone)]

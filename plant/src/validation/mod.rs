@@ -426,11 +426,7 @@ pub fn fields(obtained: &str) -> Option<Vec<(&str, &str)>> {
 }
 
 /// A number without trailing zeros: 10, 0.5, 2.5.
-pub(crate) fn num(x: f64) -> String {
-    let s = format!("{x:.6}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    s.to_string()
-}
+pub(crate) use surfvib_shared::checks::trimmed as num;
 
 /// kN with one decimal.
 pub(crate) fn kn(newtons: f64) -> String {
