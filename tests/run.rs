@@ -742,7 +742,7 @@ fn loop_allocations(
 ) -> (u64, u64) {
     use std::sync::atomic::AtomicBool;
     use surfvib_controller::ipc::{Ending, Hooks, Ports};
-    use surfvib_controller::laws::{by_name, LawArgs};
+    use surfvib_controller::law::{by_name, LawArgs};
     use surfvib_controller::runner::Runner;
     use surfvib_shared::wire::{FLAG_FINAL, FLAG_WOB_VALID};
 

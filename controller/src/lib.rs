@@ -18,6 +18,3 @@ pub mod ipc;
 pub mod law;
 pub mod runner;
 
-/// The old path of [`law::registry`], kept so code written against
-/// `surfvib_controller::laws::...` still builds.
-pub use law::registry as laws;

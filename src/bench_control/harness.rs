@@ -12,7 +12,7 @@
 //!   limits, settle time [`settle_s`](surfvib_plant::setup::settle_s)) with
 //!   the run's tick, control period and duration, as `surfvib-plant` builds
 //!   it, and the law is built by
-//!   [`surfvib_controller::laws::by_name`] exactly as the controller
+//!   [`surfvib_controller::law::by_name`] exactly as the controller
 //!   process builds it.
 //!
 //! With no controller events this gives the same samples, commands and
@@ -27,7 +27,7 @@
 //! scenarios are close to, not identical with, a process run.
 
 use surfvib_controller::law::ActuatorLimits;
-use surfvib_controller::laws::{by_name, LawArgs};
+use surfvib_controller::law::{by_name, LawArgs};
 use surfvib_controller::runner::Runner;
 use surfvib_plant::rt::actuator::Limits;
 use surfvib_plant::setup::{Loaded, PlantOptions, PlantSetup};

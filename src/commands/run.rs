@@ -15,7 +15,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 use surfvib_shared::{errln, out, outln};
 
-use surfvib_controller::laws::LAW_NAMES;
+use surfvib_controller::law::LAW_NAMES;
 use surfvib_plant::recording::scan_recording;
 use surfvib_shared::ipc::{Instance, Service};
 use surfvib_shared::scenario::{Action, ControllerLaw, RunMode};

@@ -20,7 +20,7 @@ use surfvib_shared::flags::{at_most, non_negative, positive, DAY_S};
 use clap::{Parser, ValueEnum};
 use surfvib_controller::ipc::{self, Ending, Hooks, Ports, Wait};
 use surfvib_controller::law::ActuatorLimits;
-use surfvib_controller::laws::{by_name, LawArgs};
+use surfvib_controller::law::{by_name, LawArgs};
 use surfvib_controller::runner::{percentiles_us, Runner};
 use surfvib_shared::ipc::Instance;
 use surfvib_shared::report::controller::{ControllerLatency, PlantSettingsSeen};
