@@ -17,4 +17,3 @@
 pub mod ipc;
 pub mod law;
 pub mod runner;
-
