@@ -900,6 +900,40 @@ fn the_controller_reports_a_restarted_plant_and_follows_it() {
 }
 
 #[test]
+fn the_plant_on_its_own_loads_the_survey_its_config_names() {
+    // 08-3d-survey.toml names its survey (`well.survey`, relative to the
+    // file): the plant started without the launcher reads it as the
+    // launcher does, runs, and records it, so the run replays bit for bit.
+    let s = Scratch::new("plant_survey");
+    let out = s.path("plant");
+    let scenario =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/scenarios/08-3d-survey.toml");
+    let plant = Watched::spawn(Command::new(sibling("surfvib-plant")).args([
+        "--instance",
+        &s.instance,
+        "--config",
+        scenario.to_str().unwrap(),
+        "--lockstep",
+        "--duration",
+        "0.2",
+        "--wait-for-controller-s",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    let (st, err) = plant.finish(Duration::from_secs(60));
+    assert!(st.success(), "{err}");
+    let rec = read_recording(&out.join("recording.mcap")).unwrap();
+    assert!(rec.attachment("survey.csv").is_some(), "no survey attached");
+    let v = run_ok(&[
+        "replay",
+        out.join("recording.mcap").to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["identical"], true, "{v}");
+}
+
+#[test]
 fn the_controller_takes_the_period_and_the_limits_from_the_plant() {
     let s = Scratch::new("settings");
     let rec_dir = s.path("plant");
