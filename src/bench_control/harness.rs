@@ -102,17 +102,9 @@ pub fn run(r: &RunSpec) -> Result<RunMetrics, String> {
         plant.settings.tick_ns,
     );
     let limits = plant.limits;
-    let events = plant.events.clone();
-    let mut core = plant.into_core().map_err(|e| e.to_string())?;
-    let law_args = LawArgs {
-        amplitude_n: r.amplitude_n,
-        frequency_hz: r.frequency_hz,
-        period_s,
-        plant_limits: Some(law_limits(&limits)),
-    };
-    let new_runner = || by_name(r.law, &law_args).map(|l| Runner::new(l, period_s));
-    let mut runner = Some(new_runner()?);
-    let mut pending: Vec<(Trigger, ControllerEvent)> = events
+    // The launcher's events, read before the plant takes the timeline.
+    let mut pending: Vec<(Trigger, ControllerEvent)> = plant
+        .events
         .iter()
         .filter_map(|e| match e.action {
             Action::ControllerKill { restart_after_s } => {
@@ -124,6 +116,15 @@ pub fn run(r: &RunSpec) -> Result<RunMetrics, String> {
             _ => None,
         })
         .collect();
+    let mut core = plant.into_core().map_err(|e| e.to_string())?;
+    let law_args = LawArgs {
+        amplitude_n: r.amplitude_n,
+        frequency_hz: r.frequency_hz,
+        period_s,
+        plant_limits: Some(law_limits(&limits)),
+    };
+    let new_runner = || by_name(r.law, &law_args).map(|l| Runner::new(l, period_s));
+    let mut runner = Some(new_runner()?);
     let (mut hung_until, mut restart_at): (Option<f64>, Option<f64>) = (None, None);
 
     let mut gathered = Gatherer::new(tick_s);

@@ -122,10 +122,7 @@ pub fn run(args: Args) -> CliResult {
         let mut l = loaded.config.clone();
         l.operation.amplitude_kn = c.amplitude_kn;
         l.operation.frequency_hz = c.frequency_hz;
-        let case_loaded = crate::input::Loaded {
-            config: l,
-            ..loaded.clone()
-        };
+        let case_loaded = loaded.with_config(l);
         let (_, mut model) = case_loaded.model()?;
         let r = offline::run(&mut model, &opts, &mut |_| {});
         match r.diverged {

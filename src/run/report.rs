@@ -181,10 +181,7 @@ pub fn baseline(
         .as_ref()
         .map(|s| s.events.clone())
         .unwrap_or_default();
-    let still = Loaded {
-        config,
-        ..loaded.clone()
-    };
+    let still = loaded.with_config(config);
     let (_, mut model) = still.model()?;
     let dt = model.dt();
     let total_steps = (duration / dt).round() as u64;

@@ -107,6 +107,17 @@ impl Loaded {
         Ok((spec, model))
     }
 
+    /// The same source with another config (an override, a sweep case, a
+    /// seed): the survey is kept, its text is not copied.
+    pub fn with_config(&self, config: Config) -> Loaded {
+        Loaded {
+            config,
+            origin: self.origin.clone(),
+            survey: self.survey.clone(),
+            survey_csv: None,
+        }
+    }
+
     /// The config as TOML, as the recording keeps it.
     pub fn config_toml(&self) -> String {
         toml::to_string(&self.config)

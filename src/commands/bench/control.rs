@@ -495,10 +495,7 @@ fn run_job(
         }
     }
     let (law, amplitude_n, frequency_hz) = job.law();
-    let loaded = Loaded {
-        config,
-        ..l.clone()
-    };
+    let loaded = l.with_config(config);
     let spec = RunSpec {
         loaded: &loaded,
         law,
