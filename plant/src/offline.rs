@@ -7,6 +7,7 @@ use crate::model::solver::Divergence;
 use surfvib_shared::grade::Grade;
 use surfvib_shared::units::{m_per_s2_to_g, STANDARD_GRAVITY};
 
+use crate::model::timeline::Timeline;
 use crate::model::vibrator::{VibratorSaturation, VibratorSpec};
 use crate::model::{Model, Outputs, ProbeReading};
 
@@ -218,6 +219,37 @@ impl Accumulator {
 /// Runs `model` for `opts.duration` s of simulated time. `progress` is called
 /// with the simulated time about a hundred times per run.
 pub fn run(model: &mut Model, opts: &RunOptions, progress: &mut dyn FnMut(f64)) -> RunResult {
+    run_stepping(model, opts, |_| true, progress)
+}
+
+/// [`run`] with a scenario's timeline: at the start of each step its due
+/// events are fired (a time trigger counts as reached within half a step,
+/// so rounding in the model's clock cannot put an event one step late),
+/// their physics applied, and the run stops before the step at which an
+/// `end` event fires. The caller's own events (`E`) are left alone.
+pub fn run_with_timeline<E>(
+    model: &mut Model,
+    opts: &RunOptions,
+    timeline: &mut Timeline<E>,
+    progress: &mut dyn FnMut(f64),
+) -> RunResult {
+    let early = 0.5 * model.dt();
+    let before_step = |m: &mut Model| {
+        let t = m.time();
+        timeline.fire(m, t, early, |_, _| {});
+        !timeline.ended()
+    };
+    run_stepping(model, opts, before_step, progress)
+}
+
+/// The loop of [`run`]; `before_step(model)` is called before each step and
+/// ends the run when it returns false.
+fn run_stepping(
+    model: &mut Model,
+    opts: &RunOptions,
+    mut before_step: impl FnMut(&mut Model) -> bool,
+    progress: &mut dyn FnMut(f64),
+) -> RunResult {
     let dt = model.dt();
     let total_steps = (opts.duration / dt).round() as u64;
     let settle_steps = ((opts.settle / dt).round() as u64).min(total_steps);
@@ -245,6 +277,9 @@ pub fn run(model: &mut Model, opts: &RunOptions, progress: &mut dyn FnMut(f64)) 
     }
     let mut diverged = None;
     for k in 1..=total_steps {
+        if !before_step(model) {
+            break;
+        }
         model.step();
         if k % FINITE_CHECK_STEPS == 0 && !model.state_is_finite() {
             diverged = model.divergence();
@@ -281,5 +316,58 @@ pub fn run(model: &mut Model, opts: &RunOptions, progress: &mut dyn FnMut(f64)) 
         steps: model.steps() - start_step,
         diverged,
         vibrator: model.vibrator_spec().zip(model.vibrator_saturation()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::timeline::{Effect, Physical};
+    use crate::model::ModelSpec;
+    use surfvib_shared::config::Config;
+    use surfvib_shared::scenario::Trigger;
+
+    fn paper() -> Model {
+        Model::new(&ModelSpec::from_config(&Config::paper_default(), None).unwrap()).unwrap()
+    }
+
+    const OPTS: RunOptions = RunOptions {
+        duration: 1.0,
+        settle: 0.0,
+        sample_interval: 0.0,
+    };
+
+    #[test]
+    fn an_empty_timeline_changes_nothing() {
+        let plain = run(&mut paper(), &OPTS, &mut |_| {});
+        let mut none: Timeline<()> = Timeline::default();
+        let timed = run_with_timeline(&mut paper(), &OPTS, &mut none, &mut |_| {});
+        assert_eq!(plain.steps, timed.steps);
+        assert_eq!(
+            plain.stats.wob_mean.to_bits(),
+            timed.stats.wob_mean.to_bits()
+        );
+        assert_eq!(plain.stats.wob_std.to_bits(), timed.stats.wob_std.to_bits());
+    }
+
+    #[test]
+    fn the_run_stops_before_the_step_an_end_event_fires_and_a_new_wob_takes_hold() {
+        let mut model = paper();
+        let dt = model.dt();
+        let before = model.nominal_wob();
+        let mut timeline: Timeline<()> = Timeline::new(vec![
+            (
+                Trigger::Time(0.25),
+                Effect::Physical(Physical::NominalWob {
+                    wob: before + 20e3,
+                    ramp_s: None,
+                }),
+            ),
+            (Trigger::Time(0.5), Effect::Physical(Physical::End)),
+        ]);
+        let r = run_with_timeline(&mut model, &OPTS, &mut timeline, &mut |_| {});
+        assert_eq!(r.steps, (0.5 / dt).round() as u64);
+        assert_eq!(model.nominal_wob(), before + 20e3);
+        assert_eq!(timeline.fired_so_far(), vec![0, 1]);
     }
 }

@@ -6,10 +6,11 @@
 //! `latency_us`). A value a process did not report is `null`, never a
 //! made-up zero.
 
+use surfvib_plant::model::timeline::{Physical, Timeline};
+use surfvib_plant::offline::{self, RunOptions};
 use surfvib_shared::report::run::{BaselineReport, RunLatency};
 use surfvib_shared::report::{ControllerReport, PlantReport, RunReport};
-use surfvib_shared::scenario::{Action, Trigger};
-use surfvib_shared::units::{kn_to_n, m_per_s2_to_g, m_per_s_to_m_per_h, n_to_kn};
+use surfvib_shared::units::{m_per_s2_to_g, m_per_s_to_m_per_h, n_to_kn};
 
 use crate::error::CliError;
 use crate::input::Loaded;
@@ -159,15 +160,14 @@ pub fn build(
 }
 
 /// The same config without vibration, offline, for the same time, with the
-/// scenario's physical events applied at their triggers, as the plant
-/// does them (`nominal_wob`: `Model::set_nominal_wob`; `friction`:
-/// `Model::set_friction_interval`; `rop_law`: `Model::set_bit_law`; `end`):
-/// at the start of the first step whose time (or bit depth) reaches the
-/// trigger, in file order. Statistics as `surfvib_plant::offline::run` computes them
-/// (after `settle`, sensors armed then). Returns the baseline and the event
-/// kinds applied, each once. Other kinds (telemetry, faults,
+/// scenario's physical events applied through the same timeline as the
+/// plant's ([`Timeline`]: `nominal_wob`, `friction`, `rop_law`, `end`) at
+/// the start of the first step whose time (or bit depth) reaches the
+/// trigger. Statistics are the offline runner's (after `settle`, sensors
+/// armed then). Returns the baseline and the event kinds applied, each once,
+/// in the order first applied. The other kinds (telemetry, faults,
 /// actuator, commands, controller) do not change the physics without
-/// vibration and are ignored.
+/// vibration and are left out.
 pub fn baseline(
     loaded: &Loaded,
     duration: f64,
@@ -183,111 +183,31 @@ pub fn baseline(
         .unwrap_or_default();
     let still = loaded.with_config(config);
     let (_, mut model) = still.model()?;
-    let dt = model.dt();
-    let total_steps = (duration / dt).round() as u64;
-    let settle_steps = ((settle.max(0.0) / dt).round() as u64).min(total_steps);
-    let mut pending: Vec<(Trigger, Action)> =
-        events.into_iter().map(|e| (e.trigger, e.action)).collect();
-    let mut applied: Vec<String> = Vec::new();
-    let note = |list: &mut Vec<String>, kind: &str| {
-        if !list.iter().any(|k| k == kind) {
-            list.push(kind.to_string());
-        }
+    let mut timeline = Timeline::physical(&events);
+    let opts = RunOptions {
+        duration,
+        settle: settle.max(0.0),
+        sample_interval: 0.0,
     };
-    // Welford, as the offline runner.
-    let (mut n, mut mean, mut m2, mut rop_sum) = (0u64, 0.0f64, 0.0f64, 0.0f64);
-    if settle_steps == 0 {
-        model.arm_sensors();
-    }
-    let mut wob_ramp: Option<(f64, f64, f64, f64)> = None;
-    'steps: for k in 1..=total_steps {
-        if !pending.is_empty() {
-            let o = model.outputs();
-            let mut i = 0;
-            while i < pending.len() {
-                let due = match pending[i].0 {
-                    Trigger::Time(at) => o.time >= at - 0.5 * dt,
-                    Trigger::BitDepth(d) => o.bit_depth >= d,
-                };
-                if !due {
-                    i += 1;
-                    continue;
-                }
-                let (_, action) = pending.remove(i);
-                match action {
-                    Action::NominalWob {
-                        nominal_wob_kn,
-                        ramp_s,
-                    } => {
-                        let to = kn_to_n(nominal_wob_kn);
-                        match ramp_s {
-                            Some(r) => wob_ramp = Some((model.nominal_wob(), to, o.time, r)),
-                            None => model.set_nominal_wob(to),
-                        }
-                        note(&mut applied, "nominal_wob");
-                    }
-                    Action::Friction {
-                        from_md_m,
-                        to_md_m,
-                        mu_static,
-                        mu_dynamic,
-                    } => {
-                        model.set_friction_interval(from_md_m, to_md_m, mu_static, mu_dynamic);
-                        note(&mut applied, "friction");
-                    }
-                    Action::RopLaw {
-                        rop_coefficient_m_per_s_per_kn,
-                        wob_critical_kn,
-                        wob_exponent,
-                    } => {
-                        model.set_bit_law(
-                            rop_coefficient_m_per_s_per_kn,
-                            wob_critical_kn.map(kn_to_n),
-                            wob_exponent,
-                        );
-                        note(&mut applied, "rop_law");
-                    }
-                    Action::End {} => {
-                        note(&mut applied, "end");
-                        break 'steps;
-                    }
-                    _ => {}
-                }
-            }
-        }
-        // As the plant does it (PlantCore): linear in time from the event.
-        if let Some((from, to, start, ramp)) = wob_ramp {
-            let done = ((model.outputs().time - start) / ramp).clamp(0.0, 1.0);
-            model.set_nominal_wob(from + done * (to - from));
-            if done >= 1.0 {
-                wob_ramp = None;
-            }
-        }
-        model.step();
-        if k == settle_steps {
-            model.arm_sensors();
-        }
-        if k > settle_steps {
-            let o = model.outputs();
-            n += 1;
-            let d = o.wob - mean;
-            mean += d / n as f64;
-            m2 += d * (o.wob - mean);
-            rop_sum += o.rop;
+    let r = offline::run_with_timeline(&mut model, &opts, &mut timeline, &mut |_| {});
+    let mut applied: Vec<String> = Vec::new();
+    for i in timeline.fired_so_far() {
+        let kind = events[i].action.kind();
+        if Physical::of(&events[i].action).is_some() && !applied.iter().any(|k| k == kind) {
+            applied.push(kind.to_string());
         }
     }
-    let count = n.max(1) as f64;
-    let rms_peak = model
-        .sensors()
-        .peak_window_rms()
+    let rms_peak = r
+        .profile
+        .rms_window_peak
         .iter()
         .copied()
         .fold(0.0, f64::max);
     Ok((
         Baseline {
-            wob_mean_kn: n_to_kn(mean),
-            wob_std_kn: n_to_kn((m2 / count).sqrt()),
-            rop_mean_m_per_h: m_per_s_to_m_per_h(rop_sum / count),
+            wob_mean_kn: n_to_kn(r.stats.wob_mean),
+            wob_std_kn: n_to_kn(r.stats.wob_std),
+            rop_mean_m_per_h: m_per_s_to_m_per_h(r.stats.rop_mean),
             rms_max_g: m_per_s2_to_g(rms_peak),
         },
         applied,

@@ -9,7 +9,8 @@
 //! - [`sensors`]: running RMS and peak acceleration per node;
 //! - [`solver`]: the explicit scheme of eq. (22) and its boundaries;
 //! - [`vibrator`]: the vibrator's stroke, flow, force and power envelope;
-//! - [`telemetry`]: the downhole-to-surface channel (ideal, wired, mud pulse).
+//! - [`telemetry`]: the downhole-to-surface channel (ideal, wired, mud pulse);
+//! - [`timeline`]: a scenario's events, and what the physical ones do to the model.
 
 pub mod excitation;
 pub mod friction;
@@ -19,6 +20,7 @@ pub mod solver;
 pub mod spec;
 pub mod statics;
 pub mod telemetry;
+pub mod timeline;
 pub mod trajectory;
 pub mod vibrator;
 

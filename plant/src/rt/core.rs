@@ -20,7 +20,7 @@
 
 use surfvib_shared::config::TelemetryMode;
 use surfvib_shared::grade::{self, Grade};
-use surfvib_shared::scenario::{self, Action, FaultSpec, Sensor, Trigger};
+use surfvib_shared::scenario::{self, Action, FaultSpec, Sensor};
 use surfvib_shared::units::{kn_to_n, STANDARD_GRAVITY};
 use surfvib_shared::wire::{self, Command, GroundTruth, PlantSample, PROTOCOL_VERSION};
 
@@ -31,6 +31,7 @@ use super::surface::RunningRms;
 use super::watchdog::Watchdog;
 use crate::model::solver::Divergence;
 use crate::model::telemetry::{Delivered, Telemetry, TelemetryConfig};
+use crate::model::timeline::{self, Effect, Physical, Timeline};
 use crate::model::Model;
 use crate::offline::NEAR_BIT_SPAN;
 
@@ -65,7 +66,7 @@ pub enum CommandOutcome {
 
 /// Most scenario events [`PlantCore::fired`] lists for one tick (more in
 /// one tick are applied all the same, but not listed).
-pub const MAX_FIRED_PER_TICK: usize = 16;
+pub const MAX_FIRED_PER_TICK: usize = timeline::MAX_FIRED_PER_CALL;
 
 /// Why a command of the right protocol version was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -182,23 +183,9 @@ struct RmsReadings {
     sections: [f64; 3],
 }
 
-/// What a scenario event does, made ready to apply without allocating.
-enum Prepared {
-    NominalWob {
-        wob: f64,
-        ramp_s: Option<f64>,
-    },
-    Friction {
-        from_md: f64,
-        to_md: f64,
-        mu_static: f64,
-        mu_dynamic: f64,
-    },
-    RopLaw {
-        coefficient: Option<f64>,
-        wob_critical: Option<f64>,
-        exponent: Option<f64>,
-    },
+/// What a scenario event does outside the model (the model's part is the
+/// shared [`Timeline`]'s), made ready to apply without allocating.
+enum PlantEvent {
     /// The new channel, swapped in when the event fires (the old one takes
     /// its place and is dropped with the core).
     Telemetry(Box<Telemetry>),
@@ -210,15 +197,8 @@ enum Prepared {
     },
     Limits(scenario::ActuatorLimits),
     CommandLoss(f64),
-    End,
     /// The launcher's (controller_kill, controller_hang).
     Ignored,
-}
-
-struct TimedEvent {
-    trigger: Trigger,
-    action: Prepared,
-    done: bool,
 }
 
 /// Sensor slots for faults.
@@ -282,46 +262,26 @@ struct Carried {
     t: f64,
 }
 
-/// The scenario timeline and what it has set in force.
-struct Timeline {
-    events: Vec<TimedEvent>,
+/// What the scenario's events have set in force outside the model.
+struct Signals {
     faults: [Option<ActiveFault>; 4],
     /// The last reading of each sensor (what a stuck sensor keeps).
     last_reading: [f64; 4],
     dropout_until: Option<f64>,
-    /// The driller slacking off to a new nominal WOB.
-    wob_ramp: Option<WobRamp>,
     loss_from: f64,
     loss_until: f64,
     carried: Option<Carried>,
-    ended: bool,
-    fired: [u32; MAX_FIRED_PER_TICK],
-    fired_len: usize,
 }
 
-/// A nominal WOB changing linearly in time (N, s).
-#[derive(Debug, Clone, Copy)]
-struct WobRamp {
-    from: f64,
-    to: f64,
-    start: f64,
-    duration: f64,
-}
-
-impl Timeline {
-    fn empty() -> Timeline {
-        Timeline {
-            events: Vec::new(),
+impl Signals {
+    fn none() -> Signals {
+        Signals {
             faults: [None; 4],
             last_reading: [0.0; 4],
             dropout_until: None,
-            wob_ramp: None,
             loss_from: f64::INFINITY,
             loss_until: f64::NEG_INFINITY,
             carried: None,
-            ended: false,
-            fired: [0; MAX_FIRED_PER_TICK],
-            fired_len: 0,
         }
     }
 
@@ -347,6 +307,94 @@ impl Timeline {
     fn in_loss(&self, t: f64) -> bool {
         t >= self.loss_from && t < self.loss_until
     }
+
+    /// Applies a non-physical event at `t`.
+    fn apply(
+        &mut self,
+        event: &mut PlantEvent,
+        t: f64,
+        telemetry: &mut Telemetry,
+        actuator: &mut Actuator,
+        tick_s: f64,
+    ) {
+        match event {
+            PlantEvent::Telemetry(new) => {
+                let carried = Carried {
+                    wob: telemetry.wob(t),
+                    rms: telemetry.downhole_rms(t),
+                    t,
+                };
+                // Keep what the old channel delivered unless it was itself
+                // still showing values carried from an earlier one.
+                self.carried = Some(match self.carried {
+                    Some(c) if !carried.wob.age_s.is_finite() => c,
+                    _ => carried,
+                });
+                std::mem::swap(telemetry, new);
+                let dropout = self.dropout_until.is_some();
+                if telemetry.config().mode == TelemetryMode::MudPulse && t > 0.0 {
+                    // A fresh channel counts frames from t = 0: bring its
+                    // frame clock to now with the receiver off, so that
+                    // nothing "sent" before the switch arrives.
+                    telemetry.set_dropout(true);
+                    telemetry.tick(
+                        t - tick_s,
+                        self.last_reading[WOB],
+                        self.last_reading[DOWNHOLE_RMS],
+                    );
+                }
+                telemetry.set_dropout(dropout);
+            }
+            PlantEvent::Dropout(d) => {
+                let until = t + *d;
+                self.dropout_until = Some(self.dropout_until.map_or(until, |u| u.max(until)));
+                telemetry.set_dropout(true);
+            }
+            PlantEvent::Fault {
+                sensor,
+                spec,
+                duration,
+            } => {
+                let (stuck, seed) = match *spec {
+                    FaultSpec::Stuck { value } => (value.unwrap_or(self.last_reading[*sensor]), 0),
+                    FaultSpec::Noise { seed, .. } => (0.0, seed),
+                    FaultSpec::Bias { .. } => (0.0, 0),
+                };
+                self.faults[*sensor] = Some(ActiveFault {
+                    spec: *spec,
+                    until: duration.map_or(f64::INFINITY, |d| t + d),
+                    stuck,
+                    rng: SplitMix64(seed),
+                });
+            }
+            PlantEvent::Limits(l) => {
+                let mut limits = actuator.limits;
+                if let Some(x) = l.max_amplitude_kn {
+                    limits.max_amplitude = kn_to_n(x);
+                }
+                if let Some(x) = l.min_frequency_hz {
+                    limits.min_frequency = x;
+                }
+                if let Some(x) = l.max_frequency_hz {
+                    limits.max_frequency = x;
+                }
+                if let Some(x) = l.amplitude_rate_kn_per_s {
+                    limits.amplitude_rate = kn_to_n(x);
+                }
+                if let Some(x) = l.frequency_rate_hz_per_s {
+                    limits.frequency_rate = x;
+                }
+                actuator.set_limits(limits);
+            }
+            PlantEvent::CommandLoss(d) => {
+                if !(t >= self.loss_from && t < self.loss_until) {
+                    self.loss_from = t;
+                }
+                self.loss_until = self.loss_until.max(t + *d);
+            }
+            PlantEvent::Ignored => {}
+        }
+    }
 }
 
 /// The plant between ticks.
@@ -369,7 +417,9 @@ pub struct PlantCore {
     /// The last tick whose sample was produced (commands arrive after it).
     last_tick: u64,
     stats: CoreStats,
-    timeline: Timeline,
+    /// The scenario's events; the physics they change is applied by it.
+    timeline: Timeline<PlantEvent>,
+    signals: Signals,
     /// The tick at which the model's state was found not finite, and where.
     diverged: Option<(u64, Divergence)>,
     /// Fault injection: a NaN put into one node's velocity at this tick.
@@ -407,7 +457,8 @@ impl PlantCore {
             last_seen_seq: 0,
             last_tick: 0,
             stats: CoreStats::default(),
-            timeline: Timeline::empty(),
+            timeline: Timeline::default(),
+            signals: Signals::none(),
             diverged: None,
             poison_tick: None,
             saturation: SaturationEvents::new(),
@@ -419,232 +470,54 @@ impl PlantCore {
     /// events need now, so that applying them allocates nothing.
     pub fn set_scenario(&mut self, events: &[scenario::Event]) -> Result<(), String> {
         let mut prepared = Vec::with_capacity(events.len());
-        let mut friction = 0;
         for (i, e) in events.iter().enumerate() {
-            let action = match &e.action {
-                Action::NominalWob {
-                    nominal_wob_kn,
-                    ramp_s,
-                } => Prepared::NominalWob {
-                    wob: kn_to_n(*nominal_wob_kn),
-                    ramp_s: *ramp_s,
-                },
-                Action::Friction {
-                    from_md_m,
-                    to_md_m,
-                    mu_static,
-                    mu_dynamic,
-                } => {
-                    friction += 1;
-                    Prepared::Friction {
-                        from_md: *from_md_m,
-                        to_md: *to_md_m,
-                        mu_static: *mu_static,
-                        mu_dynamic: *mu_dynamic,
-                    }
-                }
-                Action::RopLaw {
-                    rop_coefficient_m_per_s_per_kn,
-                    wob_critical_kn,
-                    wob_exponent,
-                } => Prepared::RopLaw {
-                    coefficient: *rop_coefficient_m_per_s_per_kn,
-                    wob_critical: wob_critical_kn.map(kn_to_n),
-                    exponent: *wob_exponent,
-                },
-                Action::Telemetry(t) => Prepared::Telemetry(Box::new(
-                    Telemetry::new(TelemetryConfig::from_config(t))
-                        .map_err(|e| format!("scenario.events[{i}] (telemetry): {e}"))?,
-                )),
-                Action::TelemetryDropout { duration_s } => Prepared::Dropout(*duration_s),
-                Action::SensorFault(f) => Prepared::Fault {
-                    sensor: slot(f.sensor),
-                    spec: f.spec(),
-                    duration: f.duration_s,
-                },
-                Action::ActuatorLimits(l) => Prepared::Limits(*l),
-                Action::CommandLoss { duration_s } => Prepared::CommandLoss(*duration_s),
-                Action::End {} => Prepared::End,
-                Action::ControllerKill { .. } | Action::ControllerHang { .. } => Prepared::Ignored,
+            let effect = match Physical::of(&e.action) {
+                Some(p) => Effect::Physical(p),
+                None => Effect::Other(match &e.action {
+                    Action::Telemetry(t) => PlantEvent::Telemetry(Box::new(
+                        Telemetry::new(TelemetryConfig::from_config(t))
+                            .map_err(|e| format!("scenario.events[{i}] (telemetry): {e}"))?,
+                    )),
+                    Action::TelemetryDropout { duration_s } => PlantEvent::Dropout(*duration_s),
+                    Action::SensorFault(f) => PlantEvent::Fault {
+                        sensor: slot(f.sensor),
+                        spec: f.spec(),
+                        duration: f.duration_s,
+                    },
+                    Action::ActuatorLimits(l) => PlantEvent::Limits(*l),
+                    Action::CommandLoss { duration_s } => PlantEvent::CommandLoss(*duration_s),
+                    // The launcher's; and the physical ones, taken above.
+                    _ => PlantEvent::Ignored,
+                }),
             };
-            prepared.push(TimedEvent {
-                trigger: e.trigger,
-                action,
-                done: false,
-            });
+            prepared.push((e.trigger, effect));
         }
-        self.model.reserve_friction_intervals(friction);
-        self.timeline.events = prepared;
+        let timeline = Timeline::new(prepared);
+        self.model
+            .reserve_friction_intervals(timeline.friction_events());
+        self.timeline = timeline;
         Ok(())
     }
 
     /// Applies the events due at the start of tick `k` (sim time `t`).
     fn fire_events(&mut self, t: f64) {
-        let tl = &mut self.timeline;
-        tl.fired_len = 0;
-        if let Some(until) = tl.dropout_until {
+        let signals = &mut self.signals;
+        if let Some(until) = signals.dropout_until {
             if t >= until {
-                tl.dropout_until = None;
+                signals.dropout_until = None;
                 self.telemetry.set_dropout(false);
             }
         }
-        self.ramp_nominal_wob(t);
-        let tl = &mut self.timeline;
-        if tl.events.iter().all(|e| e.done) {
-            return;
-        }
-        let depth = self.model.outputs().bit_depth;
-        for i in 0..self.timeline.events.len() {
-            let e = &mut self.timeline.events[i];
-            if e.done {
-                continue;
-            }
-            let due = match e.trigger {
-                Trigger::Time(at) => t >= at,
-                Trigger::BitDepth(at) => depth >= at,
-            };
-            if !due {
-                continue;
-            }
-            e.done = true;
-            self.apply(i, t);
-            let tl = &mut self.timeline;
-            if tl.fired_len < MAX_FIRED_PER_TICK {
-                tl.fired[tl.fired_len] = i as u32;
-                tl.fired_len += 1;
-            }
-        }
-    }
-
-    /// Moves the nominal WOB along a running ramp to its value at `t`.
-    fn ramp_nominal_wob(&mut self, t: f64) {
-        let Some(r) = self.timeline.wob_ramp else {
-            return;
-        };
-        let done = (t - r.start) / r.duration;
-        if done >= 1.0 {
-            self.model.set_nominal_wob(r.to);
-            self.timeline.wob_ramp = None;
-        } else {
-            self.model
-                .set_nominal_wob(r.from + done.max(0.0) * (r.to - r.from));
-        }
-    }
-
-    fn apply(&mut self, i: usize, t: f64) {
-        let tl = &mut self.timeline;
-        match &mut tl.events[i].action {
-            Prepared::NominalWob { wob, ramp_s: None } => self.model.set_nominal_wob(*wob),
-            Prepared::NominalWob {
-                wob,
-                ramp_s: Some(ramp),
-            } => {
-                tl.wob_ramp = Some(WobRamp {
-                    from: self.model.nominal_wob(),
-                    to: *wob,
-                    start: t,
-                    duration: *ramp,
-                });
-                self.ramp_nominal_wob(t);
-            }
-            Prepared::Friction {
-                from_md,
-                to_md,
-                mu_static,
-                mu_dynamic,
-            } => self
-                .model
-                .set_friction_interval(*from_md, *to_md, *mu_static, *mu_dynamic),
-            Prepared::RopLaw {
-                coefficient,
-                wob_critical,
-                exponent,
-            } => self
-                .model
-                .set_bit_law(*coefficient, *wob_critical, *exponent),
-            Prepared::Telemetry(new) => {
-                let carried = Carried {
-                    wob: self.telemetry.wob(t),
-                    rms: self.telemetry.downhole_rms(t),
-                    t,
-                };
-                // Keep what the old channel delivered unless it was itself
-                // still showing values carried from an earlier one.
-                tl.carried = Some(match tl.carried {
-                    Some(c) if !carried.wob.age_s.is_finite() => c,
-                    _ => carried,
-                });
-                std::mem::swap(&mut self.telemetry, new);
-                let dropout = tl.dropout_until.is_some();
-                if self.telemetry.config().mode == TelemetryMode::MudPulse && t > 0.0 {
-                    // A fresh channel counts frames from t = 0: bring its
-                    // frame clock to now with the receiver off, so that
-                    // nothing "sent" before the switch arrives.
-                    self.telemetry.set_dropout(true);
-                    self.telemetry.tick(
-                        t - self.tick_s,
-                        tl.last_reading[WOB],
-                        tl.last_reading[DOWNHOLE_RMS],
-                    );
-                }
-                self.telemetry.set_dropout(dropout);
-            }
-            Prepared::Dropout(d) => {
-                let until = t + *d;
-                tl.dropout_until = Some(tl.dropout_until.map_or(until, |u| u.max(until)));
-                self.telemetry.set_dropout(true);
-            }
-            Prepared::Fault {
-                sensor,
-                spec,
-                duration,
-            } => {
-                let (stuck, seed) = match *spec {
-                    FaultSpec::Stuck { value } => (value.unwrap_or(tl.last_reading[*sensor]), 0),
-                    FaultSpec::Noise { seed, .. } => (0.0, seed),
-                    FaultSpec::Bias { .. } => (0.0, 0),
-                };
-                tl.faults[*sensor] = Some(ActiveFault {
-                    spec: *spec,
-                    until: duration.map_or(f64::INFINITY, |d| t + d),
-                    stuck,
-                    rng: SplitMix64(seed),
-                });
-            }
-            Prepared::Limits(l) => {
-                let mut limits = self.actuator.limits;
-                if let Some(x) = l.max_amplitude_kn {
-                    limits.max_amplitude = kn_to_n(x);
-                }
-                if let Some(x) = l.min_frequency_hz {
-                    limits.min_frequency = x;
-                }
-                if let Some(x) = l.max_frequency_hz {
-                    limits.max_frequency = x;
-                }
-                if let Some(x) = l.amplitude_rate_kn_per_s {
-                    limits.amplitude_rate = kn_to_n(x);
-                }
-                if let Some(x) = l.frequency_rate_hz_per_s {
-                    limits.frequency_rate = x;
-                }
-                self.actuator.set_limits(limits);
-            }
-            Prepared::CommandLoss(d) => {
-                if !(t >= tl.loss_from && t < tl.loss_until) {
-                    tl.loss_from = t;
-                }
-                tl.loss_until = tl.loss_until.max(t + *d);
-            }
-            Prepared::End => tl.ended = true,
-            Prepared::Ignored => {}
-        }
+        let (telemetry, actuator, tick_s) = (&mut self.telemetry, &mut self.actuator, self.tick_s);
+        self.timeline.fire(&mut self.model, t, 0.0, |_, event| {
+            signals.apply(event, t, telemetry, actuator, tick_s)
+        });
     }
 
     /// The indices (in the timeline) of the scenario events applied at the
     /// start of the last tick, in the order applied.
     pub fn fired(&self) -> &[u32] {
-        &self.timeline.fired[..self.timeline.fired_len]
+        self.timeline.fired()
     }
 
     /// The tick at which the model's state stopped being finite, and where;
@@ -667,13 +540,13 @@ impl PlantCore {
 
     /// An `end` event has ended the run (its tick was the last, FLAG_FINAL).
     pub fn ended(&self) -> bool {
-        self.timeline.ended
+        self.timeline.ended()
     }
 
     /// Commands arriving now (after the last produced tick) are lost to a
     /// `command_loss` window; in lockstep the loop must not wait for them.
     pub fn commands_lost_now(&self) -> bool {
-        self.timeline.in_loss(self.last_tick as f64 * self.tick_s)
+        self.signals.in_loss(self.last_tick as f64 * self.tick_s)
     }
 
     /// The actuator now (limits, target, applied setting).
@@ -715,7 +588,7 @@ impl PlantCore {
         // sample sent during one (so it was sent in it, whenever it comes).
         if self.commands_lost_now()
             || (c.answers_tick <= self.last_tick
-                && self.timeline.in_loss(c.answers_tick as f64 * self.tick_s))
+                && self.signals.in_loss(c.answers_tick as f64 * self.tick_s))
         {
             self.stats.commands_lost += 1;
             return CommandOutcome::Lost;
@@ -776,7 +649,7 @@ impl PlantCore {
     pub fn tick(&mut self, k: u64, last: bool) -> (PlantSample, GroundTruth) {
         let sim_time_s = k as f64 * self.tick_s;
         self.fire_events(sim_time_s);
-        let last = last || self.timeline.ended;
+        let last = last || self.timeline.ended();
         let tripped = self.watchdog.check(k * self.s.tick_ns, self.s.tick_ns);
         if tripped {
             self.actuator.safe();
@@ -799,7 +672,7 @@ impl PlantCore {
         let diverged = self.diverged.is_some();
         let last = last || diverged;
         let out = self.model.outputs();
-        let tl = &mut self.timeline;
+        let tl = &mut self.signals;
         let surface_accel = tl.read(SURFACE_ACCEL, sim_time_s, out.surface_acceleration);
         let hook_load = tl.read(HOOK_LOAD, sim_time_s, out.hook_load);
         let surface_rms = self.surface_rms.push(surface_accel);
@@ -815,7 +688,7 @@ impl PlantCore {
 
         // Downhole values (as the tool reads them) reach the surface through
         // the telemetry channel.
-        let tl = &mut self.timeline;
+        let tl = &mut self.signals;
         let wob_read = tl.read(WOB, sim_time_s, out.wob);
         let rms_read = tl.read(DOWNHOLE_RMS, sim_time_s, near_bit);
         self.telemetry.tick(sim_time_s, wob_read, rms_read);
@@ -823,7 +696,7 @@ impl PlantCore {
             self.telemetry.wob(sim_time_s),
             self.telemetry.downhole_rms(sim_time_s),
         );
-        if let Some(c) = self.timeline.carried {
+        if let Some(c) = self.signals.carried {
             let stale_after = self.telemetry.config().stale_after_s;
             let carry = |now: Delivered, old: Delivered| {
                 if now.age_s.is_finite() || !old.age_s.is_finite() {
