@@ -9,7 +9,7 @@
 //!   command-line flags, and the number spellings their messages use;
 //! - [`grade`]: the vibration grade table (the paper's Table 1, after Baker
 //!   Hughes INTEQ) used by the plant, the controller and every report;
-//! - [`wire`]: the iceoryx2 payloads between plant and controllers
+//! - [`wire`] (feature `ipc`, on by default): the iceoryx2 payloads between plant and controllers
 //!   (`#[repr(C)]`, `ZeroCopySend`, versioned type names);
 //! - [`report`]: the plant's, the controller's and the run's reports as
 //!   typed structs, written and read with serde;
@@ -18,7 +18,7 @@
 //!   depth, the expected outcome; inheritance from a base config file;
 //! - [`input_file`]: input files read with a size limit (config, survey,
 //!   report), so `/dev/zero` given as a config is refused, not read forever;
-//! - [`ipc`]: iceoryx2 configuration in code, per-run isolation (instance
+//! - [`ipc`] (feature `ipc`): iceoryx2 configuration in code, per-run isolation (instance
 //!   prefix), service names, stale-resource clean-up;
 //! - [`limits`]: the start-up check of RLIMIT_NOFILE and RLIMIT_AS a run's
 //!   processes make, naming the limit that is too small;
@@ -44,6 +44,7 @@ pub mod config;
 pub mod flags;
 pub mod grade;
 pub mod input_file;
+#[cfg(feature = "ipc")]
 pub mod ipc;
 pub mod limits;
 pub mod private_fs;
@@ -52,4 +53,5 @@ pub mod scenario;
 pub mod stdio;
 pub mod units;
 pub mod vibrator;
+#[cfg(feature = "ipc")]
 pub mod wire;

@@ -12,11 +12,11 @@ use super::{
     friction_name, model_of, num, paper_config, spec_of, Entry, Quality, Verdict, SECTION_AUDIT,
     SECTION_DRIFT, SECTION_KINEMATIC, SECTION_REACH,
 };
-use crate::model::friction::FrictionLaw;
-use crate::model::grid::Grid;
-use crate::model::spec::FrictionSpec;
-use crate::model::statics::slack_off;
-use crate::model::Model;
+use crate::friction::FrictionLaw;
+use crate::grid::Grid;
+use crate::spec::FrictionSpec;
+use crate::statics::slack_off;
+use crate::Model;
 
 // ---- closed forms ----
 

@@ -15,7 +15,7 @@ use super::{
     friction_name, kn, num, paper_config, run_offline, spec_of, Entry, Quality, Verdict,
     SECTION_ENVELOPE,
 };
-use crate::model::vibrator::VibratorSpec;
+use crate::vibrator::VibratorSpec;
 
 /// Operating points: amplitude (kN) and frequency (Hz).
 pub const POINTS: [(f64, f64); 4] = [(30.0, 0.5), (50.0, 1.0), (50.0, 2.0), (50.0, 10.0)];

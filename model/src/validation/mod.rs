@@ -28,8 +28,8 @@ pub mod trends;
 
 use surfvib_shared::config::{Config, FrictionModel};
 
-use crate::model::trajectory::{Station, Trajectory};
-use crate::model::{Model, ModelSpec};
+use crate::trajectory::{Station, Trajectory};
+use crate::{Model, ModelSpec};
 
 /// The outcome of one entry.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -2,7 +2,7 @@
 //! statistics and its slow part, the fluctuation period, how fast the string
 //! moves (against the Dahl switch speed), and the mean wall friction.
 
-use crate::model::Model;
+use crate::Model;
 
 /// Node speeds below this count as stuck, m/s (the Karnopp window).
 pub const STUCK_SPEED: f64 = 1e-4;

@@ -9,10 +9,10 @@ use super::{
     vertical_spec_of, Entry, Quality, Verdict, SECTION_CONVERGENCE, SECTION_ENERGY, SECTION_MODES,
     SECTION_TOTALS, SECTION_WAVE,
 };
-use crate::model::grid::Grid;
-use crate::model::solver::TICK;
-use crate::model::statics::slack_off;
-use crate::model::{Model, DEFAULT_COURANT};
+use crate::grid::Grid;
+use crate::solver::TICK;
+use crate::statics::slack_off;
+use crate::{Model, DEFAULT_COURANT};
 
 /// The paper's totals, kN (section 3.1).
 const PAPER_STATIC_KN: f64 = 173.0;

@@ -10,8 +10,8 @@ use super::{
     friction_name, kn, model_of, num, paper_config, pct, spec_of, Entry, Quality, Verdict,
     SECTION_FRICTION, SECTION_LATERAL, SECTION_STICK_SLIP, SECTION_VIBRATION,
 };
-use crate::model::grid::Grid;
-use crate::model::statics::slack_off;
+use crate::grid::Grid;
+use crate::statics::slack_off;
 
 /// WOB fluctuates "severely" when its std exceeds this fraction of nominal.
 const SEVERE: f64 = 0.05;

@@ -284,7 +284,7 @@ impl Timeline<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::ModelSpec;
+    use crate::ModelSpec;
     use surfvib_shared::config::Config;
 
     fn model() -> Model {

@@ -3,13 +3,13 @@
 //! time, the acceleration profile along the string). No I/O: the caller
 //! writes files and measures wall time.
 
-use crate::model::solver::Divergence;
+use crate::solver::Divergence;
 use surfvib_shared::grade::Grade;
 use surfvib_shared::units::{m_per_s2_to_g, STANDARD_GRAVITY};
 
-use crate::model::timeline::Timeline;
-use crate::model::vibrator::{VibratorSaturation, VibratorSpec};
-use crate::model::{Model, Outputs, ProbeReading};
+use crate::timeline::Timeline;
+use crate::vibrator::{VibratorSaturation, VibratorSpec};
+use crate::{Model, Outputs, ProbeReading};
 
 /// Near-bit sensors are taken as the nodes within this distance of the bit, m.
 pub const NEAR_BIT_SPAN: f64 = 30.0;
@@ -322,8 +322,8 @@ fn run_stepping(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::timeline::{Effect, Physical};
-    use crate::model::ModelSpec;
+    use crate::timeline::{Effect, Physical};
+    use crate::ModelSpec;
     use surfvib_shared::config::Config;
     use surfvib_shared::scenario::Trigger;
 
