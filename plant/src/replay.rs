@@ -15,13 +15,12 @@
 use surfvib_shared::config::{Config, VibratorModel};
 use surfvib_shared::wire::{GroundTruth, PlantSample, FLAG_FINAL};
 
-use crate::model::telemetry::{Telemetry, TelemetryConfig};
 use crate::model::trajectory::Trajectory;
-use crate::model::{Model, ModelSpec};
 use crate::recording::Recording;
-use crate::rt::actuator::{Actuator, Limits};
+use crate::rt::actuator::Limits;
 use crate::rt::core::{CoreSettings, PlantCore};
 use crate::rt::recorder::Record;
+use crate::setup::{Loaded, PlantOptions, PlantSetup, SetupError};
 
 /// Metadata key holding the plant's settings (JSON), written by the plant.
 pub const PLANT_SETTINGS_KEY: &str = "plant_settings";
@@ -55,7 +54,7 @@ impl RecordedSettings {
     /// The settings a recording's plant ran with (`None`: the recording has
     /// none, or they do not parse).
     pub fn of_recording(rec: &Recording) -> Option<RecordedSettings> {
-        RecordedSettings::from_json(rec.meta(PLANT_SETTINGS_KEY)?, None).ok()
+        RecordedSettings::from_json(rec.meta(PLANT_SETTINGS_KEY)?).ok()
     }
 
     /// As JSON for the recording's metadata.
@@ -76,10 +75,8 @@ impl RecordedSettings {
         .expect("plain numbers serialize")
     }
 
-    fn from_json(
-        text: &str,
-        sections: Option<(f64, f64)>,
-    ) -> Result<RecordedSettings, ReplayError> {
+    /// The sections are left `None`: the plant takes them from its config.
+    fn from_json(text: &str) -> Result<RecordedSettings, ReplayError> {
         let j: SettingsJson = serde_json::from_str(text)
             .map_err(|e| ReplayError::Setup(format!("{PLANT_SETTINGS_KEY}: {e}")))?;
         Ok(RecordedSettings {
@@ -88,7 +85,7 @@ impl RecordedSettings {
                 watchdog_ns: j.watchdog_ns,
                 lockstep: j.lockstep,
                 settle_ticks: j.settle_ticks,
-                sections,
+                sections: None,
             },
             limits: Limits {
                 max_amplitude: j.max_amplitude_n,
@@ -99,6 +96,19 @@ impl RecordedSettings {
             },
             idle_frequency_hz: j.idle_frequency_hz,
         })
+    }
+
+    /// The plant options that give these settings' tick, watchdog and mode
+    /// (whole nanoseconds, so the ms round trip is exact); every other
+    /// option keeps its default.
+    fn options(&self) -> PlantOptions {
+        let ms = |ns: u64| ns as f64 * 1e-6;
+        PlantOptions {
+            tick_ms: ms(self.core.tick_ns),
+            watchdog_ms: ms(self.core.watchdog_ns),
+            lockstep: self.core.lockstep,
+            ..PlantOptions::default()
+        }
     }
 }
 
@@ -275,42 +285,65 @@ fn predates_vibrator_section(toml: &str) -> bool {
     toml::from_str::<toml::Table>(toml).is_ok_and(|t| !t.contains_key("vibrator"))
 }
 
+/// What [`Loaded::origin`] says of a recording's config; the setup's spec
+/// errors start with it, replay's messages never did.
+const RECORDED_ORIGIN: &str = "recording config.toml";
+
+/// The recorded plant, built by the one plant setup.
 fn build_core(rec: &Recording) -> Result<PlantCore, ReplayError> {
+    let loaded = recorded_source(rec)?;
+    let settings_json = rec.meta(PLANT_SETTINGS_KEY).ok_or_else(|| {
+        ReplayError::Setup(format!(
+            "the recording holds no `{PLANT_SETTINGS_KEY}` metadata (written by an older plant?)"
+        ))
+    })?;
+    let s = RecordedSettings::from_json(settings_json)?;
+    let unprefixed = |e: SetupError| {
+        let m =
+            e.0.strip_prefix(&format!("{RECORDED_ORIGIN}: "))
+                .map(str::to_string);
+        ReplayError::Setup(m.unwrap_or(e.0))
+    };
+    let mut plant = PlantSetup::new(&loaded, &s.options()).map_err(unprefixed)?;
+    // What the recorded plant derived is taken as recorded, bit for bit: the
+    // settle tick (from a run duration the recording does not keep), the
+    // drive limits (its flags are in kN, the recording in N, and they may
+    // have replaced the config's keys) and the idle frequency.
+    plant.settings.settle_ticks = s.core.settle_ticks;
+    plant.limits = s.limits;
+    plant.idle_frequency = s.idle_frequency_hz;
+    plant.into_core().map_err(|e| ReplayError::Setup(e.0))
+}
+
+/// The recording's config (with replay's compatibility rules) and survey.
+fn recorded_source(rec: &Recording) -> Result<Loaded, ReplayError> {
     let setup = |m: String| ReplayError::Setup(m);
     let toml = rec
         .config_toml()
         .ok_or_else(|| setup("the recording holds no config.toml".into()))?;
     let mut config =
-        Config::from_toml_str(toml, "recording config.toml").map_err(|e| setup(e.to_string()))?;
+        Config::from_toml_str(toml, RECORDED_ORIGIN).map_err(|e| setup(e.to_string()))?;
     if predates_vibrator_section(toml) {
         // Recorded before `[vibrator]` was always written out: that plant
         // had no envelope without the section, so replay it as it ran.
         config.vibrator.model = Some(VibratorModel::Ideal);
     }
-    let survey = match rec.attachment("survey.csv") {
+    let (survey, survey_csv) = match rec.attachment("survey.csv") {
         Some(a) => {
             let text =
                 std::str::from_utf8(&a.data).map_err(|e| setup(format!("survey.csv: {e}")))?;
-            Some(Trajectory::from_survey_csv(text).map_err(|e| setup(format!("survey.csv: {e}")))?)
+            let t =
+                Trajectory::from_survey_csv(text).map_err(|e| setup(format!("survey.csv: {e}")))?;
+            (Some(t), Some(text.to_string()))
         }
-        None => None,
+        None => (None, None),
     };
-    let spec = ModelSpec::from_config(&config, survey).map_err(|e| setup(e.to_string()))?;
-    let settings_json = rec.meta(PLANT_SETTINGS_KEY).ok_or_else(|| {
-        setup(format!(
-            "the recording holds no `{PLANT_SETTINGS_KEY}` metadata (written by an older plant?)"
-        ))
-    })?;
-    let s = RecordedSettings::from_json(settings_json, spec.kickoff_landing)?;
-    let model = Model::new(&spec).map_err(|e| setup(e.to_string()))?;
-    let telemetry = Telemetry::new(TelemetryConfig::from_config(&config.telemetry))
-        .map_err(|e| setup(format!("telemetry: {e}")))?;
-    let actuator = Actuator::new(s.limits, s.idle_frequency_hz);
-    let mut core = PlantCore::new(model, telemetry, actuator, s.core);
-    if let Some(scenario) = &config.scenario {
-        core.set_scenario(&scenario.events).map_err(setup)?;
-    }
-    Ok(core)
+    Ok(Loaded {
+        config,
+        origin: RECORDED_ORIGIN.to_string(),
+        survey,
+        survey_csv,
+    })
 }
 
 fn compare(
