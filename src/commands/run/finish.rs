@@ -1,0 +1,256 @@
+//! After the processes ended: their reports, the no-vibration baseline,
+//! the run report (JSON and text files, an attachment of the recording),
+//! the pictures, what is printed, and the exit code.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use surfvib_plant::recording::scan_recording;
+use surfvib_shared::report::{ControllerReport, PlantReport, RunReport};
+use surfvib_shared::{errln, out, outln};
+
+use super::plan::RunPlan;
+use crate::error::{CliError, CliResult};
+use crate::input::Loaded;
+use crate::output::{print_json, write_text};
+use crate::plot;
+use crate::run::after;
+use crate::run::report::{self, Baseline, RunInfo};
+use crate::run::supervise::Outcome;
+
+/// Reports, writes and prints the run; its exit code.
+pub fn finish(plan: &RunPlan, outcome: Outcome) -> CliResult {
+    let plant = match plant_report(&plan.out, &outcome) {
+        Ok(p) => p,
+        Err(end) => return end,
+    };
+    let controller: Option<ControllerReport> = read_json(&plan.out.join("controller-report.json"));
+    let (baseline, applied) = baseline(&plan.loaded, &plant)?;
+    let info = run_info(plan, &outcome, &plant, applied);
+    let report = report::build(&info, &plant, controller.as_ref(), baseline.as_ref());
+    let text = report::text(&report);
+    write_text(
+        &plan.out.join("run-report.json"),
+        &(serde_json::to_string_pretty(&report).expect("JSON values serialize") + "\n"),
+    )?;
+    write_text(&plan.out.join("run-report.txt"), &text)?;
+    let recording = plan.out.join(surfvib_plant::recording::FILE_NAME);
+    attach_report(&recording, &report);
+    let interrupted = outcome.interrupted || after::stop_asked();
+    let plots = (recording.exists() && !interrupted)
+        .then(|| run_plots(&plan.out, &recording, &plan.loaded))
+        .flatten();
+    if plan.json {
+        print_json(&report);
+    } else {
+        out!("{text}");
+        if let Some(dir) = plots {
+            outln!(
+                "plots: {}/ (timeseries, profile; .svg and .png)",
+                dir.display()
+            );
+        }
+    }
+    Ok(exit_code(interrupted, &plant, &outcome))
+}
+
+/// The plant's report, or how the run ends without one: a problem the
+/// supervisor saw fails the run, an interrupted run without a report exits 130.
+fn plant_report(out: &Path, outcome: &Outcome) -> Result<PlantReport, CliResult> {
+    let plant_report: Option<PlantReport> = read_json(&out.join("plant-report.json"));
+    if !outcome.problems.is_empty() {
+        let mut msg = outcome.problems.join("; ");
+        if plant_report.is_none() {
+            msg.push_str(" (no plant report was written)");
+        }
+        msg.push_str(&format!("; logs above, files in {}", out.display()));
+        return Err(Err(CliError::failed(msg)));
+    }
+    let Some(plant_report) = plant_report else {
+        if outcome.interrupted {
+            tracing::warn!("interrupted before the plant wrote its report");
+            return Err(Ok(ExitCode::from(130)));
+        }
+        return Err(Err(CliError::failed(format!(
+            "the plant ended without writing {}",
+            out.join("plant-report.json").display()
+        ))));
+    };
+    Ok(plant_report)
+}
+
+/// The no-vibration baseline over the plant's statistics window, and the
+/// scenario's event kinds it applied. A run stopped before the settle time
+/// has no statistics to compare.
+fn baseline(
+    loaded: &Loaded,
+    plant: &PlantReport,
+) -> Result<(Option<Baseline>, Vec<String>), CliError> {
+    let (sim_time, settle) = (plant.sim_time_s, plant.settle_s);
+    if sim_time > settle {
+        let (b, applied) = report::baseline(loaded, sim_time, settle)?;
+        return Ok((Some(b), applied));
+    }
+    tracing::warn!(
+        "the run ended at {sim_time:.1} s, before the statistics start ({settle:.1} s): no WOB/ROP statistics"
+    );
+    Ok((None, Vec::new()))
+}
+
+/// What the launcher itself knows about the run.
+fn run_info(
+    plan: &RunPlan,
+    outcome: &Outcome,
+    plant: &PlantReport,
+    baseline_events_applied: Vec<String>,
+) -> RunInfo {
+    let law = &plan.controller.law;
+    RunInfo {
+        instance: plan.instance.id().to_string(),
+        controller: plan.controller.name().to_string(),
+        wait: law
+            .as_ref()
+            .map(|_| plan.controller.wait.name().to_string()),
+        config: plan.loaded.origin.clone(),
+        out: plan.out.display().to_string(),
+        duration_s: plan.plant.duration,
+        settle_s: plant.settle_s,
+        period_ms: plan.plant.control_period_ms,
+        interrupted: outcome.interrupted,
+        launcher_wall_time_s: plan.started.elapsed().as_secs_f64(),
+        warnings: with_controller_failure(
+            with_stop_warning(
+                with_recorder_warnings(outcome.warnings.clone(), plant),
+                plant,
+                outcome.interrupted,
+            ),
+            outcome.controller_failed.as_deref(),
+        ),
+        controller_kills: outcome.controller_kills,
+        controller_restarts: outcome.controller_restarts,
+        controller_hangs: outcome.controller_hangs,
+        lockstep_timeout_ms: plan.lockstep_timeout_ms,
+        baseline_events_applied,
+    }
+}
+
+/// The recording carries the run report too, so one file holds the whole
+/// run: added to a cleanly closed file by rewriting it beside itself and
+/// renaming. A failure is a warning: the recording stays as it was.
+fn attach_report(recording: &Path, report: &RunReport) {
+    if !recording.exists() {
+        return;
+    }
+    let json = serde_json::to_vec_pretty(report).expect("JSON values serialize");
+    if let Err(e) = surfvib_plant::recording::append_attachment(
+        recording,
+        "run-report.json",
+        "application/json",
+        &json,
+        &mut after::keep_copying(after::rewrite_fault()),
+    ) {
+        errln!("surfvib run: warning: the run report was not added to the recording: {e}");
+    }
+}
+
+/// 130 when interrupted, 1 when someone else stopped the plant or the
+/// controller failed on its own, else 0.
+fn exit_code(interrupted: bool, plant: &PlantReport, outcome: &Outcome) -> ExitCode {
+    if interrupted {
+        return ExitCode::from(130);
+    }
+    if stopped_by_someone_else(plant, outcome.interrupted) {
+        return ExitCode::from(1);
+    }
+    if let Some(why) = &outcome.controller_failed {
+        errln!("surfvib: failed: {why}; the plant held its safe state and ran on (outage in the report)");
+        return ExitCode::from(1);
+    }
+    ExitCode::SUCCESS
+}
+
+/// The plant stopped early (SIGINT/SIGTERM) although this launcher did not
+/// ask it to: someone else ended it, and the run is shorter than asked.
+fn stopped_by_someone_else(plant: &PlantReport, interrupted: bool) -> bool {
+    !interrupted && plant.stopped_early
+}
+
+/// The warnings plus the controller's failure, if it failed.
+fn with_controller_failure(mut warnings: Vec<String>, failed: Option<&str>) -> Vec<String> {
+    if let Some(why) = failed {
+        warnings.push(format!(
+            "{why}; the plant held its safe state and ran on, and the run exits 1"
+        ));
+    }
+    warnings
+}
+
+/// The launcher's warnings plus one for a plant someone else stopped.
+fn with_stop_warning(
+    mut warnings: Vec<String>,
+    plant: &PlantReport,
+    interrupted: bool,
+) -> Vec<String> {
+    if stopped_by_someone_else(plant, interrupted) {
+        warnings.push(format!(
+            "the plant was stopped by a signal this launcher did not send, at {:.3} s of \
+             simulated time (tick {}); the run is shorter than asked and exits 1",
+            plant.sim_time_s, plant.ticks
+        ));
+    }
+    warnings
+}
+
+/// The launcher's warnings plus what the plant's recorder lost.
+fn with_recorder_warnings(mut warnings: Vec<String>, plant: &PlantReport) -> Vec<String> {
+    let d = plant.dropped_records;
+    if d > 0 {
+        warnings.push(format!(
+            "{d} records dropped: the recorder fell behind the plant (slow disk?); the recording misses them, the plant never waited for it"
+        ));
+    }
+    warnings
+}
+
+/// The run's pictures into `OUT/plots/`, from the recording. A picture is
+/// a by-product: a failure is a warning, never a failed run.
+fn run_plots(out: &Path, recording: &Path, loaded: &Loaded) -> Option<PathBuf> {
+    let dir = out.join("plots");
+    let result = surfvib_shared::private_fs::create_dir_all(&dir)
+        .map_err(|e| e.to_string())
+        .and_then(|()| {
+            let mut series = plot::sources::RunSeries::default();
+            scan_recording(recording, |m| {
+                series.push(&m);
+                Ok(())
+            })
+            .map(|_| series)
+            .map_err(|e| e.to_string())
+        })
+        .and_then(|series| {
+            let spec = loaded.spec().ok();
+            plot::sources::recording_pictures(&dir, &series, spec.as_ref())
+                .map_err(|e| e.to_string())
+        });
+    match result {
+        Ok(_) => Some(dir),
+        Err(e) => {
+            errln!("surfvib run: warning: no plots in {}: {e}", dir.display());
+            None
+        }
+    }
+}
+
+/// A report a process wrote (`None`: missing, unreadable or not the
+/// report's schema, which the log says).
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
+    let text = surfvib_shared::input_file::read_to_string(path, surfvib_shared::input_file::REPORT)
+        .ok()?;
+    match serde_json::from_str(&text) {
+        Ok(v) => Some(v),
+        Err(e) => {
+            tracing::warn!("{}: not valid JSON: {e}", path.display());
+            None
+        }
+    }
+}

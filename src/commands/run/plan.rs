@@ -1,0 +1,307 @@
+//! Everything that can refuse the user's input, done before anything
+//! starts: the flags, the instance, the config with its overrides, the
+//! controller, the plant's own checks of its options, the run directory
+//! (claimed, the resolved config written into it) and the binaries.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use surfvib_controller::law::LAW_NAMES;
+use surfvib_plant::setup::{PlantOptions, PlantSetup};
+use surfvib_shared::ipc::Instance;
+use surfvib_shared::scenario::{Action, ControllerLaw, RunMode, Scenario};
+
+use super::run_dir::{claim_run_dir, write_config};
+use super::{Args, WaitArg, EVENT_LOCKSTEP_TIMEOUT_MS, EXTERNAL_WAIT_S, MAX_TICK_MS};
+use crate::error::CliError;
+use crate::input::{non_negative, positive, Loaded, Source};
+use crate::output::prepare_dir;
+use crate::run::supervise::{ControllerAction, ControllerEvent};
+
+/// A checked run, ready to start.
+pub struct RunPlan {
+    /// When the launcher started (the report's launcher wall time).
+    pub started: Instant,
+    pub instance: Instance,
+    /// The config with the flags' overrides, as the plant reads it.
+    pub loaded: Loaded,
+    /// The plant's options: duration, tick, period, mode, timeouts.
+    pub plant: PlantOptions,
+    pub controller: ControllerChoice,
+    /// The scenario's controller events, for the launcher.
+    pub controller_events: Vec<ControllerEvent>,
+    /// The plant's lockstep timeout when the launcher shortened it, ms.
+    pub lockstep_timeout_ms: Option<f64>,
+    /// The run directory, and the config (and survey) written into it.
+    pub out: PathBuf,
+    pub config_path: PathBuf,
+    pub survey_path: Option<PathBuf>,
+    pub plant_exe: PathBuf,
+    /// None with an external controller.
+    pub controller_exe: Option<PathBuf>,
+    /// Print the report as JSON.
+    pub json: bool,
+}
+
+/// The controller of the run.
+pub struct ControllerChoice {
+    /// The law's name; None: an external controller.
+    pub law: Option<String>,
+    pub wait: WaitArg,
+    /// The fixed law's amplitude (kN) and frequency (Hz), when given.
+    pub amplitude_kn: Option<f64>,
+    pub frequency_hz: Option<f64>,
+}
+
+impl ControllerChoice {
+    /// The law's name, or "external".
+    pub fn name(&self) -> &str {
+        self.law.as_deref().unwrap_or("external")
+    }
+}
+
+/// Checks everything and prepares the run directory; starts nothing.
+pub fn plan(args: &Args) -> Result<RunPlan, CliError> {
+    let started = Instant::now();
+    // Before anything is loaded or started: the children inherit these
+    // limits, so this also covers the plant and the controller.
+    surfvib_shared::limits::check_run_limits("surfvib run").map_err(CliError::failed)?;
+    let flags = Flags::check(args)?;
+    let instance = claim_instance(args.instance.as_deref())?;
+    let source = Source {
+        config: args.scenario.clone(),
+        survey: args.survey.clone(),
+    };
+    let mut loaded = source.load()?;
+    args.overrides.apply(&mut loaded.config)?;
+    let scenario = loaded.config.scenario.as_ref();
+    let lockstep = if args.lockstep || args.real_time {
+        args.lockstep
+    } else {
+        scenario.is_some_and(|s| s.mode == RunMode::Lockstep)
+    };
+    let controller = choose_controller(&flags, scenario, lockstep)?;
+    let controller_events = controller_events(&controller, scenario);
+    let lockstep_timeout_ms =
+        (lockstep && !controller_events.is_empty()).then_some(EVENT_LOCKSTEP_TIMEOUT_MS);
+    let plant = plant_options(&flags, scenario, lockstep, &controller, lockstep_timeout_ms);
+    // The plant's own checks of the same options, before anything starts.
+    drop(PlantSetup::new(&loaded, &plant)?);
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("runs").join(instance.id()));
+    claim_run_dir(&out_dir, args.overwrite)?;
+    let out = prepare_dir(&out_dir)?;
+    let (config_path, survey_path) = write_config(&out, &source, &loaded)?;
+    let plant_exe = sibling("surfvib-plant")?;
+    let controller_exe = match controller.law {
+        Some(_) => Some(sibling("surfvib-controller")?),
+        None => None,
+    };
+    Ok(RunPlan {
+        started,
+        instance,
+        loaded,
+        plant,
+        controller,
+        controller_events,
+        lockstep_timeout_ms,
+        out,
+        config_path,
+        survey_path,
+        plant_exe,
+        controller_exe,
+        json: args.json,
+    })
+}
+
+/// The run's flags, each checked on its own.
+struct Flags {
+    duration: Option<f64>,
+    period_ms: f64,
+    tick_ms: f64,
+    /// Some(None) is `--controller external`.
+    law: Option<Option<String>>,
+    amplitude_kn: Option<f64>,
+    frequency_hz: Option<f64>,
+    wait: Option<WaitArg>,
+}
+
+impl Flags {
+    fn check(args: &Args) -> Result<Flags, CliError> {
+        let duration = args
+            .duration
+            .map(|d| crate::input::duration("--duration", d))
+            .transpose()?;
+        let period_ms = positive("--period-ms", args.period_ms, "ms")?;
+        let tick_ms = positive("--tick-ms", args.tick_ms, "ms")?;
+        if tick_ms > MAX_TICK_MS {
+            return Err(CliError::usage(format!(
+                "--tick-ms {tick_ms} is not allowed: a tick is at most {MAX_TICK_MS} ms"
+            )));
+        }
+        let law = match args.controller.as_deref() {
+            None => None,
+            Some("external") => Some(None),
+            Some(l) if LAW_NAMES.contains(&l) => Some(Some(l.to_string())),
+            Some(other) => {
+                return Err(CliError::usage(format!(
+                    "--controller {other:?} is not allowed: use one of {} or external",
+                    LAW_NAMES.join(", ")
+                )))
+            }
+        };
+        let amplitude_kn = args
+            .amplitude
+            .map(|a| non_negative("--amplitude", a, "kN"))
+            .transpose()?;
+        let frequency_hz = args
+            .frequency
+            .map(|f| positive("--frequency", f, "Hz"))
+            .transpose()?;
+        if period_ms < tick_ms {
+            return Err(CliError::usage(format!(
+                "--period-ms {period_ms} must be at least --tick-ms {tick_ms} (one command per control period)"
+            )));
+        }
+        Ok(Flags {
+            duration,
+            period_ms,
+            tick_ms,
+            law,
+            amplitude_kn,
+            frequency_hz,
+            wait: args.wait,
+        })
+    }
+}
+
+/// The instance to run on: `--instance` unless another run lives on it (a
+/// dead one's files are cleaned), else a fresh one.
+fn claim_instance(id: Option<&str>) -> Result<Instance, CliError> {
+    let Some(id) = id else {
+        return Ok(Instance::unique());
+    };
+    let instance = Instance::new(id).map_err(|e| CliError::usage(format!("--instance: {e}")))?;
+    // Two runs on one instance would exchange samples and commands.
+    instance.remove_stale();
+    let live = instance.live_node_names();
+    if !live.is_empty() {
+        return Err(CliError::usage(format!(
+            "--instance {id} is in use by a run that is still going: {}; choose another \
+             --instance, or stop that run first",
+            live.join(", ")
+        )));
+    }
+    Ok(instance)
+}
+
+/// The controller: the flags, else the scenario, else the adaptive law.
+fn choose_controller(
+    flags: &Flags,
+    scenario: Option<&Scenario>,
+    lockstep: bool,
+) -> Result<ControllerChoice, CliError> {
+    let law = flags
+        .law
+        .clone()
+        .unwrap_or_else(|| match scenario.map(|s| s.controller) {
+            Some(ControllerLaw::External) => None,
+            Some(c) => Some(c.name().to_string()),
+            None => Some("adaptive".to_string()),
+        });
+    let fixed = law.as_deref() == Some("fixed");
+    if (flags.amplitude_kn.is_some() || flags.frequency_hz.is_some()) && !fixed {
+        return Err(CliError::usage(format!(
+            "--amplitude and --frequency set the fixed law, but the controller is {}: add --controller fixed",
+            law.as_deref().unwrap_or("external")
+        )));
+    }
+    let fixed_scenario = scenario.filter(|_| fixed);
+    Ok(ControllerChoice {
+        law,
+        wait: flags.wait.unwrap_or(if lockstep {
+            WaitArg::Event
+        } else {
+            WaitArg::Busy
+        }),
+        amplitude_kn: flags
+            .amplitude_kn
+            .or(fixed_scenario.and_then(|s| s.fixed_amplitude_kn)),
+        frequency_hz: flags
+            .frequency_hz
+            .or(fixed_scenario.and_then(|s| s.fixed_frequency_hz)),
+    })
+}
+
+/// The scenario's controller events, for the launcher (none with an
+/// external controller: the config check refuses that).
+fn controller_events(
+    controller: &ControllerChoice,
+    scenario: Option<&Scenario>,
+) -> Vec<ControllerEvent> {
+    let (Some(_), Some(s)) = (&controller.law, scenario) else {
+        return Vec::new();
+    };
+    s.events
+        .iter()
+        .filter_map(|e| {
+            let action = match e.action {
+                Action::ControllerKill { restart_after_s } => {
+                    ControllerAction::Kill { restart_after_s }
+                }
+                Action::ControllerHang { duration_s } => ControllerAction::Hang { duration_s },
+                _ => return None,
+            };
+            Some(ControllerEvent {
+                trigger: e.trigger,
+                action,
+            })
+        })
+        .collect()
+}
+
+/// The plant's options: the flags, else the scenario, else the defaults.
+fn plant_options(
+    flags: &Flags,
+    scenario: Option<&Scenario>,
+    lockstep: bool,
+    controller: &ControllerChoice,
+    lockstep_timeout_ms: Option<f64>,
+) -> PlantOptions {
+    let defaults = PlantOptions::default();
+    PlantOptions {
+        duration: flags
+            .duration
+            .or(scenario.map(|s| s.duration_s))
+            .unwrap_or(defaults.duration),
+        tick_ms: flags.tick_ms,
+        control_period_ms: flags.period_ms,
+        lockstep,
+        lockstep_timeout_ms: lockstep_timeout_ms.unwrap_or(defaults.lockstep_timeout_ms),
+        wait_for_controller_s: if controller.law.is_none() {
+            EXTERNAL_WAIT_S
+        } else {
+            defaults.wait_for_controller_s
+        },
+        ..defaults
+    }
+}
+
+/// A binary installed next to this one (`target/release/` in a build).
+fn sibling(name: &str) -> Result<PathBuf, CliError> {
+    let exe = std::env::current_exe()
+        .map_err(|e| CliError::failed(format!("cannot locate the surfvib executable: {e}")))?;
+    let dir = exe.parent().unwrap_or(Path::new("."));
+    let path = dir.join(name);
+    if path.is_file() {
+        Ok(path)
+    } else {
+        Err(CliError::failed(format!(
+            "{} not found next to {}: build it with `cargo build --release` (it is part of the workspace)",
+            name,
+            exe.display()
+        )))
+    }
+}
