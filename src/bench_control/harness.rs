@@ -1,39 +1,28 @@
-//! One benchmark run in-process: the plant's per-tick logic
-//! ([`PlantCore`]) and a control law's [`Runner`] stepped together, tick
-//! by tick, on the schedule a `surfvib run --lockstep` keeps between the
-//! two processes:
+//! One benchmark run in-process: the plant's per-tick logic and a control
+//! law's [`Runner`] in the lockstep loop of
+//! [`surfvib_plant::rt::lockstep`], the schedule a `surfvib run --lockstep`
+//! keeps between the two processes (the launcher's controller events
+//! modelled on simulated time, as that module says).
 //!
-//! - the plant publishes a sample every tick; at each control boundary
-//!   (every `period / tick` ticks) the controller answers that sample and
-//!   the plant waits for the answer, which it applies at the start of the
-//!   next tick (the command arrives after the boundary tick);
-//! - the plant is built by [`PlantSetup`] from the plant's default options
-//!   ([`PlantOptions::default`]: 500 ms watchdog, the config's drive
-//!   limits, settle time [`settle_s`](surfvib_plant::setup::settle_s)) with
-//!   the run's tick, control period and duration, as `surfvib-plant` builds
-//!   it, and the law is built by
-//!   [`surfvib_controller::law::by_name`] exactly as the controller
-//!   process builds it.
-//!
-//! With no controller events this gives the same samples, commands and
-//! statistics as the two processes, to the bit (the test
-//! `bench_control_matches_a_lockstep_run` compares it with a real run).
-//! The launcher's controller events (`controller_kill`,
-//! `controller_hang`) are modelled on simulated time: a killed
-//! controller answers nothing from the first boundary at or after the
-//! trigger (a restarted one starts afresh), a hung one answers nothing
-//! until the hang ends. The launcher acts when its monitor sees the
-//! trigger, a few control periods later in a real run, so those two
-//! scenarios are close to, not identical with, a process run.
+//! The plant is built by [`PlantSetup`] from the plant's default options
+//! ([`PlantOptions::default`]: 500 ms watchdog, the config's drive limits,
+//! settle time [`settle_s`](surfvib_plant::setup::settle_s)) with the
+//! run's tick, control period and duration, as `surfvib-plant` builds it,
+//! and the law is built by [`surfvib_controller::law::by_name`] exactly as
+//! the controller process builds it. With no controller events this gives
+//! the same samples, commands and statistics as the two processes, to the
+//! bit (the test `bench_control_matches_a_lockstep_run` compares it with a
+//! real run).
 
 use surfvib_controller::law::ActuatorLimits;
 use surfvib_controller::law::{by_name, LawArgs};
 use surfvib_controller::runner::Runner;
 use surfvib_plant::rt::actuator::Limits;
+use surfvib_plant::rt::lockstep::{Controller, Lockstep};
 use surfvib_plant::setup::{Loaded, PlantOptions, PlantSetup};
 use surfvib_shared::config::Vibrator;
 use surfvib_shared::grade;
-use surfvib_shared::scenario::{Action, Trigger};
+use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
 
 use super::{Gatherer, RunMetrics};
 
@@ -63,13 +52,6 @@ pub struct RunSpec<'a> {
     pub period_ms: f64,
 }
 
-/// A controller event on the launcher's side.
-#[derive(Debug, Clone, Copy)]
-enum ControllerEvent {
-    Kill { restart_after_s: Option<f64> },
-    Hang { duration_s: f64 },
-}
-
 /// The plant's drive limits as a law takes them (what the plant process
 /// publishes in its settings, so the offline runs build laws as the
 /// controller process does).
@@ -81,6 +63,44 @@ pub fn law_limits(l: &Limits) -> ActuatorLimits {
         amplitude_rate_n_per_s: l.amplitude_rate,
         frequency_rate_hz_per_s: l.frequency_rate,
         envelope: None,
+    }
+}
+
+/// The law's runner as the lockstep loop's controller, gathering the
+/// ground truth and the commands for the run's metrics.
+struct Bench<'a> {
+    runner: Option<Runner>,
+    new_runner: &'a dyn Fn() -> Result<Runner, String>,
+    law: &'a str,
+    gathered: Gatherer,
+}
+
+impl Controller for Bench<'_> {
+    fn on_tick(&mut self, sample: &PlantSample, truth: &GroundTruth) {
+        self.gathered
+            .truth(sample.tick, truth.wob_n, truth.rms_max_m_s2);
+    }
+
+    fn answer(&mut self, sample: &PlantSample) -> Result<Option<Command>, String> {
+        let Some(rn) = self.runner.as_mut() else {
+            return Ok(None);
+        };
+        let step = rn
+            .on_sample(sample, 0)
+            .map_err(|e| format!("law {}: {e}", self.law))?;
+        if let Some(c) = &step.command {
+            self.gathered.command(c);
+        }
+        Ok(step.command)
+    }
+
+    fn kill(&mut self) {
+        self.runner = None;
+    }
+
+    fn restart(&mut self) -> Result<(), String> {
+        self.runner = Some((self.new_runner)()?);
+        Ok(())
     }
 }
 
@@ -96,27 +116,8 @@ pub fn run(r: &RunSpec) -> Result<RunMetrics, String> {
         ..PlantOptions::default()
     };
     let plant = PlantSetup::new(r.loaded, &options).map_err(|e| e.to_string())?;
-    let (ticks, control_ticks, tick_ns) = (
-        plant.settings.ticks,
-        plant.settings.control_ticks,
-        plant.settings.tick_ns,
-    );
     let limits = plant.limits;
-    // The launcher's events, read before the plant takes the timeline.
-    let mut pending: Vec<(Trigger, ControllerEvent)> = plant
-        .events
-        .iter()
-        .filter_map(|e| match e.action {
-            Action::ControllerKill { restart_after_s } => {
-                Some((e.trigger, ControllerEvent::Kill { restart_after_s }))
-            }
-            Action::ControllerHang { duration_s } => {
-                Some((e.trigger, ControllerEvent::Hang { duration_s }))
-            }
-            _ => None,
-        })
-        .collect();
-    let mut core = plant.into_core().map_err(|e| e.to_string())?;
+    let mut lockstep = Lockstep::new(plant).map_err(|e| e.to_string())?;
     let law_args = LawArgs {
         amplitude_n: r.amplitude_n,
         frequency_hz: r.frequency_hz,
@@ -124,66 +125,17 @@ pub fn run(r: &RunSpec) -> Result<RunMetrics, String> {
         plant_limits: Some(law_limits(&limits)),
     };
     let new_runner = || by_name(r.law, &law_args).map(|l| Runner::new(l, period_s));
-    let mut runner = Some(new_runner()?);
-    let (mut hung_until, mut restart_at): (Option<f64>, Option<f64>) = (None, None);
-
-    let mut gathered = Gatherer::new(tick_s);
-    let mut k = 0u64;
-    loop {
-        let last = k == ticks;
-        let (sample, truth) = core.tick(k, last);
-        if let Some((tick, d)) = core.diverged() {
-            return Err(format!("{d}, tick {tick}"));
-        }
-        gathered.truth(k, truth.wob_n, truth.rms_max_m_s2);
-        if last || core.ended() {
-            break;
-        }
-        if k % control_ticks == 0 {
-            let t = sample.sim_time_s;
-            if hung_until.is_some_and(|u| t >= u) {
-                hung_until = None;
-            }
-            if runner.is_none() && restart_at.is_some_and(|at| t >= at) {
-                restart_at = None;
-                runner = Some(new_runner()?);
-            }
-            while let Some(i) = pending.iter().position(|(trigger, _)| match *trigger {
-                Trigger::Time(at) => t >= at,
-                Trigger::BitDepth(d) => truth.bit_depth_m >= d,
-            }) {
-                let (_, e) = pending.remove(i);
-                match e {
-                    ControllerEvent::Kill { restart_after_s } if runner.is_some() => {
-                        runner = None;
-                        hung_until = None;
-                        restart_at = restart_after_s.map(|d| t + d);
-                    }
-                    ControllerEvent::Hang { duration_s } if runner.is_some() => {
-                        let until = t + duration_s;
-                        hung_until = Some(hung_until.map_or(until, |u| u.max(until)));
-                    }
-                    _ => {}
-                }
-            }
-            if let (Some(rn), None) = (runner.as_mut(), hung_until) {
-                let step = rn
-                    .on_sample(&sample, 0)
-                    .map_err(|e| format!("law {}: {e}", r.law))?;
-                if let Some(mut c) = step.command {
-                    // A monotonic send time, as the process's clock gives:
-                    // the plant tells a restarted controller from a repeat by it.
-                    c.send_time_ns = (k + 1) * tick_ns;
-                    gathered.command(&c);
-                    core.command(&c);
-                }
-            }
-        }
-        k += 1;
-    }
+    let mut bench = Bench {
+        runner: Some(new_runner()?),
+        new_runner: &new_runner,
+        law: r.law,
+        gathered: Gatherer::new(tick_s),
+    };
+    lockstep.run(&mut bench)?;
+    let core = lockstep.core();
     let stats = core.stats();
-    let mut m = gathered.finish();
-    m.sim_time_s = k as f64 * tick_s;
+    let mut m = bench.gathered.finish();
+    m.sim_time_s = lockstep.last_tick() as f64 * tick_s;
     m.wob_mean_n = stats.wob.mean();
     m.rop_mean_m_s = stats.rop.mean();
     m.time_in_grade_s = stats.time_in_grade_s.to_vec();

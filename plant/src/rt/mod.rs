@@ -12,11 +12,14 @@
 //! - [`saturation`]: vibrator saturation episodes as debounced events (pure);
 //! - [`core`]: the per-tick logic without I/O (shared with replay);
 //! - [`settings`]: what the plant publishes about itself to controllers;
-//! - [`tick_loop`]: read -> update -> write, once per tick.
+//! - [`tick_loop`]: read -> update -> write, once per tick;
+//! - [`lockstep`]: a plant and a controller in one thread, on the
+//!   schedule of `surfvib run --lockstep` (the benchmark harness, tests).
 
 pub mod actuator;
 pub mod clock;
 pub mod core;
+pub mod lockstep;
 pub mod metrics;
 pub mod os;
 pub mod recorder;
