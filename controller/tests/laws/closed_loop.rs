@@ -3,17 +3,14 @@
 //! every 100 ms in lockstep, ground truth (the largest running RMS anywhere
 //! along the string) graded every tick.
 //!
-//! Run in release mode (`cargo test --release -p surfvib-controller`); a
-//! run simulates 60-600 s at a few hundred times real time. Each test
-//! prints its summary (`-- --nocapture`).
+//! Run in release mode (`cargo test --release -p surfvib-controller --test
+//! laws closed_loop`); a run simulates 60-600 s at a few hundred times real
+//! time. Each test prints its summary (`-- --nocapture`).
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use surfvib_controller::law::scan::Verdict;
 use surfvib_controller::law::{adaptive, fixed, scan, Adaptive, Fixed, Scan};
 use surfvib_plant::model::telemetry::TelemetryConfig;
-use surfvib_shared::scenario::Action;
 
 /// The bar for the closed-loop laws: never grade 3 anywhere along the
 /// string, under 1% of the time at grade 2, and far more WOB than sliding
@@ -113,7 +110,7 @@ fn adaptive_rides_out_a_dropout_and_a_watchdog_trip() {
     // On the hand-made rig, not the plant: the plant's watchdog trips 500 ms
     // after the last command and ramps the vibrator down at 10 kN/s, so it
     // is not at 0 from 170.2 s (see common::rig).
-    let mut rig = common::rig::Rig::paper(TelemetryConfig::mud_pulse());
+    let mut rig = crate::common::rig::Rig::paper(TelemetryConfig::mud_pulse());
     let mut law = Adaptive::new(adaptive::Params::default());
     let mut invalid_seen = false;
     let r = rig.run_with(&mut law, 300.0, 30.0, |rig, t| {
@@ -203,7 +200,7 @@ fn scan_ends_holding_the_best_safe_setting() {
     // On the hand-made rig, not the plant: on the plant 30 kN at 5 Hz is
     // unsafe, the scan holds 25 kN at 5 Hz and the tail is 127.7 kN, under
     // the 130 kN bar below (see common::rig).
-    let mut rig = common::rig::Rig::paper(TelemetryConfig::ideal());
+    let mut rig = crate::common::rig::Rig::paper(TelemetryConfig::ideal());
     let mut law = Scan::new(scan::Params::default());
     let r = rig.run(&mut law, 450.0, 30.0);
     println!("{}", r.summary());

@@ -21,7 +21,6 @@ use surfvib_plant::rt::lockstep::{Controller, Lockstep};
 use surfvib_plant::setup::{Loaded, PlantOptions, PlantSetup};
 use surfvib_shared::config::Config;
 use surfvib_shared::grade;
-use surfvib_shared::scenario::{Action, Event, Trigger};
 use surfvib_shared::units::m_per_s2_to_g;
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample, FLAG_WOB_VALID};
 
@@ -191,7 +190,6 @@ impl<L: ControlLaw> Controller for Gather<L> {
 pub struct Rig {
     loaded: Loaded,
     tcfg: TelemetryConfig,
-    events: Vec<Event>,
 }
 
 impl Rig {
@@ -209,16 +207,7 @@ impl Rig {
                 survey_csv: None,
             },
             tcfg,
-            events: Vec::new(),
         }
-    }
-
-    /// Adds an event to the plant's scenario timeline at `at_s`.
-    pub fn event(&mut self, at_s: f64, action: Action) {
-        self.events.push(Event {
-            trigger: Trigger::Time(at_s),
-            action,
-        });
     }
 
     /// Runs `law` for `duration_s` in lockstep with the plant, the law
@@ -239,7 +228,6 @@ impl Rig {
         };
         let mut setup = PlantSetup::new(&self.loaded, &options).expect("plant setup");
         setup.telemetry = Telemetry::new(self.tcfg).expect("telemetry");
-        setup.events.extend(self.events.iter().cloned());
         let (ticks, control_ticks) = (setup.settings.ticks, setup.settings.control_ticks);
         let name = law.name();
         let shared = Arc::new(Mutex::new((law, Setpoint::default())));
