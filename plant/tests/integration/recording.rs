@@ -2,7 +2,7 @@
 //! a file cut anywhere (a SIGKILL) still yields every whole chunk; the real
 //! plant binary records a run, and leaves a readable file when killed.
 //! Python `mcap` is checked too when it is installed (`pip install mcap`).
-//! Run in release: `cargo test --release -p surfvib-plant --test recording`.
+//! Run in release: `cargo test --release -p surfvib-plant --test integration -- recording::`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command as Process, Stdio};

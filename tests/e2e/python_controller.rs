@@ -20,8 +20,7 @@ use serde_json::Value;
 use surfvib_shared::report::PlantReport;
 use surfvib_shared::wire::{self, GroundTruth, PlantSample, PROTOCOL_VERSION};
 
-mod common;
-use common::{python, require_iceoryx2};
+use crate::support::{python, require_iceoryx2};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 const CONTROLLER: &str = "controller/python/surfvib_controller.py";

@@ -16,13 +16,9 @@ use surfvib_plant::recording::read_recording;
 use surfvib_plant::rt::recorder::Record;
 use surfvib_testkit::largest_allocation;
 
-mod common;
-use common::*;
+use crate::support::*;
 
-// ---- a counting allocator: the largest single allocation of a thread ----
-
-#[global_allocator]
-static ALLOC: surfvib_testkit::Counting = surfvib_testkit::Counting;
+// ---- the largest single allocation of a thread (support's counting allocator) ----
 
 /// The allocation bound asserted on the largest single allocation
 /// ([`largest_allocation`]) reading a file: 8 times the file's size (the messages

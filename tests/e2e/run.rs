@@ -18,8 +18,7 @@ use surfvib_shared::wire::{
     PROTOCOL_VERSION,
 };
 
-mod common;
-use common::*;
+use crate::support::*;
 
 fn grade_time_at_or_above(report: &RunReport, g: u32) -> f64 {
     (g..8)
@@ -728,8 +727,7 @@ fn a_50k_node_string_runs_and_reports_its_realtime_factor() {
 
 // ---- the controller loop allocates nothing per sample ----
 
-#[global_allocator]
-static ALLOCATOR: surfvib_testkit::Counting = surfvib_testkit::Counting;
+// (support.rs installs the counting allocator for the whole binary.)
 
 /// Runs the controller loop in this thread against a fake plant thread
 /// sending `samples` samples (the last one FLAG_FINAL); returns the

@@ -5,7 +5,7 @@
 //! and ends with the outcome its `[scenario.expect]` states, read from the
 //! run report. Then the errors a broken scenario gives.
 //!
-//! Run with `cargo test --release --test scenarios` (the runs are lockstep,
+//! Run with `cargo test --release --test e2e -- scenarios::` (the runs are lockstep,
 //! about 100x real time in release: under a second per scenario).
 
 use std::fs;

@@ -9,8 +9,7 @@ use surfvib_plant::recording::read_recording;
 use surfvib_plant::replay::{replay, Verdict};
 use surfvib_plant::rt::recorder::Record;
 
-mod common;
-use common::*;
+use crate::support::*;
 
 fn scratch(name: &str) -> PathBuf {
     fresh_dir(&format!("replay-{name}"))

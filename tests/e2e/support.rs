@@ -1,10 +1,7 @@
-//! The harness the end-to-end tests share (`tests/run.rs`,
-//! `tests/faults.rs`, `tests/replay.rs`, `tests/damaged_recordings.rs`,
-//! `tests/python_controller.rs`, `tests/bench_control.rs`): the binaries, a scratch directory and instance id per
-//! test (shared memory removed on drop), children whose stderr is watched,
-//! process lookup, the Python that runs controller/python. Each test crate
-//! uses a part of it.
-#![allow(dead_code)]
+//! The harness every module of the e2e binary shares: the binaries, scratch
+//! directories and instance ids (shared memory removed on drop), children
+//! whose stderr is watched, process lookup, report readers, the Python that
+//! runs controller/python, and the counting allocator.
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -13,6 +10,13 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
+
+/// The binary's global allocator: it counts per thread, so the tests that
+/// read it (`run::the_controller_loop_allocates_nothing_per_sample`, the
+/// allocation bounds of `damaged_recordings`) see only their own thread's
+/// allocations while the other tests run beside them.
+#[global_allocator]
+static ALLOCATOR: surfvib_testkit::Counting = surfvib_testkit::Counting;
 
 /// `surfvib` itself.
 pub fn surfvib() -> PathBuf {
@@ -126,12 +130,6 @@ pub fn run_surfvib(args: &[&str]) -> Output {
 
 pub fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
-}
-
-pub fn json_file(path: &Path) -> Value {
-    let t =
-        std::fs::read_to_string(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
-    serde_json::from_str(&t).unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()))
 }
 
 /// A report a run wrote (`plant-report.json`, `controller-report.json`,

@@ -7,8 +7,8 @@
 //! plant's samples, publishes bad or foreign commands, or creates a service
 //! with another payload type.
 //!
-//! Run with `cargo test --release --test faults`; the numbers each test
-//! measures are printed (`-- --nocapture`).
+//! Run with `cargo test --release --test e2e -- faults::`; the numbers each test
+//! measures are printed (add `--nocapture`).
 
 use std::os::unix::process::CommandExt;
 use std::path::Path;
@@ -24,8 +24,7 @@ use surfvib_shared::ipc::{Instance, Service};
 use surfvib_shared::report::{ControllerReport, PlantReport, RunReport};
 use surfvib_shared::wire::{Command as WireCommand, PlantSample, FLAG_WATCHDOG, PROTOCOL_VERSION};
 
-mod common;
-use common::*;
+use crate::support::*;
 
 /// The plant's defaults the assertions depend on.
 const TICK_S: f64 = 1e-3;

@@ -5,7 +5,7 @@
 //! as rows (whole, sharded, merged), an external controller leaving at
 //! or before the final sample, and bad flags.
 //!
-//! Run with `cargo test --release --test bench_control` (tiny durations and
+//! Run with `cargo test --release --test e2e -- bench_control::` (tiny durations and
 //! grids: a few seconds in all).
 
 use std::fs;
@@ -14,7 +14,7 @@ use std::process::Command;
 
 use serde_json::Value;
 
-mod common;
+use crate::support;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -528,9 +528,9 @@ fn a_failed_run_is_a_row_and_every_other_run_is_kept() {
 /// final sample is a failed row naming the boundary it did not answer.
 #[test]
 fn an_external_controller_that_leaves_at_the_final_sample_ends_normally_whatever_ends_first() {
-    common::require_iceoryx2();
+    support::require_iceoryx2();
     let s = Scratch::new("leaves");
-    let py = common::python();
+    let py = support::python();
     let at_final = format!("{py} controller/python/surfvib_controller.py --instance {{instance}}");
     let o = surfvib_env(
         &tiny_external(&at_final, "1", &["--json", "--out", &s.path("final")]),

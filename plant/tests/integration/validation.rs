@@ -1,7 +1,7 @@
 //! The hard validation checks in their quick form: every Pass/Fail entry
 //! must pass. Paper trends (Agrees/Departs) are reported by `surfvib
 //! validate`, not asserted. Run in release:
-//! `cargo test --release -p surfvib-plant --test validation`.
+//! `cargo test --release -p surfvib-plant --test integration -- validation::`.
 
 use surfvib_plant::validation::{contact, hard, Entry, Quality, Verdict};
 
