@@ -54,10 +54,7 @@ struct Scratch(PathBuf);
 
 impl Scratch {
     fn new(test: &str) -> Scratch {
-        let d = std::env::temp_dir().join(format!("surfvib-bench-{test}-{}", std::process::id()));
-        let _ = fs::remove_dir_all(&d);
-        fs::create_dir_all(&d).expect("create the scratch directory");
-        Scratch(d)
+        Scratch(support::fresh_dir(&format!("bench-{test}")))
     }
     fn path(&self, name: &str) -> String {
         self.0.join(name).to_str().unwrap().to_string()
@@ -66,9 +63,7 @@ impl Scratch {
 
 impl Drop for Scratch {
     fn drop(&mut self) {
-        if !std::thread::panicking() {
-            let _ = fs::remove_dir_all(&self.0);
-        }
+        support::remove_unless_panicking(&self.0);
     }
 }
 

@@ -33,9 +33,7 @@ fn json(args: &[&str]) -> Value {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("surfvib-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    crate::support::scratch_path(&format!("test-{name}"))
 }
 
 const PCTS: [&str; 6] = ["p50", "p90", "p99", "p999", "p9999", "max"];

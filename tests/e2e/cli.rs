@@ -9,10 +9,12 @@
 
 use std::ffi::OsStr;
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use serde_json::Value;
+
+use crate::support::Scratch;
 
 // ---- harness ----
 
@@ -21,42 +23,6 @@ const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 /// Number of nodes of the paper's well at dx = 5 m: 4200 m / 5 m + 1.
 const PAPER_NODES: u64 = 841;
-
-/// A scratch directory unique to one test (name + pid). It is removed when the
-/// test passes and kept for inspection when it fails.
-struct Scratch {
-    dir: PathBuf,
-}
-
-impl Scratch {
-    fn new(test: &str) -> Scratch {
-        let dir = std::env::temp_dir().join(format!("surfvib-test-{test}-{}", std::process::id()));
-        if dir.exists() {
-            fs::remove_dir_all(&dir).expect("remove a stale scratch directory");
-        }
-        fs::create_dir_all(&dir).expect("create the scratch directory");
-        Scratch { dir }
-    }
-
-    fn path(&self, name: &str) -> PathBuf {
-        self.dir.join(name)
-    }
-
-    /// Writes `contents` to `name` in the scratch directory and returns its path.
-    fn write(&self, name: &str, contents: impl AsRef<[u8]>) -> PathBuf {
-        let p = self.path(name);
-        fs::write(&p, contents).expect("write a scratch file");
-        p
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        if !std::thread::panicking() {
-            let _ = fs::remove_dir_all(&self.dir);
-        }
-    }
-}
 
 /// What one run of the binary produced.
 struct Run {

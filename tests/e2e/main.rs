@@ -2,6 +2,10 @@
 //! one file's tests with a module filter (`-- faults::`). Each module runs
 //! the real binaries over real iceoryx2 shared memory and real files; the
 //! harness they share is [`support`].
+//!
+//! Every module's tests run in parallel threads of this one process (one
+//! pid), so scratch directories and instance ids are claimed through
+//! `support`, which refuses a name two tests would share.
 
 mod support;
 

@@ -30,9 +30,7 @@ fn succeed(args: &[&str], out: &Path) -> String {
 
 /// A fresh directory for one test; removed again by the test on success.
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("surfvib-plots-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+    crate::support::scratch_path(&format!("plots-{name}"))
 }
 
 /// `DIR/STEM.svg` is a whole SVG document holding every text in `labels`;

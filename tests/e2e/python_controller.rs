@@ -20,7 +20,7 @@ use serde_json::Value;
 use surfvib_shared::report::PlantReport;
 use surfvib_shared::wire::{self, GroundTruth, PlantSample, PROTOCOL_VERSION};
 
-use crate::support::{python, require_iceoryx2};
+use crate::support::{fresh_dir, python, remove_unless_panicking, require_iceoryx2};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 const CONTROLLER: &str = "controller/python/surfvib_controller.py";
@@ -49,18 +49,13 @@ struct Scratch(PathBuf);
 
 impl Scratch {
     fn new(test: &str) -> Scratch {
-        let dir = std::env::temp_dir().join(format!("surfvib-test-{test}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("create the scratch directory");
-        Scratch(dir)
+        Scratch(fresh_dir(&format!("test-{test}")))
     }
 }
 
 impl Drop for Scratch {
     fn drop(&mut self) {
-        if !std::thread::panicking() {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
+        remove_unless_panicking(&self.0);
     }
 }
 

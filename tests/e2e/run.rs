@@ -1117,7 +1117,7 @@ fn a_lockstep_controller_crash_trips_the_watchdog_and_the_run_succeeds() {
 
 #[test]
 fn a_real_time_controller_kill_with_restart_resumes_the_commands() {
-    let s = Scratch::new("restart");
+    let s = Scratch::new("rtrestart");
     let paper = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/paper.toml");
     let file = s.path("kill.toml");
     std::fs::write(

@@ -9,12 +9,14 @@
 //! about 100x real time in release: under a second per scenario).
 
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use surfvib_shared::config::Config;
 use surfvib_shared::report::RunReport;
 use surfvib_shared::scenario::{Action, Expect, Scenario, EVENT_KINDS};
+
+use crate::support::Scratch;
 
 /// The project root: relative paths such as `configs/scenarios` resolve here.
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -42,41 +44,6 @@ const REQUIRED: &[&str] = &[
 ];
 
 // ---- harness ----
-
-/// A scratch directory unique to one test, removed when the test passes.
-struct Scratch {
-    dir: PathBuf,
-}
-
-impl Scratch {
-    fn new(test: &str) -> Scratch {
-        let dir =
-            std::env::temp_dir().join(format!("surfvib-scenarios-{test}-{}", std::process::id()));
-        if dir.exists() {
-            fs::remove_dir_all(&dir).expect("remove a stale scratch directory");
-        }
-        fs::create_dir_all(&dir).expect("create the scratch directory");
-        Scratch { dir }
-    }
-
-    fn path(&self, name: &str) -> PathBuf {
-        self.dir.join(name)
-    }
-
-    fn write(&self, name: &str, contents: &str) -> PathBuf {
-        let p = self.path(name);
-        fs::write(&p, contents).expect("write a scratch file");
-        p
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        if !std::thread::panicking() {
-            let _ = fs::remove_dir_all(&self.dir);
-        }
-    }
-}
 
 struct Run {
     args: Vec<String>,

@@ -1,12 +1,13 @@
 //! The harness every module of the e2e binary shares: the binaries, scratch
-//! directories and instance ids (shared memory removed on drop), children
-//! whose stderr is watched, process lookup, report readers, the Python that
-//! runs controller/python, and the counting allocator.
+//! directories and instance ids (claimed once per process, shared memory
+//! removed on drop), children whose stderr is watched, process lookup, report
+//! readers, the Python that runs controller/python, and the counting
+//! allocator.
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};
-use std::sync::mpsc;
+use std::sync::{mpsc, Mutex};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
@@ -43,19 +44,24 @@ pub struct Scratch {
 
 impl Scratch {
     pub fn new(test: &str) -> Scratch {
-        let pid = std::process::id();
-        let dir =
-            std::env::temp_dir().join(format!("surfvib-{}-{test}-{pid}", env!("CARGO_CRATE_NAME")));
-        if dir.exists() {
-            std::fs::remove_dir_all(&dir).unwrap();
-        }
-        std::fs::create_dir_all(&dir).unwrap();
-        let instance: String = format!("t{pid}-{test}").chars().take(40).collect();
+        let dir = fresh_dir(&format!("{}-{test}", env!("CARGO_CRATE_NAME")));
+        let instance: String = format!("t{}-{test}", std::process::id())
+            .chars()
+            .take(40)
+            .collect();
+        claim(INSTANCE, &instance);
         Scratch { dir, instance }
     }
 
     pub fn path(&self, name: &str) -> PathBuf {
         self.dir.join(name)
+    }
+
+    /// Writes `contents` to `name` in the scratch directory and returns its path.
+    pub fn write(&self, name: &str, contents: impl AsRef<[u8]>) -> PathBuf {
+        let p = self.path(name);
+        std::fs::write(&p, contents).expect("write a scratch file");
+        p
     }
 
     /// An extra instance id for tests with several runs.
@@ -72,9 +78,7 @@ impl Drop for Scratch {
             remove_shm(&self.instance_n(n));
         }
         remove_shm(&self.instance);
-        if !std::thread::panicking() {
-            let _ = std::fs::remove_dir_all(&self.dir);
-        }
+        remove_unless_panicking(&self.dir);
     }
 }
 
@@ -94,12 +98,49 @@ pub fn remove_shm(instance: &str) {
     }
 }
 
-/// A new, empty directory `surfvib-NAME-PID` in the temporary directory.
-pub fn fresh_dir(name: &str) -> PathBuf {
+/// Claims `name` (a scratch directory or an instance id) for one test of
+/// this process: every module's tests run in it at once, so a name two tests
+/// share would mix their files or their shared memory; the second claim fails
+/// naming it. An instance id may not begin another either: [`pids_with`]
+/// matches command lines by substring, so a test looking for the processes
+/// of `t1-kill` would find (and signal) those of `t1-killed`.
+fn claim(what: &'static str, name: &str) {
+    static CLAIMED: Mutex<Vec<(&str, String)>> = Mutex::new(Vec::new());
+    let mut claimed = CLAIMED.lock().unwrap_or_else(|e| e.into_inner());
+    let begins = |a: &str, b: &str| what == INSTANCE && (a.starts_with(b) || b.starts_with(a));
+    if let Some((_, n)) = claimed
+        .iter()
+        .find(|(w, n)| *w == what && (n == name || begins(n, name)))
+    {
+        panic!("two tests of the e2e binary use the {what} {name:?} and {n:?}");
+    }
+    claimed.push((what, name.to_string()));
+}
+
+const INSTANCE: &str = "instance id";
+
+/// `surfvib-NAME-PID` in the temporary directory, claimed for one test and
+/// removed if an earlier run left it; not created.
+pub fn scratch_path(name: &str) -> PathBuf {
+    claim("scratch directory", name);
     let d = std::env::temp_dir().join(format!("surfvib-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A new, empty directory `surfvib-NAME-PID` in the temporary directory.
+pub fn fresh_dir(name: &str) -> PathBuf {
+    let d = scratch_path(name);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// Removes a test's scratch directory when the test passed (a failed one's
+/// stays for inspection).
+pub fn remove_unless_panicking(dir: &Path) {
+    if !std::thread::panicking() {
+        let _ = std::fs::remove_dir_all(dir);
+    }
 }
 
 /// Runs `surfvib run ARGS --out OUT`, asserting success; returns the
