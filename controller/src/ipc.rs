@@ -18,7 +18,7 @@
 //! makes one small `Rc`, so one allocation per command sent, and a
 //! `WaitSet` wake-up collects the triggered descriptors in a fresh `Vec`
 //! (about two allocations per wake-up in `event` mode). `busy` and
-//! `listener` make only the per-command one (tests/run.rs measures this).
+//! `listener` make only the per-command one (tests/e2e/run.rs measures this).
 //!
 //! A dead plant: when no sample has come for the plant timeout, the run asks
 //! iceoryx2 whether a node with the role "plant" is still alive (its monitor

@@ -5,7 +5,7 @@
 //! (low frequency), where it nearly does, and where force and flow would
 //! bind first (10 Hz). The ideal force source (no envelope) is the
 //! reference. Info entries; the feasible region itself is a test
-//! (plant/tests/vibrator.rs, `feasible_region_is_min_of_force_stroke_and_flow`).
+//! (plant/tests/integration/vibrator.rs, `feasible_region_is_min_of_force_stroke_and_flow`).
 
 use surfvib_shared::vibrator::{
     DEFAULT_MAX_FORCE_KN, DEFAULT_MAX_PISTON_SPEED_M_S, DEFAULT_MAX_POWER_KW, DEFAULT_STROKE_M,
