@@ -404,7 +404,7 @@ fn flags_override_the_scenario() {
     let paper = Path::new(ROOT).join("configs/paper.toml");
     let file = s.write(
         "fixed.toml",
-        &format!(
+        format!(
             "# fixed law\n[scenario]\nname = \"fixed\"\nbase = {:?}\nmode = \"lockstep\"\n\
              duration_s = 2.0\ncontroller = \"fixed\"\nfixed_amplitude_kn = 5.0\n\
              fixed_frequency_hz = 8.0\n",
@@ -505,7 +505,7 @@ fn broken_scenarios_exit_2_naming_the_event_and_the_problem() {
             &["scenario.events[1]", "no trigger", "at_s", "at_bit_depth_m"],
         ),
     ] {
-        let file = s.write(&format!("{name}.toml"), &broken(&[ok, second]));
+        let file = s.write(&format!("{name}.toml"), broken(&[ok, second]));
         let r = surfvib(&["check", file.to_str().unwrap()]);
         let d = r.describe();
         assert_eq!(r.code, Some(2), "{name}: expected exit code 2\n{d}");
