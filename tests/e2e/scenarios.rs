@@ -5,16 +5,18 @@
 //! and ends with the outcome its `[scenario.expect]` states, read from the
 //! run report. Then the errors a broken scenario gives.
 //!
-//! Run with `cargo test --release --test scenarios` (the runs are lockstep,
+//! Run with `cargo test --release --test e2e -- scenarios::` (the runs are lockstep,
 //! about 100x real time in release: under a second per scenario).
 
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use surfvib_shared::config::Config;
 use surfvib_shared::report::RunReport;
 use surfvib_shared::scenario::{Action, Expect, Scenario, EVENT_KINDS};
+
+use crate::support::Scratch;
 
 /// The project root: relative paths such as `configs/scenarios` resolve here.
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -42,41 +44,6 @@ const REQUIRED: &[&str] = &[
 ];
 
 // ---- harness ----
-
-/// A scratch directory unique to one test, removed when the test passes.
-struct Scratch {
-    dir: PathBuf,
-}
-
-impl Scratch {
-    fn new(test: &str) -> Scratch {
-        let dir =
-            std::env::temp_dir().join(format!("surfvib-scenarios-{test}-{}", std::process::id()));
-        if dir.exists() {
-            fs::remove_dir_all(&dir).expect("remove a stale scratch directory");
-        }
-        fs::create_dir_all(&dir).expect("create the scratch directory");
-        Scratch { dir }
-    }
-
-    fn path(&self, name: &str) -> PathBuf {
-        self.dir.join(name)
-    }
-
-    fn write(&self, name: &str, contents: &str) -> PathBuf {
-        let p = self.path(name);
-        fs::write(&p, contents).expect("write a scratch file");
-        p
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        if !std::thread::panicking() {
-            let _ = fs::remove_dir_all(&self.dir);
-        }
-    }
-}
 
 struct Run {
     args: Vec<String>,
@@ -437,7 +404,7 @@ fn flags_override_the_scenario() {
     let paper = Path::new(ROOT).join("configs/paper.toml");
     let file = s.write(
         "fixed.toml",
-        &format!(
+        format!(
             "# fixed law\n[scenario]\nname = \"fixed\"\nbase = {:?}\nmode = \"lockstep\"\n\
              duration_s = 2.0\ncontroller = \"fixed\"\nfixed_amplitude_kn = 5.0\n\
              fixed_frequency_hz = 8.0\n",
@@ -538,7 +505,7 @@ fn broken_scenarios_exit_2_naming_the_event_and_the_problem() {
             &["scenario.events[1]", "no trigger", "at_s", "at_bit_depth_m"],
         ),
     ] {
-        let file = s.write(&format!("{name}.toml"), &broken(&[ok, second]));
+        let file = s.write(&format!("{name}.toml"), broken(&[ok, second]));
         let r = surfvib(&["check", file.to_str().unwrap()]);
         let d = r.describe();
         assert_eq!(r.code, Some(2), "{name}: expected exit code 2\n{d}");

@@ -18,8 +18,7 @@ use surfvib_shared::wire::{
     PROTOCOL_VERSION,
 };
 
-mod common;
-use common::*;
+use crate::support::*;
 
 fn grade_time_at_or_above(report: &RunReport, g: u32) -> f64 {
     (g..8)
@@ -728,8 +727,7 @@ fn a_50k_node_string_runs_and_reports_its_realtime_factor() {
 
 // ---- the controller loop allocates nothing per sample ----
 
-#[global_allocator]
-static ALLOCATOR: surfvib_testkit::Counting = surfvib_testkit::Counting;
+// (support.rs installs the counting allocator for the whole binary.)
 
 /// Runs the controller loop in this thread against a fake plant thread
 /// sending `samples` samples (the last one FLAG_FINAL); returns the
@@ -1119,7 +1117,7 @@ fn a_lockstep_controller_crash_trips_the_watchdog_and_the_run_succeeds() {
 
 #[test]
 fn a_real_time_controller_kill_with_restart_resumes_the_commands() {
-    let s = Scratch::new("restart");
+    let s = Scratch::new("rtrestart");
     let paper = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/paper.toml");
     let file = s.path("kill.toml");
     std::fs::write(
