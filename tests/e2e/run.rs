@@ -802,6 +802,25 @@ fn loop_allocations(
             while let Ok(Some(_)) = command_sub.receive() {
                 answered += 1;
             }
+            // As the plant does in lockstep: wait at each control boundary
+            // (every 100 ms) for its answer, so a controller thread that
+            // the machine descheduled for longer than a period loses no
+            // boundary sample and the command count does not depend on
+            // load. The deadline only guards against a hang.
+            if tick % 100 == 0 && tick < samples {
+                let want = tick / 100 + 1;
+                let deadline = std::time::Instant::now() + Duration::from_secs(30);
+                while answered < want {
+                    assert!(
+                        std::time::Instant::now() < deadline,
+                        "no answer to boundary tick {tick} in 30 s"
+                    );
+                    match command_sub.receive() {
+                        Ok(Some(_)) => answered += 1,
+                        _ => std::thread::sleep(Duration::from_micros(50)),
+                    }
+                }
+            }
             std::thread::sleep(Duration::from_micros(200));
         }
         answered

@@ -29,7 +29,7 @@ use iceoryx2::service::builder::publish_subscribe::{
 };
 use surfvib_shared::grade;
 use surfvib_shared::ipc::{Instance, Service as SvService};
-use surfvib_shared::scenario::Event as ScenarioEvent;
+use surfvib_shared::scenario;
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample, PlantSettings, PROTOCOL_VERSION};
 
 use super::actuator::Actuator;
@@ -278,7 +278,7 @@ pub const LOCKSTEP_GIVE_UP: u64 = 3;
 pub fn run(
     model: Model,
     telemetry: Telemetry,
-    events: &[ScenarioEvent],
+    events: &[scenario::Event],
     settings: Settings,
     actuator: Actuator,
     instance: &Instance,
