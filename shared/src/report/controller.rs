@@ -13,6 +13,7 @@ pub struct ControllerReport {
     /// The run's instance id.
     pub instance: String,
     /// Control period, ms.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub period_ms: f64,
     /// The plant's settings as the controller read them.
     pub plant_settings: PlantSettingsSeen,
@@ -44,14 +45,19 @@ pub struct PlantSettingsSeen {
     /// The settings' revision.
     pub revision: u64,
     /// Plant tick, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub tick_s: f64,
     /// Control period, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub control_period_s: f64,
     /// Largest amplitude a command may ask for, kN.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub max_amplitude_kn: f64,
     /// Lowest frequency of an enabled command, Hz.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub min_frequency_hz: f64,
     /// Highest frequency of an enabled command, Hz.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub max_frequency_hz: f64,
 }
 

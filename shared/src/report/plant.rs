@@ -13,16 +13,21 @@ pub struct PlantReport {
     /// "lockstep" or "real-time".
     pub mode: String,
     /// Tick period, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub tick_s: f64,
     /// Control period, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub control_period_s: f64,
     /// Ticks run.
     pub ticks: u64,
     /// Simulated time, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub sim_time_s: f64,
     /// Wall time of the tick loop, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub wall_time_s: f64,
     /// Simulated over wall time, 1.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub realtime_factor: f64,
     /// Stopped by SIGINT/SIGTERM before the duration.
     pub stopped_early: bool,
@@ -35,12 +40,15 @@ pub struct PlantReport {
     /// Watchdog trips (no fresh command), trips.
     pub watchdog_trips: u64,
     /// Simulated time in the watchdog's safe state, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub watchdog_time_s: f64,
     /// Watchdog trips after the first command, outages.
     pub controller_outages: u64,
     /// Simulated time of all outages, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub controller_outage_s: f64,
     /// Simulated time of the longest outage, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub controller_outage_longest_s: f64,
     /// Commands applied.
     pub commands_applied: u64,
@@ -67,14 +75,19 @@ pub struct PlantReport {
     /// What the recorder wrote.
     pub recorded: Recorded,
     /// Statistics start after this much simulated time, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub settle_s: f64,
     /// Mean weight on bit after `settle_s`, kN.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub wob_mean_kn: f64,
     /// Standard deviation of the weight on bit after `settle_s`, kN.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub wob_std_kn: f64,
     /// Mean rate of penetration after `settle_s`, m/h.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub rop_mean_m_per_h: f64,
     /// Largest windowed RMS acceleration along the string, whole run, g.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub rms_max_g: f64,
     /// Simulated time per vibration grade (key: grade number), s.
     pub time_in_grade_s: BTreeMap<u32, f64>,
@@ -95,10 +108,12 @@ pub struct Diverged {
     /// The solver step it happened in.
     pub step: u64,
     /// Simulated time, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub time_s: f64,
     /// The first node not finite (index along the string).
     pub node: u64,
     /// Measured depth of that node, m.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub md_m: f64,
     /// The plant's error message.
     pub message: String,

@@ -28,20 +28,27 @@ pub struct RunReport {
     /// The launcher was interrupted (SIGINT/SIGTERM).
     pub interrupted: bool,
     /// Simulated time asked for, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub duration_s: f64,
     /// Statistics start after this much simulated time, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub settle_s: f64,
     /// Control period, ms.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub control_period_ms: f64,
     /// The plant's ticks.
     pub ticks: u64,
     /// Simulated time, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub sim_time_s: f64,
     /// Wall time of the plant's tick loop, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub wall_time_s: f64,
     /// Simulated over wall time, 1.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub realtime_factor: f64,
     /// Wall time of the whole launcher, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub launcher_wall_time_s: f64,
     /// Mean weight on bit after `settle_s`, kN (`None`: no statistics).
     pub wob_mean_kn: Option<f64>,
@@ -50,6 +57,7 @@ pub struct RunReport {
     /// Mean rate of penetration, m/h (`None`: no statistics).
     pub rop_mean_m_per_h: Option<f64>,
     /// Largest windowed RMS acceleration along the string, whole run, g.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub rms_max_g: f64,
     /// The same well without vibration (`None`: the run ended before
     /// `settle_s`).
@@ -69,6 +77,7 @@ pub struct RunReport {
     /// The plant's watchdog trips.
     pub watchdog_trips: u64,
     /// Simulated time in the watchdog's safe state, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub watchdog_time_s: f64,
     /// Lockstep boundaries no command answered in time.
     pub lockstep_timeouts: u64,
@@ -101,8 +110,10 @@ pub struct RunReport {
     /// Watchdog trips after the first command, outages.
     pub controller_outages: u64,
     /// Simulated time of all outages, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub controller_outage_s: f64,
     /// Simulated time of the longest outage, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub controller_outage_longest_s: f64,
     /// Commands of another protocol version.
     pub commands_wrong_version: u64,
@@ -129,12 +140,16 @@ pub struct BaselineReport {
     /// How it was made.
     pub what: String,
     /// Mean weight on bit, kN.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub wob_mean_kn: f64,
     /// Standard deviation of the weight on bit, kN.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub wob_std_kn: f64,
     /// Mean rate of penetration, m/h.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub rop_mean_m_per_h: f64,
     /// Largest windowed RMS acceleration along the string, g.
+    #[serde(deserialize_with = "super::f64_or_nan")]
     pub rms_max_g: f64,
 }
 
