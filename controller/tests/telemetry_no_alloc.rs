@@ -3,7 +3,7 @@
 //! through a dropout. (Its own test binary, with a global allocator that
 //! counts the allocations of each thread.)
 
-use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
+use surfvib_plant::model::telemetry::{TelemetryChannel, TelemetryConfig};
 
 #[global_allocator]
 static GLOBAL: surfvib_testkit::Counting = surfvib_testkit::Counting;
@@ -15,7 +15,7 @@ fn ticking_never_allocates() {
         TelemetryConfig::wired(),
         TelemetryConfig::mud_pulse(),
     ] {
-        let mut tm = Telemetry::new(cfg).unwrap();
+        let mut tm = TelemetryChannel::new(cfg).unwrap();
         let mut sink = 0.0;
         // This thread's: the harness's own threads may allocate.
         let before = surfvib_testkit::allocations();

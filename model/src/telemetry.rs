@@ -3,9 +3,9 @@
 //! Surface sensors (hook load, surface acceleration) are read every tick; the
 //! downhole values a controller wants most, weight on bit and the near-bit
 //! RMS acceleration, come up through a channel that delays, thins out and
-//! (for mud pulse) quantises them. The plant feeds [`Telemetry::tick`] every
+//! (for mud pulse) quantises them. The plant feeds [`TelemetryChannel::tick`] every
 //! tick with the true downhole values and reads what has been delivered with
-//! [`Telemetry::wob`] and [`Telemetry::downhole_rms`].
+//! [`TelemetryChannel::wob`] and [`TelemetryChannel::downhole_rms`].
 //!
 //! # Modes
 //!
@@ -35,7 +35,7 @@
 //!
 //! # Dropout
 //!
-//! [`Telemetry::set_dropout`] switches the surface receiver off and on. A
+//! [`TelemetryChannel::set_dropout`] switches the surface receiver off and on. A
 //! delivery is lost when the receiver was off at any tick while it was being
 //! received (a whole frame for mud pulse, the arrival tick otherwise); the
 //! downhole schedule carries on regardless, so the channel comes back in step.
@@ -146,7 +146,7 @@ impl TelemetryConfig {
         }
     }
 
-    /// Checks what [`Telemetry::new`] relies on (the config validation
+    /// Checks what [`TelemetryChannel::new`] relies on (the config validation
     /// checks the same and more for a config file).
     fn check(&self) -> Result<(), TelemetryError> {
         let bad = |field: &'static str, value: f64, allowed: &'static str| {
@@ -381,7 +381,7 @@ impl BlockMean {
 
 /// The channel: feed it every tick, read what has arrived.
 #[derive(Debug, Clone)]
-pub struct Telemetry {
+pub struct TelemetryChannel {
     cfg: TelemetryConfig,
     /// In-flight deliveries, oldest first from `head`.
     ring: Vec<Pending>,
@@ -406,10 +406,10 @@ pub struct Telemetry {
     lost: u64,
 }
 
-impl Telemetry {
+impl TelemetryChannel {
     /// A channel with nothing sent yet; frames and sample instants count
     /// from t = 0.
-    pub fn new(cfg: TelemetryConfig) -> Result<Telemetry, TelemetryError> {
+    pub fn new(cfg: TelemetryConfig) -> Result<TelemetryChannel, TelemetryError> {
         cfg.check()?;
         let refresh = cfg.refresh_interval_s();
         let capacity = match cfg.mode {
@@ -417,7 +417,7 @@ impl Telemetry {
             _ => (cfg.latency_s / refresh).ceil() as usize + 2,
         };
         let rate = cfg.bit_rate_bps;
-        Ok(Telemetry {
+        Ok(TelemetryChannel {
             cfg,
             ring: vec![Pending::default(); capacity],
             head: 0,
@@ -644,7 +644,7 @@ mod tests {
     const TICK: f64 = 1e-3;
 
     /// Ticks from the first tick after `from` up to `to` (tick k at k * TICK).
-    fn run(tm: &mut Telemetry, from_k: u64, to_k: u64, f: impl Fn(f64) -> (f64, f64)) {
+    fn run(tm: &mut TelemetryChannel, from_k: u64, to_k: u64, f: impl Fn(f64) -> (f64, f64)) {
         for k in from_k..to_k {
             let t = k as f64 * TICK;
             let (w, r) = f(t);
@@ -659,7 +659,7 @@ mod tests {
 
     #[test]
     fn ideal_passes_through_with_age_zero() {
-        let mut tm = Telemetry::new(instant(TelemetryConfig::ideal())).unwrap();
+        let mut tm = TelemetryChannel::new(instant(TelemetryConfig::ideal())).unwrap();
         assert_eq!(tm.wob(0.0), Delivered::NOTHING);
         for k in 1..1000u64 {
             let t = k as f64 * TICK;
@@ -675,7 +675,7 @@ mod tests {
     #[test]
     fn wob_is_the_running_mean_over_the_window() {
         // A 10 Hz ripple of +-20 kN around 150 kN averages out over 1 s.
-        let mut tm = Telemetry::new(TelemetryConfig::ideal()).unwrap();
+        let mut tm = TelemetryChannel::new(TelemetryConfig::ideal()).unwrap();
         let mut worst: f64 = 0.0;
         for k in 1..5000u64 {
             let t = k as f64 * TICK;
@@ -721,7 +721,7 @@ mod tests {
     fn wired_delays_by_the_latency_within_one_sample() {
         let cfg = instant(TelemetryConfig::wired());
         assert_eq!((cfg.latency_s, cfg.sample_interval_s), (0.05, 0.01));
-        let mut tm = Telemetry::new(cfg).unwrap();
+        let mut tm = TelemetryChannel::new(cfg).unwrap();
         // The value is the time it was measured: the delay is read off directly.
         let mut seen_first = None;
         for k in 1..3000u64 {
@@ -743,7 +743,7 @@ mod tests {
         // Sample instant 0 is taken at the first tick (1 ms), arriving 50 ms later.
         assert!((first - 0.051).abs() < 1e-9, "first arrival {first}");
         // Unquantised: an arbitrary value comes through bit for bit.
-        let mut tm = Telemetry::new(cfg).unwrap();
+        let mut tm = TelemetryChannel::new(cfg).unwrap();
         run(&mut tm, 1, 100, |_| (123_456.789_012_3, 0.123_456_789));
         assert_eq!(tm.wob(0.1).value, 123_456.789_012_3);
         assert_eq!(tm.downhole_rms(0.1).value, 0.123_456_789);
@@ -755,7 +755,7 @@ mod tests {
         assert_eq!(cfg.frame_bits(), 122);
         assert_eq!(cfg.refresh_interval_s(), 30.5);
         assert_eq!(cfg.latency_s, 3.0);
-        let mut tm = Telemetry::new(cfg).unwrap();
+        let mut tm = TelemetryChannel::new(cfg).unwrap();
         // The WOB "measures" the time, so each arrival tells when it was sampled.
         let mut arrivals = Vec::new();
         let mut last_value = f64::NAN;
@@ -816,17 +816,17 @@ mod tests {
         assert_eq!(quantise(f64::INFINITY, 400e3, 10), 400e3);
         assert_eq!(quantise(f64::NAN, 49.0, 8), 49.0);
         // Through the channel: out-of-range values arrive clamped.
-        let mut tm = Telemetry::new(cfg).unwrap();
+        let mut tm = TelemetryChannel::new(cfg).unwrap();
         run(&mut tm, 1, 40_000, |_| (1e6, 100.0));
         assert_eq!(tm.wob(40.0).value, 400e3);
         assert_eq!(tm.downhole_rms(40.0).value, cfg.rms_range_m_s2);
-        let mut tm = Telemetry::new(cfg).unwrap();
+        let mut tm = TelemetryChannel::new(cfg).unwrap();
         run(&mut tm, 1, 40_000, |_| (-1e3, -1.0));
         assert_eq!(
             (tm.wob(40.0).value, tm.downhole_rms(40.0).value),
             (0.0, 0.0)
         );
-        let mut tm = Telemetry::new(cfg).unwrap();
+        let mut tm = TelemetryChannel::new(cfg).unwrap();
         run(&mut tm, 1, 40_000, |_| (184_321.0, 0.6 * 9.80665));
         let d = tm.wob(40.0);
         assert!(
@@ -840,7 +840,7 @@ mod tests {
     fn fields_with_no_bits_are_not_sent() {
         let mut cfg = instant(TelemetryConfig::mud_pulse());
         cfg.rms_bits = 0;
-        let mut tm = Telemetry::new(cfg).unwrap();
+        let mut tm = TelemetryChannel::new(cfg).unwrap();
         run(&mut tm, 1, 100_000, |_| (100e3, 1.0));
         assert!(tm.wob(100.0).valid);
         assert_eq!(tm.downhole_rms(100.0), Delivered::NOTHING);
@@ -862,7 +862,7 @@ mod tests {
                 1.0
             };
             assert_eq!(stale, expected, "{:?}", cfg.mode);
-            let mut tm = Telemetry::new(cfg).unwrap();
+            let mut tm = TelemetryChannel::new(cfg).unwrap();
             let steady = 100_000u64; // 100 s: several mud-pulse frames
             run(&mut tm, 1, steady, |t| (t, 1.0));
             let t_off = steady as f64 * TICK;
@@ -909,7 +909,7 @@ mod tests {
     #[test]
     fn a_frame_partly_received_during_a_dropout_is_lost() {
         let cfg = instant(TelemetryConfig::mud_pulse());
-        let mut tm = Telemetry::new(cfg).unwrap();
+        let mut tm = TelemetryChannel::new(cfg).unwrap();
         // Frame 0 is received over [3, 33.5] s; a 0.1 s dropout at 20 s kills it.
         run(&mut tm, 1, 20_000, |t| (t, 0.0));
         tm.set_dropout(true);
@@ -933,7 +933,7 @@ mod tests {
             TelemetryConfig::mud_pulse(),
         ] {
             let trace = || {
-                let mut tm = Telemetry::new(cfg).unwrap();
+                let mut tm = TelemetryChannel::new(cfg).unwrap();
                 let mut out = Vec::new();
                 for k in 1..80_000u64 {
                     let t = k as f64 * TICK;
@@ -956,7 +956,7 @@ mod tests {
         let mut cfg = instant(TelemetryConfig::wired());
         cfg.sample_interval_s = 0.001;
         cfg.latency_s = 0.5;
-        let mut tm = Telemetry::new(cfg).unwrap();
+        let mut tm = TelemetryChannel::new(cfg).unwrap();
         for k in 1..1000u64 {
             let t = k as f64 * 0.01;
             tm.tick(t, t, 0.0);
@@ -964,7 +964,7 @@ mod tests {
         let d = tm.wob(9.99);
         assert!(d.valid && (d.age_s - 0.5).abs() < 0.011, "{d:?}");
         assert_eq!(tm.lost_count(), 0);
-        let mut tm = Telemetry::new(instant(TelemetryConfig::mud_pulse())).unwrap();
+        let mut tm = TelemetryChannel::new(instant(TelemetryConfig::mud_pulse())).unwrap();
         tm.tick(0.001, 1.0, 0.0);
         tm.tick(1000.0, 2.0, 0.0);
         tm.tick(1040.0, 2.0, 0.0);
@@ -983,16 +983,19 @@ mod tests {
         // Nothing built in code can make the ring huge or overflow the offsets.
         let mut huge = TelemetryConfig::mud_pulse();
         huge.bit_rate_bps = 1e12;
-        assert_eq!(Telemetry::new(huge).unwrap_err().field, "bit_rate_bps");
+        assert_eq!(
+            TelemetryChannel::new(huge).unwrap_err().field,
+            "bit_rate_bps"
+        );
         huge.bit_rate_bps = 4.0;
         huge.sync_bits = u32::MAX;
         huge.wob_bits = 32;
-        assert!(Telemetry::new(huge).is_ok());
+        assert!(TelemetryChannel::new(huge).is_ok());
         huge.latency_s = 1e9;
-        assert_eq!(Telemetry::new(huge).unwrap_err().field, "latency_s");
+        assert_eq!(TelemetryChannel::new(huge).unwrap_err().field, "latency_s");
         let mut bad = TelemetryConfig::wired();
         bad.sample_interval_s = 0.0;
-        let e = Telemetry::new(bad).unwrap_err();
+        let e = TelemetryChannel::new(bad).unwrap_err();
         assert_eq!(e.field, "sample_interval_s");
         assert!(
             e.to_string()

@@ -174,11 +174,7 @@ impl<E> Timeline<E> {
             if e.fired_in.is_some() {
                 continue;
             }
-            let due = match e.trigger {
-                Trigger::Time(at) => t >= at - early,
-                Trigger::BitDepth(at) => depth >= at,
-            };
-            if !due {
+            if !e.trigger.is_reached(t, early, depth) {
                 continue;
             }
             e.fired_in = Some(self.calls);

@@ -17,7 +17,7 @@ use surfvib_shared::wire::{GroundTruth, PlantSample, FLAG_FINAL};
 
 use crate::model::trajectory::Trajectory;
 use crate::recording::Recording;
-use crate::rt::actuator::Limits;
+use crate::rt::actuator::DriveLimits;
 use crate::rt::core::{CoreSettings, PlantCore};
 use crate::rt::recorder::Record;
 use crate::setup::{Loaded, PlantOptions, PlantSetup, SetupError};
@@ -29,7 +29,7 @@ pub const PLANT_SETTINGS_KEY: &str = "plant_settings";
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RecordedSettings {
     pub core: CoreSettings,
-    pub limits: Limits,
+    pub limits: DriveLimits,
     pub idle_frequency_hz: f64,
 }
 
@@ -87,7 +87,7 @@ impl RecordedSettings {
                 settle_ticks: j.settle_ticks,
                 sections: None,
             },
-            limits: Limits {
+            limits: DriveLimits {
                 max_amplitude: j.max_amplitude_n,
                 min_frequency: j.min_frequency_hz,
                 max_frequency: j.max_frequency_hz,

@@ -1,9 +1,9 @@
 //! Scenario events applied by the plant's per-tick logic (`PlantCore`),
 //! on the paper's well.
 
-use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
+use surfvib_plant::model::telemetry::{TelemetryChannel, TelemetryConfig};
 use surfvib_plant::model::{Model, ModelSpec};
-use surfvib_plant::rt::actuator::{Actuator, Limits};
+use surfvib_plant::rt::actuator::{Actuator, DriveLimits};
 use surfvib_plant::rt::core::{CommandOutcome, CoreSettings, PlantCore};
 use surfvib_shared::config::{Config, PAPER_TOML};
 use surfvib_shared::wire::{
@@ -18,8 +18,8 @@ fn core_with(events: &str) -> PlantCore {
     let config = Config::from_toml_str(&text, "test.toml").unwrap();
     let spec = ModelSpec::from_config(&config, None).unwrap();
     let model = Model::new(&spec).unwrap();
-    let telemetry = Telemetry::new(TelemetryConfig::from_config(&config.telemetry)).unwrap();
-    let actuator = Actuator::new(Limits::default(), 10.0);
+    let telemetry = TelemetryChannel::new(TelemetryConfig::from_config(&config.telemetry)).unwrap();
+    let actuator = Actuator::new(DriveLimits::default(), 10.0);
     let mut core = PlantCore::new(
         model,
         telemetry,

@@ -49,7 +49,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::checks::{shown as num, Bound, Checks, Range};
 use crate::config::{Excitation, MAX_FORCE_KN};
-use crate::scenario::ActuatorLimits;
+use crate::scenario::DriveLimitKeys;
 
 /// Default half-stroke, m (see the module docs for the source).
 pub const DEFAULT_STROKE_M: f64 = 0.075;
@@ -181,8 +181,8 @@ impl Vibrator {
 
     /// The drive limits as an `actuator_limits` event would give them
     /// (every key), kN and Hz as written.
-    pub fn drive(&self) -> ActuatorLimits {
-        ActuatorLimits {
+    pub fn drive(&self) -> DriveLimitKeys {
+        DriveLimitKeys {
             max_amplitude_kn: Some(self.max_amplitude_kn),
             min_frequency_hz: Some(self.min_frequency_hz),
             max_frequency_hz: Some(self.max_frequency_hz),
@@ -237,7 +237,7 @@ impl Vibrator {
 /// `actuator_limits` event share, naming each `{prefix}.{key}`; a key that
 /// is `None` was not given. `max_frequency_hz` must be at least
 /// `min_frequency_hz` when both are given and valid.
-pub(crate) fn check_drive(c: &mut Checks, prefix: &str, d: &ActuatorLimits) {
+pub(crate) fn check_drive(c: &mut Checks, prefix: &str, d: &DriveLimitKeys) {
     let f = |key: &str| format!("{prefix}.{key}");
     if let Some(x) = d.max_amplitude_kn {
         c.number(

@@ -17,7 +17,7 @@
 use surfvib_controller::law::ActuatorLimits;
 use surfvib_controller::law::{by_name, LawArgs};
 use surfvib_controller::runner::Runner;
-use surfvib_plant::rt::actuator::Limits;
+use surfvib_plant::rt::actuator::DriveLimits;
 use surfvib_plant::rt::lockstep::{Controller, Lockstep};
 use surfvib_plant::setup::{Loaded, PlantOptions, PlantSetup};
 use surfvib_shared::config::Vibrator;
@@ -55,7 +55,7 @@ pub struct RunSpec<'a> {
 /// The plant's drive limits as a law takes them (what the plant process
 /// publishes in its settings, so the offline runs build laws as the
 /// controller process does).
-pub fn law_limits(l: &Limits) -> ActuatorLimits {
+pub fn law_limits(l: &DriveLimits) -> ActuatorLimits {
     ActuatorLimits {
         max_amplitude_n: l.max_amplitude,
         min_frequency_hz: l.min_frequency,

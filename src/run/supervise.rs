@@ -22,7 +22,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use surfvib_shared::ipc::Instance;
-use surfvib_shared::scenario::Trigger;
+use surfvib_shared::scenario::{ControllerAction, ControllerEvents};
 use tokio::io::{AsyncBufReadExt, AsyncRead, BufReader};
 use tokio::process::{Child, Command};
 use tokio::signal::unix::{signal, Signal, SignalKind};
@@ -69,25 +69,7 @@ pub struct Plan {
     /// The scenario's controller events (kill, hang), in file order; the
     /// launcher applies them on the sim clock the monitor sees. Empty for
     /// an external controller.
-    pub controller_events: Vec<ControllerEvent>,
-}
-
-/// A scenario event the launcher applies to the controller process.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ControllerEvent {
-    /// Sim time (the samples' clock) or true bit depth (the ground truth).
-    pub trigger: Trigger,
-    pub action: ControllerAction,
-}
-
-/// What happens to the controller.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ControllerAction {
-    /// SIGKILL; with `restart_after_s`, a new controller (same arguments)
-    /// starts that much sim time later.
-    Kill { restart_after_s: Option<f64> },
-    /// SIGSTOP, then SIGCONT `duration_s` of sim time later.
-    Hang { duration_s: f64 },
+    pub controller_events: ControllerEvents,
 }
 
 /// How often the monitor looks at the plant when controller events are due:
@@ -713,7 +695,7 @@ impl<'p> Supervisor<'p> {
 
 /// The launcher's side of the scenario's controller events.
 struct EventState {
-    pending: Vec<ControllerEvent>,
+    pending: ControllerEvents,
     /// A SIGKILL we sent that the controller's exit will show.
     kill_requested: bool,
     /// The controller is SIGSTOPped.
@@ -725,9 +707,9 @@ struct EventState {
 }
 
 impl EventState {
-    fn new(events: &[ControllerEvent]) -> EventState {
+    fn new(events: &ControllerEvents) -> EventState {
         EventState {
-            pending: events.to_vec(),
+            pending: events.clone(),
             kill_requested: false,
             hung: false,
             resume_at: None,
@@ -771,12 +753,8 @@ impl EventState {
                 Err(e) => out.warnings.push(format!("restarting the controller: {e}")),
             }
         }
-        while let Some(i) = self.pending.iter().position(|e| match e.trigger {
-            Trigger::Time(at) => t >= at,
-            // No ground truth yet reads 0: never deeper than a trigger.
-            Trigger::BitDepth(d) => s.bit_depth_m >= d,
-        }) {
-            let e = self.pending.remove(i);
+        // No ground truth yet reads 0: never deeper than a trigger.
+        while let Some(e) = self.pending.take_due(t, s.bit_depth_m) {
             let running = controller.as_ref().filter(|c| c.running());
             let Some(c) = running else {
                 out.warnings.push(format!(
@@ -812,16 +790,6 @@ impl EventState {
                     );
                 }
             }
-        }
-    }
-}
-
-impl ControllerAction {
-    /// The scenario's `kind`.
-    pub fn kind(self) -> &'static str {
-        match self {
-            ControllerAction::Kill { .. } => "controller_kill",
-            ControllerAction::Hang { .. } => "controller_hang",
         }
     }
 }

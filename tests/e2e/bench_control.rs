@@ -10,36 +10,17 @@
 
 use std::fs;
 use std::path::PathBuf;
-use std::process::Command;
 
 use serde_json::Value;
 
-use crate::support;
+use crate::support::{self, Run, ROOT};
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-struct Out {
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
+fn surfvib<S: AsRef<str>>(args: &[S]) -> Run {
+    support::cli(args.iter().map(AsRef::as_ref))
 }
 
-fn surfvib<S: AsRef<str>>(args: &[S]) -> Out {
-    surfvib_env(args, &[])
-}
-
-fn surfvib_env<S: AsRef<str>>(args: &[S], env: &[(&str, &str)]) -> Out {
-    let out = Command::new(env!("CARGO_BIN_EXE_surfvib"))
-        .args(args.iter().map(AsRef::as_ref))
-        .envs(env.iter().copied())
-        .current_dir(ROOT)
-        .output()
-        .expect("start the surfvib binary");
-    Out {
-        code: out.status.code(),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
+fn surfvib_env<S: AsRef<str>>(args: &[S], env: &[(&str, &str)]) -> Run {
+    support::cli_env(args.iter().map(AsRef::as_ref), env)
 }
 
 fn ok_json<S: AsRef<str>>(args: &[S]) -> Value {
@@ -363,7 +344,7 @@ fn tiny_external(cmd: &str, duration: &str, extra: &[&str]) -> Vec<String> {
 }
 
 /// The JSON a run that exits 1 printed.
-fn failed_json(o: &Out) -> Value {
+fn failed_json(o: &Run) -> Value {
     assert_eq!(o.code, Some(1), "{}", o.stderr);
     serde_json::from_str(&o.stdout).unwrap_or_else(|e| panic!("not JSON: {e}\n{}", o.stdout))
 }

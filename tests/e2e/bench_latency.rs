@@ -5,31 +5,13 @@
 //! `.hgrm` files parse, and that bad flags are refused with exit code 2.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
 use serde_json::Value;
 
-fn surfvib(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_surfvib"))
-        .args(args)
-        .output()
-        .expect("run surfvib")
-}
-
-fn describe(args: &[&str], o: &Output) -> String {
-    format!(
-        "surfvib {}\nexit: {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
-        args.join(" "),
-        o.status.code(),
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+use crate::support::cli;
 
 fn json(args: &[&str]) -> Value {
-    let o = surfvib(args);
-    assert!(o.status.success(), "{}", describe(args, &o));
-    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", describe(args, &o)))
+    cli(args).json()
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -213,9 +195,7 @@ fn solver_markdown_names_the_command() {
         "--friction",
         "coulomb",
     ];
-    let o = surfvib(&args);
-    assert!(o.status.success(), "{}", describe(&args, &o));
-    let md = String::from_utf8_lossy(&o.stdout);
+    let md = cli(args).success().stdout;
     assert!(
         md.starts_with("Command: `surfvib bench solver --quick --nodes 500 --friction coulomb`"),
         "{md}"
@@ -260,14 +240,6 @@ fn bad_bench_flags_are_usage_errors() {
         (&["bench", "solver", "--nodes", "5"][..], "--nodes 5"),
         (&["bench", "solver", "--bogus"][..], "--bogus"),
     ] {
-        let o = surfvib(args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{}", describe(args, &o));
-        assert!(
-            err.contains(needle),
-            "{needle:?} not in: {}",
-            describe(args, &o)
-        );
-        assert!(!err.contains("panicked"), "{}", describe(args, &o));
+        cli(args).usage_error(&[needle]);
     }
 }

@@ -14,97 +14,12 @@ use std::process::Command;
 
 use serde_json::Value;
 
-use crate::support::Scratch;
+use crate::support::{cli, Scratch, ROOT};
 
 // ---- harness ----
 
-/// The project root: relative paths such as `configs/paper.toml` resolve here.
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
 /// Number of nodes of the paper's well at dx = 5 m: 4200 m / 5 m + 1.
 const PAPER_NODES: u64 = 841;
-
-/// What one run of the binary produced.
-struct Run {
-    args: Vec<String>,
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
-}
-
-impl Run {
-    /// Everything about the run, for assertion messages.
-    fn describe(&self) -> String {
-        format!(
-            "surfvib {}\nexit code: {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
-            self.args.join(" "),
-            self.code,
-            self.stdout,
-            self.stderr
-        )
-    }
-
-    /// Asserts exit code 0 and returns the run.
-    fn success(self) -> Run {
-        assert_eq!(self.code, Some(0), "expected success\n{}", self.describe());
-        self
-    }
-
-    /// Asserts success and parses stdout as JSON.
-    fn json(self) -> Value {
-        let r = self.success();
-        serde_json::from_str(&r.stdout)
-            .unwrap_or_else(|e| panic!("stdout is not JSON ({e})\n{}", r.describe()))
-    }
-
-    /// Asserts a usage error: exit code 2, a message on stderr that contains
-    /// every one of `needles` (case-insensitive), and no panic anywhere.
-    fn usage_error(self, needles: &[&str]) -> Run {
-        let d = self.describe();
-        assert_eq!(self.code, Some(2), "expected exit code 2\n{d}");
-        assert!(
-            !self.stderr.trim().is_empty(),
-            "expected a message on stderr\n{d}"
-        );
-        for out in [&self.stdout, &self.stderr] {
-            assert!(
-                !out.to_lowercase().contains("panicked"),
-                "the binary panicked\n{d}"
-            );
-        }
-        let err = self.stderr.to_lowercase();
-        for n in needles {
-            assert!(
-                err.contains(&n.to_lowercase()),
-                "stderr should mention {n:?}\n{d}"
-            );
-        }
-        self
-    }
-}
-
-/// Runs `surfvib ARGS...` from the project root and captures everything.
-fn surfvib<I, S>(args: I) -> Run
-where
-    I: IntoIterator<Item = S>,
-    S: AsRef<OsStr>,
-{
-    let args: Vec<_> = args.into_iter().map(|a| a.as_ref().to_owned()).collect();
-    let out = Command::new(env!("CARGO_BIN_EXE_surfvib"))
-        .args(&args)
-        .current_dir(ROOT)
-        .output()
-        .expect("start the surfvib binary");
-    Run {
-        args: args
-            .iter()
-            .map(|a| a.to_string_lossy().into_owned())
-            .collect(),
-        code: out.status.code(),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
-}
 
 /// A path as a command-line argument (scratch paths are always UTF-8).
 fn arg(p: &Path) -> &str {
@@ -164,7 +79,7 @@ const SURVEY_3D: &str = "md_m,inc_deg,azi_deg
 
 #[test]
 fn help_lists_every_command() {
-    let r = surfvib(["--help"]).success();
+    let r = cli(["--help"]).success();
     for cmd in ["friction", "simulate", "sweep", "validate", "check"] {
         assert!(
             r.stdout.lines().any(|l| l.trim_start().starts_with(cmd)),
@@ -178,7 +93,7 @@ fn help_lists_every_command() {
 
 #[test]
 fn friction_gravity_reproduces_paper_totals() {
-    let f = surfvib(["friction", "--normal-force", "gravity", "--json"]).json();
+    let f = cli(["friction", "--normal-force", "gravity", "--json"]).json();
     let s = num(&f, "static_friction_kn");
     let k = num(&f, "dynamic_friction_kn");
     assert!(
@@ -194,7 +109,7 @@ fn friction_gravity_reproduces_paper_totals() {
 #[test]
 fn friction_hook_load_is_eq_12() {
     for mode in ["gravity", "full"] {
-        let f = surfvib(["friction", "--normal-force", mode, "--json"]).json();
+        let f = cli(["friction", "--normal-force", mode, "--json"]).json();
         let hook = num(&f, "hook_load_kn");
         let expect =
             num(&f, "axial_weight_kn") - num(&f, "nominal_wob_kn") - num(&f, "static_friction_kn");
@@ -209,7 +124,7 @@ fn friction_hook_load_is_eq_12() {
 fn friction_full_normal_force_exceeds_gravity_at_60kn() {
     // The heel of the build is in compression at 60 kN, which presses the
     // pipe onto the low side: more friction than the weight alone gives.
-    let g = surfvib([
+    let g = cli([
         "friction",
         "--normal-force",
         "gravity",
@@ -218,7 +133,7 @@ fn friction_full_normal_force_exceeds_gravity_at_60kn() {
         "--json",
     ])
     .json();
-    let f = surfvib([
+    let f = cli([
         "friction",
         "--normal-force",
         "full",
@@ -234,7 +149,7 @@ fn friction_full_normal_force_exceeds_gravity_at_60kn() {
 #[test]
 fn friction_nominal_wob_changes_full_totals_only() {
     let at = |mode: &str, wob: &str| {
-        surfvib([
+        cli([
             "friction",
             "--normal-force",
             mode,
@@ -272,7 +187,7 @@ fn friction_nominal_wob_changes_full_totals_only() {
 fn friction_runs_on_a_3d_survey() {
     let s = Scratch::new("friction_runs_on_a_3d_survey");
     let survey = s.write("build-and-turn.csv", SURVEY_3D);
-    let f = surfvib(["friction", "--survey", arg(&survey), "--json"]).json();
+    let f = cli(["friction", "--survey", arg(&survey), "--json"]).json();
     let length = num(&f, "string_length_m");
     assert!(
         (length - 4000.0).abs() < 1e-9,
@@ -307,7 +222,7 @@ fn config_survey_is_relative_to_the_config_file() {
         "with-survey.toml",
         format!("[well]\nsurvey = \"well.csv\"\n\n{}", paper()),
     );
-    let f = surfvib(["friction", arg(&cfg), "--json"]).json();
+    let f = cli(["friction", arg(&cfg), "--json"]).json();
     let length = num(&f, "string_length_m");
     assert!(
         (length - 4000.0).abs() < 1e-9,
@@ -319,7 +234,7 @@ fn config_survey_is_relative_to_the_config_file() {
 
 #[test]
 fn simulate_json_has_the_summary_keys() {
-    let r = surfvib(["simulate", "--json", "--duration", "6", "--settle", "2"]).json();
+    let r = cli(["simulate", "--json", "--duration", "6", "--settle", "2"]).json();
     for key in [
         "wob_mean_kn",
         "wob_std_kn",
@@ -349,7 +264,7 @@ fn simulate_json_has_the_summary_keys() {
 fn simulate_out_writes_timeseries_and_profile() {
     let s = Scratch::new("simulate_out_writes_timeseries_and_profile");
     let out = s.path("run");
-    surfvib([
+    cli([
         "simulate",
         "--duration",
         "6",
@@ -419,7 +334,7 @@ fn simulate_out_writes_timeseries_and_profile() {
 #[test]
 fn vibration_raises_mean_wob() {
     let wob = |amplitude: &str| {
-        let r = surfvib([
+        let r = cli([
             "simulate",
             "--amplitude",
             amplitude,
@@ -445,7 +360,7 @@ fn vibration_raises_mean_wob() {
 
 #[test]
 fn sweep_has_baseline_and_cases_with_contiguous_grades() {
-    let r = surfvib([
+    let r = cli([
         "sweep",
         "--amplitudes",
         "20",
@@ -505,7 +420,7 @@ fn sweep_has_baseline_and_cases_with_contiguous_grades() {
 
 #[test]
 fn check_accepts_the_paper_config() {
-    let r = surfvib(["check", "configs/paper.toml"]).success();
+    let r = cli(["check", "configs/paper.toml"]).success();
     assert!(r.stdout.contains("ok"), "{}", r.describe());
 }
 
@@ -515,21 +430,21 @@ fn check_accepts_the_paper_config() {
 fn unknown_config_key_is_a_usage_error() {
     let s = Scratch::new("unknown_config_key_is_a_usage_error");
     let cfg = s.write("bad.toml", "no_such_section = 1\n");
-    surfvib(["check", arg(&cfg)]).usage_error(&["no_such_section"]);
+    cli(["check", arg(&cfg)]).usage_error(&["no_such_section"]);
 }
 
 #[test]
 fn missing_config_file_is_a_usage_error() {
     let s = Scratch::new("missing_config_file_is_a_usage_error");
     let cfg = s.path("does-not-exist.toml");
-    surfvib(["check", arg(&cfg)]).usage_error(&["does-not-exist.toml"]);
+    cli(["check", arg(&cfg)]).usage_error(&["does-not-exist.toml"]);
 }
 
 #[test]
 fn binary_config_is_a_usage_error() {
     let s = Scratch::new("binary_config_is_a_usage_error");
     let cfg = s.write("garbage.toml", b"\x00\xff\xfe garbage [[[");
-    surfvib(["check", arg(&cfg)]).usage_error(&["garbage.toml"]);
+    cli(["check", arg(&cfg)]).usage_error(&["garbage.toml"]);
 }
 
 #[test]
@@ -539,7 +454,7 @@ fn kickoff_below_landing_is_a_usage_error() {
         "kickoff.toml",
         paper_with("kickoff_md_m", "kickoff_md_m = 2500.0"),
     );
-    surfvib(["check", arg(&cfg)]).usage_error(&["kickoff_md_m"]);
+    cli(["check", arg(&cfg)]).usage_error(&["kickoff_md_m"]);
 }
 
 #[test]
@@ -551,7 +466,7 @@ fn negative_section_length_is_a_usage_error() {
         "youngs_modulus_pa = 2.1e11\nlength_m = -100.0",
     );
     let cfg = s.write("section.toml", text);
-    surfvib(["check", arg(&cfg)]).usage_error(&["length_m"]);
+    cli(["check", arg(&cfg)]).usage_error(&["length_m"]);
 }
 
 #[test]
@@ -572,13 +487,13 @@ fn bad_vibrator_values_are_usage_errors() {
             &format!("vibrator-{key}.toml"),
             format!("{}\n[vibrator]\n{key} = {bad}\n", paper()),
         );
-        surfvib(["check", arg(&cfg)]).usage_error(&[&format!("vibrator.{key}")]);
+        cli(["check", arg(&cfg)]).usage_error(&[&format!("vibrator.{key}")]);
     }
     let cfg = s.write(
         "vibrator-unknown.toml",
         format!("{}\n[vibrator]\nstroke_mm = 75\n", paper()),
     );
-    surfvib(["check", arg(&cfg)]).usage_error(&["stroke_mm"]);
+    cli(["check", arg(&cfg)]).usage_error(&["stroke_mm"]);
     let cfg = s.write(
         "vibrator-crossed.toml",
         format!(
@@ -586,7 +501,7 @@ fn bad_vibrator_values_are_usage_errors() {
             paper()
         ),
     );
-    surfvib(["check", arg(&cfg)]).usage_error(&[
+    cli(["check", arg(&cfg)]).usage_error(&[
         "vibrator.max_frequency_hz = 20",
         "vibrator.min_frequency_hz = 30",
     ]);
@@ -598,20 +513,20 @@ fn bad_vibrator_values_are_usage_errors() {
             paper().replace("excitation = \"force\"", "excitation = \"displacement\"")
         ),
     );
-    surfvib(["check", arg(&cfg)]).usage_error(&["vibrator.model", "force actuator"]);
+    cli(["check", arg(&cfg)]).usage_error(&["vibrator.model", "force actuator"]);
     // `simulate` refuses the same config the same way.
     let cfg = s.write(
         "vibrator-rate.toml",
         format!("{}\n[vibrator]\namplitude_rate_kn_per_s = 0\n", paper()),
     );
-    surfvib(["simulate", arg(&cfg), "--duration", "1"])
+    cli(["simulate", arg(&cfg), "--duration", "1"])
         .usage_error(&["vibrator.amplitude_rate_kn_per_s = 0"]);
     // A valid section passes.
     let cfg = s.write(
         "vibrator-ok.toml",
         format!("{}\n[vibrator]\nstroke_m = 0.05\n", paper()),
     );
-    surfvib(["check", arg(&cfg)]).success();
+    cli(["check", arg(&cfg)]).success();
 }
 
 #[test]
@@ -621,17 +536,17 @@ fn nan_config_value_is_a_usage_error() {
         "nan.toml",
         paper_with("mud_density_kg_m3", "mud_density_kg_m3 = nan"),
     );
-    surfvib(["check", arg(&cfg)]).usage_error(&["mud_density_kg_m3"]);
+    cli(["check", arg(&cfg)]).usage_error(&["mud_density_kg_m3"]);
 }
 
 #[test]
 fn unstable_time_step_is_a_usage_error() {
-    surfvib(["simulate", "--dt", "0.01", "--duration", "1"]).usage_error(&["stability limit"]);
+    cli(["simulate", "--dt", "0.01", "--duration", "1"]).usage_error(&["stability limit"]);
 }
 
 #[test]
 fn negative_duration_is_a_usage_error() {
-    surfvib(["simulate", "--duration", "-5"]).usage_error(&["--duration"]);
+    cli(["simulate", "--duration", "-5"]).usage_error(&["--duration"]);
 }
 
 /// A duration too long to hold is refused by name before anything is
@@ -640,9 +555,9 @@ fn negative_duration_is_a_usage_error() {
 #[test]
 fn absurd_durations_are_usage_errors() {
     for cmd in ["simulate", "run"] {
-        surfvib([cmd, "--duration", "1e9"]).usage_error(&["--duration", "(0, 86400]"]);
+        cli([cmd, "--duration", "1e9"]).usage_error(&["--duration", "(0, 86400]"]);
     }
-    surfvib([
+    cli([
         "sweep",
         "--amplitudes",
         "10",
@@ -652,20 +567,20 @@ fn absurd_durations_are_usage_errors() {
         "1e9",
     ])
     .usage_error(&["--duration", "(0, 86400]"]);
-    surfvib(["bench", "control", "--duration", "1e9"]).usage_error(&["--duration", "86400"]);
-    surfvib(["simulate", "--duration", "86400"])
+    cli(["bench", "control", "--duration", "1e9"]).usage_error(&["--duration", "86400"]);
+    cli(["simulate", "--duration", "86400"])
         .usage_error(&["--sample-interval", "time-series samples"]);
 }
 
 #[test]
 fn settle_not_below_duration_is_a_usage_error() {
-    surfvib(["simulate", "--settle", "40", "--duration", "30"])
+    cli(["simulate", "--settle", "40", "--duration", "30"])
         .usage_error(&["--settle", "--duration"]);
 }
 
 #[test]
 fn unwritable_out_dir_fails_before_running() {
-    let r = surfvib([
+    let r = cli([
         "simulate",
         "--out",
         "/proc/surfvib-cannot-write",
@@ -687,21 +602,21 @@ fn survey_not_monotonic_in_md_names_the_line() {
         "bad.csv",
         "md_m,inc_deg,azi_deg\n0,0,0\n500,10,20\n400,12,20\n",
     );
-    surfvib(["friction", "--survey", arg(&survey)]).usage_error(&["line 4", "md_m"]);
+    cli(["friction", "--survey", arg(&survey)]).usage_error(&["line 4", "md_m"]);
 }
 
 #[test]
 fn survey_non_number_names_the_line_and_value() {
     let s = Scratch::new("survey_non_number_names_the_line_and_value");
     let survey = s.write("abc.csv", "md_m,inc_deg,azi_deg\n0,0,0\n100,abc,0\n");
-    surfvib(["friction", "--survey", arg(&survey)]).usage_error(&["line 3", "abc"]);
+    cli(["friction", "--survey", arg(&survey)]).usage_error(&["line 3", "abc"]);
 }
 
 #[test]
 fn validate_quick_passes_every_hard_check_and_writes_markdown() {
     let s = Scratch::new("validate_quick_passes_every_hard_check_and_writes_markdown");
     let md = s.path("validation.md");
-    let v = surfvib(["validate", "--quick", "--json", "--markdown", arg(&md)]).json();
+    let v = cli(["validate", "--quick", "--json", "--markdown", arg(&md)]).json();
     assert_eq!(v["failed"].as_u64(), Some(0), "hard checks failed");
     assert!(
         v["passed"].as_u64().unwrap_or(0) >= 12,
@@ -726,7 +641,7 @@ fn validate_quick_passes_every_hard_check_and_writes_markdown() {
 fn export_writes_the_recording_of_a_lockstep_run_as_csv() {
     let s = Scratch::new("export_writes_the_recording_of_a_lockstep_run_as_csv");
     let run = s.path("run");
-    surfvib([
+    cli([
         "run",
         "--lockstep",
         "--duration",
@@ -738,7 +653,7 @@ fn export_writes_the_recording_of_a_lockstep_run_as_csv() {
     ])
     .success();
     let csv = s.path("csv");
-    surfvib([
+    cli([
         "export",
         arg(&run.join("recording.mcap")),
         "--csv",
@@ -760,7 +675,7 @@ fn export_writes_the_recording_of_a_lockstep_run_as_csv() {
 #[test]
 fn export_of_a_missing_recording_is_a_usage_error() {
     let s = Scratch::new("export_of_a_missing_recording_is_a_usage_error");
-    let r = surfvib([
+    let r = cli([
         "export",
         arg(&s.path("nope.mcap")),
         "--csv",
@@ -783,7 +698,7 @@ fn a_depth_trigger_below_a_surveys_td_is_refused() {
     );
     let path = s.path("deep.toml");
     fs::write(&path, scenario).unwrap();
-    let r = surfvib(["check", arg(&path)]);
+    let r = cli(["check", arg(&path)]);
     assert_eq!(r.code, Some(2), "{}", r.stderr);
     assert!(
         r.stderr.contains("9000") && r.stderr.contains("4500"),
@@ -854,8 +769,8 @@ fn a_closed_stderr_does_not_turn_an_error_into_a_panic() {
 #[test]
 fn endless_input_files_are_refused_at_their_size_limit() {
     let s = Scratch::new("endless-input");
-    surfvib(["check", "/dev/zero"]).usage_error(&["/dev/zero", "1 MiB", "config"]);
-    surfvib(["simulate", "--survey", "/dev/zero", "--duration", "1"]).usage_error(&[
+    cli(["check", "/dev/zero"]).usage_error(&["/dev/zero", "1 MiB", "config"]);
+    cli(["simulate", "--survey", "/dev/zero", "--duration", "1"]).usage_error(&[
         "/dev/zero",
         "64 MiB",
         "survey",
@@ -866,6 +781,6 @@ fn endless_input_files_are_refused_at_their_size_limit() {
         "[scenario]\nname = \"z\"\nmode = \"lockstep\"\nduration_s = 1.0\nbase = \"/dev/zero\"\n",
     )
     .unwrap();
-    surfvib([OsStr::new("check"), scenario.as_os_str()]).usage_error(&["/dev/zero", "1 MiB"]);
-    surfvib(["bench", "merge", "/dev/zero"]).usage_error(&["/dev/zero", "MiB"]);
+    cli([OsStr::new("check"), scenario.as_os_str()]).usage_error(&["/dev/zero", "1 MiB"]);
+    cli(["bench", "merge", "/dev/zero"]).usage_error(&["/dev/zero", "MiB"]);
 }

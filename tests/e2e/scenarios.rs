@@ -10,16 +10,12 @@
 
 use std::fs;
 use std::path::Path;
-use std::process::Command;
 
 use surfvib_shared::config::Config;
 use surfvib_shared::report::RunReport;
 use surfvib_shared::scenario::{Action, Expect, Scenario, EVENT_KINDS};
 
-use crate::support::Scratch;
-
-/// The project root: relative paths such as `configs/scenarios` resolve here.
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use crate::support::{cli, Scratch, ROOT};
 
 /// Expectations (`scenario-name: expect-key`) that only hold once the
 /// timeline's events are applied, which they are not yet. The test checks
@@ -44,47 +40,6 @@ const REQUIRED: &[&str] = &[
 ];
 
 // ---- harness ----
-
-struct Run {
-    args: Vec<String>,
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
-}
-
-impl Run {
-    fn describe(&self) -> String {
-        format!(
-            "surfvib {}\nexit code: {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
-            self.args.join(" "),
-            self.code,
-            self.stdout,
-            self.stderr
-        )
-    }
-
-    /// The printed run report (`surfvib run --json`).
-    fn json(&self) -> RunReport {
-        assert_eq!(self.code, Some(0), "expected success\n{}", self.describe());
-        serde_json::from_str(&self.stdout)
-            .unwrap_or_else(|e| panic!("stdout is not a run report ({e})\n{}", self.describe()))
-    }
-}
-
-/// Runs `surfvib ARGS...` from the project root.
-fn surfvib(args: &[&str]) -> Run {
-    let out = Command::new(env!("CARGO_BIN_EXE_surfvib"))
-        .args(args)
-        .current_dir(ROOT)
-        .output()
-        .expect("start the surfvib binary");
-    Run {
-        args: args.iter().map(|a| a.to_string()).collect(),
-        code: out.status.code(),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
-}
 
 /// Every shipped scenario file, sorted by name, as paths relative to ROOT.
 fn library() -> Vec<String> {
@@ -242,7 +197,7 @@ fn library_scenarios_are_what_their_names_say() {
 #[test]
 fn every_scenario_passes_check() {
     for file in library() {
-        let r = surfvib(&["check", &file]);
+        let r = cli(["check", &file]);
         assert_eq!(r.code, Some(0), "{}", r.describe());
         assert!(r.stdout.contains(": ok"), "{}", r.describe());
     }
@@ -337,7 +292,7 @@ fn every_scenario_runs_in_lockstep_with_its_expected_outcome() {
         let out = scratch.path(&s.name);
         // Duration and controller come from the scenario; --lockstep forces
         // the mode whatever the file says.
-        let r = surfvib(&[
+        let r = cli([
             "run",
             &file,
             "--lockstep",
@@ -345,7 +300,7 @@ fn every_scenario_runs_in_lockstep_with_its_expected_outcome() {
             "--out",
             out.to_str().unwrap(),
         ]);
-        let report = r.json();
+        let report = r.typed::<RunReport>();
         let saved: RunReport = serde_json::from_str(
             &fs::read_to_string(out.join("run-report.json")).expect("run-report.json"),
         )
@@ -380,7 +335,7 @@ fn every_scenario_runs_in_lockstep_with_its_expected_outcome() {
 #[test]
 fn flags_override_the_scenario() {
     let s = Scratch::new("override");
-    let r = surfvib(&[
+    let r = cli([
         "run",
         "configs/scenarios/01-paper-baseline.toml",
         "--real-time",
@@ -394,7 +349,7 @@ fn flags_override_the_scenario() {
         "--out",
         s.path("run").to_str().unwrap(),
     ]);
-    let report = r.json();
+    let report = r.typed::<RunReport>();
     assert_eq!(report.mode, "real-time", "{}", r.describe());
     assert_eq!(report.controller, "fixed");
     assert_eq!(report.duration_s, 1.0);
@@ -411,7 +366,7 @@ fn flags_override_the_scenario() {
             paper.to_str().unwrap()
         ),
     );
-    let r = surfvib(&[
+    let r = cli([
         "run",
         file.to_str().unwrap(),
         "--amplitude",
@@ -420,7 +375,7 @@ fn flags_override_the_scenario() {
         "--out",
         s.path("fixed").to_str().unwrap(),
     ]);
-    let report = r.json();
+    let report = r.typed::<RunReport>();
     assert_eq!(
         (report.mode.as_str(), report.controller.as_str()),
         ("lockstep", "fixed"),
@@ -429,7 +384,7 @@ fn flags_override_the_scenario() {
     );
     assert_eq!(report.duration_s, 2.0);
     // --amplitude with a law that is not fixed is still refused.
-    let r = surfvib(&[
+    let r = cli([
         "run",
         "configs/scenarios/01-paper-baseline.toml",
         "--amplitude",
@@ -506,7 +461,7 @@ fn broken_scenarios_exit_2_naming_the_event_and_the_problem() {
         ),
     ] {
         let file = s.write(&format!("{name}.toml"), broken(&[ok, second]));
-        let r = surfvib(&["check", file.to_str().unwrap()]);
+        let r = cli(["check", file.to_str().unwrap()]);
         let d = r.describe();
         assert_eq!(r.code, Some(2), "{name}: expected exit code 2\n{d}");
         assert!(!r.stderr.contains("panicked"), "{name}\n{d}");
@@ -516,7 +471,7 @@ fn broken_scenarios_exit_2_naming_the_event_and_the_problem() {
             assert!(r.stderr.contains(n), "{name}: stderr should mention {n:?}\n{d}");
         }
         // `run` refuses it the same way, before starting anything.
-        let r = surfvib(&["run", file.to_str().unwrap(), "--lockstep"]);
+        let r = cli(["run", file.to_str().unwrap(), "--lockstep"]);
         assert_eq!(r.code, Some(2), "{name}: run\n{}", r.describe());
     }
 }

@@ -24,6 +24,111 @@ pub fn surfvib() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_surfvib"))
 }
 
+/// The project root: relative paths such as `configs/paper.toml` resolve here.
+pub const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+/// What one run of `surfvib` produced.
+pub struct Run {
+    pub args: Vec<String>,
+    pub code: Option<i32>,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+impl Run {
+    /// Everything about the run, for assertion messages.
+    pub fn describe(&self) -> String {
+        format!(
+            "surfvib {}\nexit code: {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
+            self.args.join(" "),
+            self.code,
+            self.stdout,
+            self.stderr
+        )
+    }
+
+    /// Asserts exit code 0 and returns the run.
+    pub fn success(self) -> Run {
+        assert_eq!(self.code, Some(0), "expected success\n{}", self.describe());
+        self
+    }
+
+    /// Asserts success and parses stdout as JSON.
+    pub fn json(self) -> Value {
+        self.typed()
+    }
+
+    /// Asserts success and parses stdout as `T` (a typed report).
+    pub fn typed<T: serde::de::DeserializeOwned>(&self) -> T {
+        assert_eq!(self.code, Some(0), "expected success\n{}", self.describe());
+        serde_json::from_str(&self.stdout).unwrap_or_else(|e| {
+            panic!(
+                "stdout is not a {} ({e})\n{}",
+                std::any::type_name::<T>(),
+                self.describe()
+            )
+        })
+    }
+
+    /// Asserts a usage error: exit code 2, a message on stderr that contains
+    /// every one of `needles` (case-insensitive), and no panic anywhere.
+    pub fn usage_error(self, needles: &[&str]) -> Run {
+        let d = self.describe();
+        assert_eq!(self.code, Some(2), "expected exit code 2\n{d}");
+        assert!(
+            !self.stderr.trim().is_empty(),
+            "expected a message on stderr\n{d}"
+        );
+        for out in [&self.stdout, &self.stderr] {
+            assert!(
+                !out.to_lowercase().contains("panicked"),
+                "the binary panicked\n{d}"
+            );
+        }
+        let err = self.stderr.to_lowercase();
+        for n in needles {
+            assert!(
+                err.contains(&n.to_lowercase()),
+                "stderr should mention {n:?}\n{d}"
+            );
+        }
+        self
+    }
+}
+
+/// Runs `surfvib ARGS...` from the project root and captures everything.
+pub fn cli<I, S>(args: I) -> Run
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<std::ffi::OsStr>,
+{
+    cli_env(args, &[])
+}
+
+/// [`cli`] with `env` added to the environment.
+pub fn cli_env<I, S>(args: I, env: &[(&str, &str)]) -> Run
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<std::ffi::OsStr>,
+{
+    let args: Vec<_> = args.into_iter().map(|a| a.as_ref().to_owned()).collect();
+    let out = Command::new(surfvib())
+        .args(&args)
+        .envs(env.iter().copied())
+        .current_dir(ROOT)
+        .output()
+        .expect("start the surfvib binary");
+    Run {
+        args: args
+            .iter()
+            .map(|a| a.to_string_lossy().into_owned())
+            .collect(),
+        code: out.status.code(),
+        stdout: text(&out.stdout),
+        stderr: text(&out.stderr),
+    }
+}
+
 /// A workspace binary next to `surfvib`.
 pub fn sibling(name: &str) -> PathBuf {
     let p = surfvib().parent().unwrap().join(name);

@@ -11,6 +11,12 @@ use crate::common::*;
 use surfvib_controller::law::scan::Verdict;
 use surfvib_controller::law::{adaptive, fixed, scan, Adaptive, Fixed, Scan};
 use surfvib_plant::model::telemetry::TelemetryConfig;
+use surfvib_plant::rt::actuator::DriveLimits;
+use surfvib_shared::scenario::{Action, Event, Trigger};
+
+/// The controller hang of the watchdog test, s of sim time.
+const HANG_FROM_S: f64 = 170.0;
+const HANG_TO_S: f64 = 178.0;
 
 /// The bar for the closed-loop laws: never grade 3 anywhere along the
 /// string, under 1% of the time at grade 2, and far more WOB than sliding
@@ -106,22 +112,32 @@ fn adaptive_mud_pulse_keeps_climbing_over_ten_minutes() {
 #[test]
 fn adaptive_rides_out_a_dropout_and_a_watchdog_trip() {
     // Mud pulse off from 40 to 160 s (longer than stale_after, 91.5 s),
-    // the plant's watchdog holding the vibrator off from 170 to 175 s.
-    // On the hand-made rig, not the plant: the plant's watchdog trips 500 ms
-    // after the last command and ramps the vibrator down at 10 kN/s, so it
-    // is not at 0 from 170.2 s (see common::rig).
-    let mut rig = crate::common::rig::Rig::paper(TelemetryConfig::mud_pulse());
-    let mut law = Adaptive::new(adaptive::Params::default());
-    let mut invalid_seen = false;
-    let r = rig.run_with(&mut law, 300.0, 30.0, |rig, t| {
-        rig.telemetry.set_dropout((40.0..160.0).contains(&t));
-        rig.watchdog = (170.0..175.0).contains(&t);
-        if t > 135.0 && t < 160.0 {
-            invalid_seen |= !rig.observation().wob.valid;
-        }
-    });
+    // then the controller hung from 170 to 178 s: the plant's watchdog
+    // trips 500 ms after the last command and ramps the vibrator down at
+    // the drive's amplitude rate.
+    let events = vec![
+        Event {
+            trigger: Trigger::Time(40.0),
+            action: Action::TelemetryDropout { duration_s: 120.0 },
+        },
+        Event {
+            trigger: Trigger::Time(HANG_FROM_S),
+            action: Action::ControllerHang {
+                duration_s: HANG_TO_S - HANG_FROM_S,
+            },
+        },
+    ];
+    let law = Adaptive::new(adaptive::Params::default());
+    let (r, _) = Rig::paper(TelemetryConfig::mud_pulse())
+        .with_events(events)
+        .run(law, 300.0, 30.0);
     println!("{}", r.summary());
-    assert!(invalid_seen, "the WOB went invalid during the dropout");
+    assert!(
+        r.rows
+            .iter()
+            .any(|row| (135.0..160.0).contains(&row.t) && !row.delivered_wob.valid),
+        "the WOB went invalid during the dropout"
+    );
     assert_safe_and_better(&r, ADAPTIVE_MIN_WOB_N);
     // No frequency decision without fresh data: constant from 75 s (the
     // last frame that got through was measured before 40 s) to the end of
@@ -136,17 +152,33 @@ fn adaptive_rides_out_a_dropout_and_a_watchdog_trip() {
         during.windows(2).all(|w| w[0] == w[1]),
         "frequency moved during the dropout"
     );
-    // Off while the watchdog holds, then a soft restart.
-    let held = r.rows.iter().filter(|row| (170.2..175.0).contains(&row.t));
-    assert!(held.clone().all(|row| row.applied.amplitude_n == 0.0));
-    // Soft: no more than two control periods of the law's rise rate.
-    let back = r.rows.iter().find(|row| row.t > 175.05).unwrap();
-    let soft = 2.0 * 0.1 * adaptive::Params::default().rise_rate_n_per_s;
+    // The hang trips the watchdog once; from then the drive only winds
+    // down, at its amplitude rate, and is at rest well before the
+    // controller is back (0.5 s to trip, ~5 s from ~50 kN at 10 kN/s).
+    assert_eq!(r.watchdog_trips, 1, "{}", r.summary());
+    let rows = |from: f64, to: f64| r.rows.iter().filter(move |row| (from..to).contains(&row.t));
+    let before = rows(HANG_FROM_S - 0.1, HANG_FROM_S).next().unwrap().applied;
+    assert!(rows(HANG_FROM_S, HANG_TO_S)
+        .collect::<Vec<_>>()
+        .windows(2)
+        .all(|w| w[1].applied.amplitude_n <= w[0].applied.amplitude_n));
+    let rate = DriveLimits::default().amplitude_rate;
+    let at_rest = HANG_FROM_S + 0.5 + before.amplitude_n / rate + 0.2;
     assert!(
-        back.applied.amplitude_n <= soft + 1e-6,
-        "{:?}",
-        back.applied
+        at_rest < HANG_TO_S - 1.0,
+        "the hang is long enough to see the rest"
     );
+    for row in rows(at_rest, HANG_TO_S) {
+        assert_eq!(row.applied, setting(0.0, before.frequency_hz), "{row:?}");
+    }
+    // Then a soft restart: no faster than the law's rise rate.
+    let rise = adaptive::Params::default().rise_rate_n_per_s;
+    for row in rows(HANG_TO_S, HANG_TO_S + 5.0) {
+        assert!(
+            row.applied.amplitude_n <= rise * (row.t - HANG_TO_S) + 1e-6,
+            "{row:?}"
+        );
+    }
 }
 
 #[test]
@@ -197,12 +229,8 @@ fn fixed_20kn_10hz_reproduces_the_paper_case() {
 
 #[test]
 fn scan_ends_holding_the_best_safe_setting() {
-    // On the hand-made rig, not the plant: on the plant 30 kN at 5 Hz is
-    // unsafe, the scan holds 25 kN at 5 Hz and the tail is 127.7 kN, under
-    // the 130 kN bar below (see common::rig).
-    let mut rig = crate::common::rig::Rig::paper(TelemetryConfig::ideal());
-    let mut law = Scan::new(scan::Params::default());
-    let r = rig.run(&mut law, 450.0, 30.0);
+    let (r, law) =
+        Rig::paper(TelemetryConfig::ideal()).run(Scan::new(scan::Params::default()), 450.0, 30.0);
     println!("{}", r.summary());
     for c in law.grid() {
         println!(
@@ -239,8 +267,18 @@ fn scan_ends_holding_the_best_safe_setting() {
     let tail = r.rows.iter().filter(|row| row.t > 420.0);
     assert!(tail.clone().all(|row| row.max_rms_g < 1.0));
     assert!(r.worst_grade() < 3, "{}", r.summary());
-    // Its best on its grid is 30 kN at 5 Hz (136.5 kN).
-    assert!(r.tail_mean_wob_n > 130e3, "{}", r.summary());
+    // And it delivers what it scored: on the plant its best on this grid
+    // is 25 kN at 5 Hz (127.4 kN scored, 127.7 kN in the last 30 s; 30 kN
+    // is unsafe there at every frequency tried).
+    let Verdict::Safe { mean_wob_n: scored } = held.verdict else {
+        unreachable!()
+    };
+    assert!(
+        (r.tail_mean_wob_n - scored).abs() < 0.02 * scored,
+        "scored {scored} N: {}",
+        r.summary()
+    );
+    assert!(r.tail_mean_wob_n > 2.0 * BASELINE_WOB_N, "{}", r.summary());
 }
 
 #[test]

@@ -10,7 +10,7 @@ use surfvib_shared::units::kn_to_n;
 
 /// Actuator limits, SI.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Limits {
+pub struct DriveLimits {
     /// Largest force amplitude, N.
     pub max_amplitude: f64,
     /// Lowest and highest frequency, Hz.
@@ -22,12 +22,12 @@ pub struct Limits {
     pub frequency_rate: f64,
 }
 
-impl Limits {
+impl DriveLimits {
     /// The drive limits of a config's `[vibrator]` section, in SI: the one
     /// place kN and kN/s become N and N/s, for the plant process, the
     /// benchmark harness and the tests alike.
-    pub fn from_config(v: &Vibrator) -> Limits {
-        Limits {
+    pub fn from_config(v: &Vibrator) -> DriveLimits {
+        DriveLimits {
             max_amplitude: kn_to_n(v.max_amplitude_kn),
             min_frequency: v.min_frequency_hz,
             max_frequency: v.max_frequency_hz,
@@ -37,11 +37,11 @@ impl Limits {
     }
 }
 
-impl Default for Limits {
+impl Default for DriveLimits {
     /// The `[vibrator]` section's defaults (50 kN, 0.5 to 40 Hz, 10 kN/s,
     /// 5 Hz/s).
     fn default() -> Self {
-        Limits::from_config(&Vibrator::default())
+        DriveLimits::from_config(&Vibrator::default())
     }
 }
 
@@ -56,7 +56,7 @@ pub enum Rejection {
 /// The actuator state: target and applied amplitude/frequency.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Actuator {
-    pub limits: Limits,
+    pub limits: DriveLimits,
     target_amplitude: f64,
     target_frequency: f64,
     amplitude: f64,
@@ -65,7 +65,7 @@ pub struct Actuator {
 
 impl Actuator {
     /// At rest: no amplitude, at `frequency` (the drive's idle setting).
-    pub fn new(limits: Limits, frequency: f64) -> Actuator {
+    pub fn new(limits: DriveLimits, frequency: f64) -> Actuator {
         let f = frequency.clamp(limits.min_frequency, limits.max_frequency);
         Actuator {
             limits,
@@ -101,7 +101,7 @@ impl Actuator {
 
     /// New limits (e.g. a scenario's `actuator_limits`): the current target
     /// is clamped into them; the drive follows at its (new) rate limits.
-    pub fn set_limits(&mut self, limits: Limits) {
+    pub fn set_limits(&mut self, limits: DriveLimits) {
         self.limits = limits;
         // max/min rather than clamp: limits merged from several events may
         // (wrongly) cross, and that must not panic on the tick path.
@@ -153,7 +153,7 @@ mod tests {
 
     #[test]
     fn bad_commands_are_rejected_and_the_last_good_one_stays() {
-        let mut a = Actuator::new(Limits::default(), 10.0);
+        let mut a = Actuator::new(DriveLimits::default(), 10.0);
         assert!(a.command(true, 20e3, 10.0).is_ok());
         assert_eq!(a.command(true, f64::NAN, 10.0), Err(Rejection::NotFinite));
         assert_eq!(
@@ -177,7 +177,7 @@ mod tests {
 
     #[test]
     fn the_drive_moves_at_its_rate_limits() {
-        let mut a = Actuator::new(Limits::default(), 10.0);
+        let mut a = Actuator::new(DriveLimits::default(), 10.0);
         a.command(true, 20e3, 20.0).unwrap();
         let (amp, f) = a.advance(0.5);
         assert_eq!(amp, 5e3); // 10 kN/s x 0.5 s

@@ -30,7 +30,7 @@ use super::saturation::SaturationEvents;
 use super::surface::RunningRms;
 use super::watchdog::Watchdog;
 use crate::model::solver::Divergence;
-use crate::model::telemetry::{Delivered, Telemetry, TelemetryConfig};
+use crate::model::telemetry::{Delivered, TelemetryChannel, TelemetryConfig};
 use crate::model::timeline::{self, Effect, Physical, Timeline};
 use crate::model::Model;
 use crate::offline::NEAR_BIT_SPAN;
@@ -188,14 +188,14 @@ struct RmsReadings {
 enum PlantEvent {
     /// The new channel, swapped in when the event fires (the old one takes
     /// its place and is dropped with the core).
-    Telemetry(Box<Telemetry>),
+    Telemetry(Box<TelemetryChannel>),
     Dropout(f64),
     Fault {
         sensor: usize,
         spec: FaultSpec,
         duration: Option<f64>,
     },
-    Limits(scenario::ActuatorLimits),
+    DriveLimits(scenario::DriveLimitKeys),
     CommandLoss(f64),
     /// The launcher's (controller_kill, controller_hang).
     Ignored,
@@ -313,7 +313,7 @@ impl Signals {
         &mut self,
         event: &mut PlantEvent,
         t: f64,
-        telemetry: &mut Telemetry,
+        telemetry: &mut TelemetryChannel,
         actuator: &mut Actuator,
         tick_s: f64,
     ) {
@@ -367,7 +367,7 @@ impl Signals {
                     rng: SplitMix64(seed),
                 });
             }
-            PlantEvent::Limits(l) => {
+            PlantEvent::DriveLimits(l) => {
                 let mut limits = actuator.limits;
                 if let Some(x) = l.max_amplitude_kn {
                     limits.max_amplitude = kn_to_n(x);
@@ -400,7 +400,7 @@ impl Signals {
 /// The plant between ticks.
 pub struct PlantCore {
     model: Model,
-    telemetry: Telemetry,
+    telemetry: TelemetryChannel,
     actuator: Actuator,
     watchdog: Watchdog,
     surface_rms: RunningRms,
@@ -431,7 +431,7 @@ impl PlantCore {
     /// `model` must divide a tick into a whole number of solver steps.
     pub fn new(
         model: Model,
-        telemetry: Telemetry,
+        telemetry: TelemetryChannel,
         actuator: Actuator,
         s: CoreSettings,
     ) -> PlantCore {
@@ -475,7 +475,7 @@ impl PlantCore {
                 Some(p) => Effect::Physical(p),
                 None => Effect::Other(match &e.action {
                     Action::Telemetry(t) => PlantEvent::Telemetry(Box::new(
-                        Telemetry::new(TelemetryConfig::from_config(t))
+                        TelemetryChannel::new(TelemetryConfig::from_config(t))
                             .map_err(|e| format!("scenario.events[{i}] (telemetry): {e}"))?,
                     )),
                     Action::TelemetryDropout { duration_s } => PlantEvent::Dropout(*duration_s),
@@ -484,7 +484,7 @@ impl PlantCore {
                         spec: f.spec(),
                         duration: f.duration_s,
                     },
-                    Action::ActuatorLimits(l) => PlantEvent::Limits(*l),
+                    Action::ActuatorLimits(l) => PlantEvent::DriveLimits(*l),
                     Action::CommandLoss { duration_s } => PlantEvent::CommandLoss(*duration_s),
                     // The launcher's; and the physical ones, taken above.
                     _ => PlantEvent::Ignored,
@@ -560,7 +560,7 @@ impl PlantCore {
     }
 
     /// The telemetry channel now.
-    pub fn telemetry(&self) -> &Telemetry {
+    pub fn telemetry(&self) -> &TelemetryChannel {
         &self.telemetry
     }
 

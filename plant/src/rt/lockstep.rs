@@ -18,7 +18,7 @@
 //! the trigger, a few control periods later in a real run, so those two
 //! scenarios are close to, not identical with, a process run.
 
-use surfvib_shared::scenario::{Action, Trigger};
+use surfvib_shared::scenario::{ControllerAction, ControllerEvents};
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
 
 use super::core::PlantCore;
@@ -43,13 +43,6 @@ pub trait Controller {
     }
 }
 
-/// A controller event on the launcher's side.
-#[derive(Debug, Clone, Copy)]
-enum LauncherEvent {
-    Kill { restart_after_s: Option<f64> },
-    Hang { duration_s: f64 },
-}
-
 /// A plant ready to run in lockstep with a controller.
 pub struct Lockstep {
     core: PlantCore,
@@ -57,7 +50,7 @@ pub struct Lockstep {
     control_ticks: u64,
     tick_ns: u64,
     /// The launcher's events not yet fired.
-    pending: Vec<(Trigger, LauncherEvent)>,
+    pending: ControllerEvents,
     /// The last tick run.
     last_tick: u64,
 }
@@ -68,19 +61,7 @@ impl Lockstep {
         let s = &setup.settings;
         let (ticks, control_ticks, tick_ns) = (s.ticks, s.control_ticks, s.tick_ns);
         // Read before the plant takes the timeline.
-        let pending = setup
-            .events
-            .iter()
-            .filter_map(|e| match e.action {
-                Action::ControllerKill { restart_after_s } => {
-                    Some((e.trigger, LauncherEvent::Kill { restart_after_s }))
-                }
-                Action::ControllerHang { duration_s } => {
-                    Some((e.trigger, LauncherEvent::Hang { duration_s }))
-                }
-                _ => None,
-            })
-            .collect();
+        let pending = ControllerEvents::of(&setup.events);
         Ok(Lockstep {
             core: setup.into_core()?,
             ticks,
@@ -129,19 +110,15 @@ impl Lockstep {
                     ctl.restart()?;
                     alive = true;
                 }
-                while let Some(i) = self.pending.iter().position(|(trigger, _)| match *trigger {
-                    Trigger::Time(at) => t >= at,
-                    Trigger::BitDepth(d) => truth.bit_depth_m >= d,
-                }) {
-                    let (_, e) = self.pending.remove(i);
-                    match e {
-                        LauncherEvent::Kill { restart_after_s } if alive => {
+                while let Some(e) = self.pending.take_due(t, truth.bit_depth_m) {
+                    match e.action {
+                        ControllerAction::Kill { restart_after_s } if alive => {
                             alive = false;
                             ctl.kill();
                             hung_until = None;
                             restart_at = restart_after_s.map(|d| t + d);
                         }
-                        LauncherEvent::Hang { duration_s } if alive => {
+                        ControllerAction::Hang { duration_s } if alive => {
                             let until = t + duration_s;
                             hung_until = Some(hung_until.map_or(until, |u| u.max(until)));
                         }

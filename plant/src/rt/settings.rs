@@ -13,7 +13,7 @@ use surfvib_shared::wire::{
     TELEMETRY_MUD_PULSE, TELEMETRY_WIRED,
 };
 
-use super::actuator::Limits;
+use super::actuator::DriveLimits;
 use super::tick_loop::{Settings, LOCKSTEP_GIVE_UP};
 use crate::model::telemetry::TelemetryConfig;
 use crate::model::Model;
@@ -21,7 +21,7 @@ use crate::model::Model;
 /// The settings at the start of a run (revision 1).
 pub fn at_start(
     s: &Settings,
-    limits: &Limits,
+    limits: &DriveLimits,
     idle_frequency_hz: f64,
     telemetry: &TelemetryConfig,
     model: &Model,
@@ -76,7 +76,11 @@ pub fn at_start(
 }
 
 /// `published` with the drive limits `limits`, as revision `revision`.
-pub fn with_limits(published: &PlantSettings, limits: &Limits, revision: u64) -> PlantSettings {
+pub fn with_limits(
+    published: &PlantSettings,
+    limits: &DriveLimits,
+    revision: u64,
+) -> PlantSettings {
     PlantSettings {
         revision,
         max_amplitude_n: limits.max_amplitude,
@@ -89,8 +93,8 @@ pub fn with_limits(published: &PlantSettings, limits: &Limits, revision: u64) ->
 }
 
 /// The drive limits `published` holds.
-pub fn limits_of(published: &PlantSettings) -> Limits {
-    Limits {
+pub fn limits_of(published: &PlantSettings) -> DriveLimits {
+    DriveLimits {
         max_amplitude: published.max_amplitude_n,
         min_frequency: published.min_frequency_hz,
         max_frequency: published.max_frequency_hz,
@@ -127,7 +131,7 @@ mod tests {
         let config = Config::paper_default();
         let model = Model::new(&ModelSpec::from_config(&config, None).unwrap()).unwrap();
         let telemetry = TelemetryConfig::mud_pulse();
-        let limits = Limits::from_config(&config.vibrator);
+        let limits = DriveLimits::from_config(&config.vibrator);
         let p = at_start(&settings(true), &limits, 10.0, &telemetry, &model);
         assert_eq!(p.protocol_version, PROTOCOL_VERSION);
         assert_eq!(p.revision, 1);
@@ -167,7 +171,7 @@ mod tests {
     fn a_change_of_limits_is_a_new_revision_of_the_same_settings() {
         let config = Config::paper_default();
         let model = Model::new(&ModelSpec::from_config(&config, None).unwrap()).unwrap();
-        let limits = Limits::from_config(&config.vibrator);
+        let limits = DriveLimits::from_config(&config.vibrator);
         let p = at_start(
             &settings(false),
             &limits,
@@ -175,7 +179,7 @@ mod tests {
             &TelemetryConfig::ideal(),
             &model,
         );
-        let derated = Limits {
+        let derated = DriveLimits {
             max_amplitude: 20e3,
             ..limits
         };

@@ -38,7 +38,7 @@ use super::core::{CommandOutcome, CoreSettings, PlantCore, Refusal, Rejections};
 use super::metrics::{Latency, Running};
 use super::recorder::{Record, RecordSink};
 use super::watchdog::Outages;
-use crate::model::telemetry::Telemetry;
+use crate::model::telemetry::TelemetryChannel;
 use crate::model::vibrator::{VibratorSaturation, VibratorSpec};
 use crate::model::Model;
 use crate::recording::{Event, EventKind};
@@ -277,7 +277,7 @@ pub const LOCKSTEP_GIVE_UP: u64 = 3;
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     model: Model,
-    telemetry: Telemetry,
+    telemetry: TelemetryChannel,
     events: &[scenario::Event],
     settings: Settings,
     actuator: Actuator,

@@ -11,9 +11,9 @@ use surfvib_shared::vibrator::{
 };
 
 use super::{settle_s, DriveLimitFlags, Loaded, PlantOptions, SetupError};
-use crate::model::telemetry::{Telemetry, TelemetryConfig};
+use crate::model::telemetry::{TelemetryChannel, TelemetryConfig};
 use crate::model::Model;
-use crate::rt::actuator::{Actuator, Limits};
+use crate::rt::actuator::{Actuator, DriveLimits};
 use crate::rt::core::PlantCore;
 use crate::rt::tick_loop::Settings;
 
@@ -23,11 +23,11 @@ const MAX_CATCHUP_TICKS: u64 = 10;
 /// Everything a plant runs on, checked.
 pub struct PlantSetup {
     pub model: Model,
-    pub telemetry: Telemetry,
+    pub telemetry: TelemetryChannel,
     /// The scenario timeline (`scenario.events`; empty without a scenario).
     pub events: Vec<Event>,
     pub settings: Settings,
-    pub limits: Limits,
+    pub limits: DriveLimits,
     /// The frequency the vibrator idles at before the first command, Hz.
     pub idle_frequency: f64,
 }
@@ -96,7 +96,7 @@ impl PlantSetup {
             sections: spec.kickoff_landing,
             fault_nan_at_tick: None,
         };
-        let telemetry = Telemetry::new(TelemetryConfig::from_config(&config.telemetry))
+        let telemetry = TelemetryChannel::new(TelemetryConfig::from_config(&config.telemetry))
             .map_err(|e| SetupError(format!("telemetry: {e}")))?;
         Ok(PlantSetup {
             telemetry,
@@ -132,7 +132,7 @@ impl PlantSetup {
 /// The config's drive limits (`[vibrator]`) with each flag that was given
 /// in place of its key. A flag's value is checked against the key's range
 /// and named as the flag; the config's own values were checked when it loaded.
-fn drive_limits(flags: &DriveLimitFlags, config: &Vibrator) -> Result<Limits, String> {
+fn drive_limits(flags: &DriveLimitFlags, config: &Vibrator) -> Result<DriveLimits, String> {
     let mut v = *config;
     // (flag, its value, the key it replaces, 0 allowed, largest, unit).
     let checks = [
@@ -207,5 +207,5 @@ fn drive_limits(flags: &DriveLimitFlags, config: &Vibrator) -> Result<Limits, St
             )
         ));
     }
-    Ok(Limits::from_config(&v))
+    Ok(DriveLimits::from_config(&v))
 }

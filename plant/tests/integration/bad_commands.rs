@@ -5,9 +5,9 @@
 //! and inside the actuator's limits.
 
 use proptest::prelude::*;
-use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
+use surfvib_plant::model::telemetry::{TelemetryChannel, TelemetryConfig};
 use surfvib_plant::model::{Model, ModelSpec};
-use surfvib_plant::rt::actuator::{Actuator, Limits};
+use surfvib_plant::rt::actuator::{Actuator, DriveLimits};
 use surfvib_plant::rt::core::{CommandOutcome, CoreSettings, PlantCore, Refusal, Rejections};
 use surfvib_shared::config::{Config, PAPER_TOML};
 use surfvib_shared::wire::{Command, PROTOCOL_VERSION};
@@ -17,8 +17,8 @@ fn core() -> PlantCore {
     let spec = ModelSpec::from_config(&config, None).unwrap();
     PlantCore::new(
         Model::new(&spec).unwrap(),
-        Telemetry::new(TelemetryConfig::from_config(&config.telemetry)).unwrap(),
-        Actuator::new(Limits::default(), 10.0),
+        TelemetryChannel::new(TelemetryConfig::from_config(&config.telemetry)).unwrap(),
+        Actuator::new(DriveLimits::default(), 10.0),
         CoreSettings {
             tick_ns: 1_000_000,
             watchdog_ns: 500_000_000,
@@ -42,7 +42,7 @@ fn next_down(x: f64) -> f64 {
 /// Any f64: raw bit patterns (every NaN payload, signalling ones too),
 /// proptest's special classes, and values on and just past the limits.
 fn any_f64() -> impl Strategy<Value = f64> {
-    let l = Limits::default();
+    let l = DriveLimits::default();
     prop_oneof![
         any::<u64>().prop_map(f64::from_bits),
         prop::num::f64::ANY,
@@ -80,7 +80,7 @@ fn any_cmd() -> impl Strategy<Value = Cmd> {
 }
 
 /// What the actuator must say, from the limits alone.
-fn expected(c: Cmd, l: &Limits) -> Option<&'static str> {
+fn expected(c: Cmd, l: &DriveLimits) -> Option<&'static str> {
     if c.enable > 1 {
         Some("bad_enable")
     } else if !c.amplitude.is_finite() || !c.frequency.is_finite() {
@@ -102,7 +102,7 @@ proptest! {
         cmds in prop::collection::vec(any_cmd(), 1..40)
     ) {
         let mut core = core();
-        let limits = Limits::default();
+        let limits = DriveLimits::default();
         let mut want = Rejections::default();
         let mut applied = 0u64;
         let mut target = core.actuator().target();

@@ -108,6 +108,7 @@
 // reads an event table (its trigger, kind and keys, with the event's index
 // in every message), `validate` holds the rules of the docs above.
 
+mod controller_events;
 mod parse;
 mod schema;
 mod validate;
@@ -115,5 +116,6 @@ mod validate;
 #[cfg(test)]
 mod tests;
 
+pub use controller_events::{ControllerAction, ControllerEvent, ControllerEvents};
 pub use schema::*;
 pub(crate) use validate::KnownTd;

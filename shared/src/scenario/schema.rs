@@ -176,6 +176,16 @@ impl Trigger {
             Trigger::Time(x) | Trigger::BitDepth(x) => x,
         }
     }
+
+    /// Whether the trigger is reached at sim time `t` (s), counting a time
+    /// trigger `early` seconds ahead, with the bit at `bit_depth` (m MD; a
+    /// depth not known yet reads 0, never deeper than a trigger).
+    pub fn is_reached(self, t: f64, early: f64, bit_depth: f64) -> bool {
+        match self {
+            Trigger::Time(at) => t >= at - early,
+            Trigger::BitDepth(at) => bit_depth >= at,
+        }
+    }
 }
 
 /// What an event does; `kind` in the file. See the module docs for the
@@ -225,7 +235,7 @@ pub enum Action {
     /// A sensor goes wrong.
     SensorFault(SensorFault),
     /// The vibrator's limits change.
-    ActuatorLimits(ActuatorLimits),
+    ActuatorLimits(DriveLimitKeys),
     /// Commands are lost for a while.
     CommandLoss {
         /// Length of the window, s, in (0, 86400].
@@ -409,12 +419,14 @@ impl SensorFault {
     }
 }
 
-/// An `actuator_limits` event: the limits given replace the current ones
+/// Drive-limit keys as written (kN, Hz), each optional: an
+/// `actuator_limits` event, whose limits given replace the current ones
 /// (the `[vibrator]` keys of the same names, with the same ranges; at least
-/// one key).
+/// one key), or `[vibrator]`'s own ([`crate::vibrator::Vibrator::drive`]).
+/// The plant's drive limits in SI are `surfvib_plant::rt::actuator::DriveLimits`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ActuatorLimits {
+pub struct DriveLimitKeys {
     /// Largest force amplitude, kN, in [0, 10000] (0: the vibrator is off).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_amplitude_kn: Option<f64>,

@@ -2,7 +2,7 @@
 //! within the run and the well, fault keys matching their sensor.
 
 use super::{
-    Action, ActuatorLimits, ControllerLaw, FaultKind, Scenario, Sensor, SensorFault, SensorUnit,
+    Action, ControllerLaw, DriveLimitKeys, FaultKind, Scenario, Sensor, SensorFault, SensorUnit,
     Trigger, DRILLING_ALLOWANCE_M, MAX_DURATION_S,
 };
 use crate::checks::{shown, Bound, Checks, Range};
@@ -491,8 +491,8 @@ fn fault_keys(k: FaultKind, u: SensorUnit) -> &'static str {
     }
 }
 
-fn check_actuator_limits(c: &mut Checks, p: &str, l: &ActuatorLimits) {
-    if *l == ActuatorLimits::default() {
+fn check_actuator_limits(c: &mut Checks, p: &str, l: &DriveLimitKeys) {
+    if *l == DriveLimitKeys::default() {
         c.fail(
             p,
             "(kind = \"actuator_limits\" with no limit)",

@@ -9,14 +9,13 @@ use std::time::Instant;
 use surfvib_controller::law::LAW_NAMES;
 use surfvib_plant::setup::{PlantOptions, PlantSetup};
 use surfvib_shared::ipc::Instance;
-use surfvib_shared::scenario::{Action, ControllerLaw, RunMode, Scenario};
+use surfvib_shared::scenario::{ControllerEvents, ControllerLaw, RunMode, Scenario};
 
 use super::run_dir::{claim_run_dir, write_config};
 use super::{Args, WaitArg, EVENT_LOCKSTEP_TIMEOUT_MS, EXTERNAL_WAIT_S, MAX_TICK_MS};
 use crate::error::CliError;
 use crate::input::{non_negative, positive, Loaded, Source};
 use crate::output::prepare_dir;
-use crate::run::supervise::{ControllerAction, ControllerEvent};
 
 /// A checked run, ready to start.
 pub struct RunPlan {
@@ -29,7 +28,7 @@ pub struct RunPlan {
     pub plant: PlantOptions,
     pub controller: ControllerChoice,
     /// The scenario's controller events, for the launcher.
-    pub controller_events: Vec<ControllerEvent>,
+    pub controller_events: ControllerEvents,
     /// The plant's lockstep timeout when the launcher shortened it, ms.
     pub lockstep_timeout_ms: Option<f64>,
     /// The run directory, and the config (and survey) written into it.
@@ -240,26 +239,11 @@ fn choose_controller(
 fn controller_events(
     controller: &ControllerChoice,
     scenario: Option<&Scenario>,
-) -> Vec<ControllerEvent> {
-    let (Some(_), Some(s)) = (&controller.law, scenario) else {
-        return Vec::new();
-    };
-    s.events
-        .iter()
-        .filter_map(|e| {
-            let action = match e.action {
-                Action::ControllerKill { restart_after_s } => {
-                    ControllerAction::Kill { restart_after_s }
-                }
-                Action::ControllerHang { duration_s } => ControllerAction::Hang { duration_s },
-                _ => return None,
-            };
-            Some(ControllerEvent {
-                trigger: e.trigger,
-                action,
-            })
-        })
-        .collect()
+) -> ControllerEvents {
+    match (&controller.law, scenario) {
+        (Some(_), Some(s)) => ControllerEvents::of(&s.events),
+        _ => ControllerEvents::default(),
+    }
 }
 
 /// The plant's options: the flags, else the scenario, else the defaults.

@@ -10,17 +10,16 @@
 
 #![allow(dead_code)] // each test file uses part of it
 
-pub mod rig;
-
 use std::sync::{Arc, Mutex};
 
 use surfvib_controller::law::{self, ControlLaw, Observation, Setpoint};
 use surfvib_controller::runner::Runner;
-use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
+use surfvib_plant::model::telemetry::{TelemetryChannel, TelemetryConfig};
 use surfvib_plant::rt::lockstep::{Controller, Lockstep};
 use surfvib_plant::setup::{Loaded, PlantOptions, PlantSetup};
 use surfvib_shared::config::Config;
 use surfvib_shared::grade;
+use surfvib_shared::scenario::Event;
 use surfvib_shared::units::m_per_s2_to_g;
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample, FLAG_WOB_VALID};
 
@@ -73,6 +72,8 @@ pub struct Report {
     pub max_rms_g: f64,
     pub final_setpoint: Setpoint,
     pub final_applied: Setpoint,
+    /// Times the plant's command watchdog tripped.
+    pub watchdog_trips: u64,
     pub rows: Vec<Row>,
 }
 
@@ -128,7 +129,7 @@ impl<L: ControlLaw> ControlLaw for Shared<L> {
 }
 
 /// An applied setting as a setpoint (on while it vibrates).
-fn setting(amplitude_n: f64, frequency_hz: f64) -> Setpoint {
+pub fn setting(amplitude_n: f64, frequency_hz: f64) -> Setpoint {
     Setpoint {
         amplitude_n,
         frequency_hz,
@@ -190,6 +191,7 @@ impl<L: ControlLaw> Controller for Gather<L> {
 pub struct Rig {
     loaded: Loaded,
     tcfg: TelemetryConfig,
+    events: Vec<Event>,
 }
 
 impl Rig {
@@ -207,7 +209,16 @@ impl Rig {
                 survey_csv: None,
             },
             tcfg,
+            events: Vec::new(),
         }
+    }
+
+    /// With a scenario timeline: the plant's events (dropouts, faults, ...)
+    /// and the launcher's (`controller_hang`, `controller_kill`), as a
+    /// scenario file's `[[scenario.events]]` would give them.
+    pub fn with_events(mut self, events: Vec<Event>) -> Rig {
+        self.events = events;
+        self
     }
 
     /// Runs `law` for `duration_s` in lockstep with the plant, the law
@@ -227,7 +238,8 @@ impl Rig {
             ..PlantOptions::default()
         };
         let mut setup = PlantSetup::new(&self.loaded, &options).expect("plant setup");
-        setup.telemetry = Telemetry::new(self.tcfg).expect("telemetry");
+        setup.telemetry = TelemetryChannel::new(self.tcfg).expect("telemetry");
+        setup.events.extend(self.events.iter().cloned());
         let (ticks, control_ticks) = (setup.settings.ticks, setup.settings.control_ticks);
         let name = law.name();
         let shared = Arc::new(Mutex::new((law, Setpoint::default())));
@@ -269,6 +281,7 @@ impl Rig {
             max_rms_g: m_per_s2_to_g(stats.rms_max_m_s2),
             final_setpoint,
             final_applied: setting(amplitude, frequency),
+            watchdog_trips: core.watchdog().trips,
             rows,
         };
         (report, law)

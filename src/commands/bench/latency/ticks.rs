@@ -10,9 +10,9 @@
 
 use std::sync::atomic::AtomicBool;
 
-use surfvib_plant::model::telemetry::{Telemetry, TelemetryConfig};
+use surfvib_plant::model::telemetry::{TelemetryChannel, TelemetryConfig};
 use surfvib_plant::model::{Model, ModelSpec};
-use surfvib_plant::rt::actuator::{Actuator, Limits};
+use surfvib_plant::rt::actuator::{Actuator, DriveLimits};
 use surfvib_plant::rt::metrics::Latency;
 use surfvib_plant::rt::tick_loop::{self, Settings};
 use surfvib_plant::rt::{os, recorder};
@@ -65,9 +65,9 @@ pub fn run(case: TickCase, duration_s: f64) -> Result<TickRun, String> {
     let tick_s = 1.0 / case.rate_hz;
     let (model, cfg, steps_per_tick) = model_for(tick_s)?;
     let spec = ModelSpec::from_config(&cfg, None).map_err(|e| e.to_string())?;
-    let telemetry = Telemetry::new(TelemetryConfig::from_config(&cfg.telemetry))
+    let telemetry = TelemetryChannel::new(TelemetryConfig::from_config(&cfg.telemetry))
         .map_err(|e| format!("telemetry: {e}"))?;
-    let limits = Limits::default();
+    let limits = DriveLimits::default();
     let actuator = Actuator::new(limits, cfg.operation.frequency_hz);
     let ns = |s: f64| (s * 1e9).round() as u64;
     let settings = Settings {
