@@ -2,6 +2,9 @@
 //! the machine's envelope (stroke, flow, force, power) when the plant
 //! publishes one, and the one function that keeps a setpoint within them.
 
+use surfvib_shared::units::kn_to_n;
+use surfvib_shared::vibrator;
+
 use super::Setpoint;
 
 /// The vibrator's envelope as the plant publishes it in every sample
@@ -39,8 +42,14 @@ impl Envelope {
     }
 }
 
-/// The surface vibrator's limits (SI). Every law keeps its output within
-/// them; the plant side may enforce them again.
+/// The surface vibrator's limits as a law holds itself to them (SI). Every
+/// law keeps its output within them; the plant's drive enforces its own
+/// (`[vibrator]`, published in the plant's settings), and a law that knows
+/// them works within both ([`ActuatorLimits::within`]). By default a law
+/// uses the drive's default amplitude and top frequency but stays off the
+/// drive's lowest frequencies (1 Hz, not 0.5) and ramps more gently than the
+/// drive can (5 kN/s and 2 Hz/s, not 10 kN/s and 5 Hz/s), so that its own
+/// slewing, not the drive's, sets the motion the controller sees.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ActuatorLimits {
     /// Largest force amplitude, N. Default 50 kN.
@@ -65,9 +74,9 @@ pub struct ActuatorLimits {
 impl Default for ActuatorLimits {
     fn default() -> Self {
         ActuatorLimits {
-            max_amplitude_n: 50e3,
+            max_amplitude_n: kn_to_n(vibrator::DEFAULT_MAX_AMPLITUDE_KN),
             min_frequency_hz: 1.0,
-            max_frequency_hz: 40.0,
+            max_frequency_hz: vibrator::DEFAULT_MAX_FREQUENCY_HZ,
             amplitude_rate_n_per_s: 5e3,
             frequency_rate_hz_per_s: 2.0,
             envelope: None,
