@@ -51,11 +51,21 @@ enum Command {
     Export(commands::export::Args),
     /// Re-run a recording's plant with its commands and check it is bit-identical.
     Replay(commands::replay::Args),
-    /// Benchmarks: control laws, latency, solver throughput.
+    /// Benchmarks: control laws, latency, solver throughput, a plant tick against its kernel.
     Bench(commands::bench::Args),
 }
 
 fn main() -> ExitCode {
+    // `surfvib run` checks its limits before the flags are parsed too: under
+    // a very low RLIMIT_AS (16 MiB) building clap's parser is already an
+    // allocation too many, and the user would see an abort instead of the
+    // limit named (tests/e2e/faults.rs). The plan checks them again for a
+    // `run` reached in another way.
+    if std::env::args_os().nth(1).is_some_and(|a| a == "run") {
+        if let Err(e) = surfvib_shared::limits::check_run_limits("surfvib run") {
+            return error::CliError::failed(e).report();
+        }
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Friction(a) => commands::friction::run(a),

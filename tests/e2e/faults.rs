@@ -452,10 +452,21 @@ fn plant_killed_the_controller_says_so_and_the_recording_holds_the_run() {
 fn a_killed_run_leaves_shared_memory_that_the_next_run_on_the_id_cleans() {
     let s = Scratch::new("stale");
     let l = launch(&s, &s.path("first"), "120", &[]);
-    for pid in pids_with(&["--instance", &s.instance]) {
+    let killed = pids_with(&["--instance", &s.instance]);
+    for &pid in &killed {
         signal(pid, libc::SIGKILL);
     }
     let _ = l.finish(GUARD);
+    // A killed process holds its node's lock until the kernel has torn it
+    // down (unmapping its shared memory takes a moment under load): only
+    // when it is a zombie or gone does the next run see a dead run.
+    let deadline = Instant::now() + GUARD;
+    for pid in killed {
+        while !matches!(proc_state(pid), 'Z' | '?') {
+            assert!(Instant::now() < deadline, "pid {pid} did not end");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
     let left = shm_files(&s.instance);
     assert!(!left.is_empty(), "the killed run left nothing to clean");
     let mut second = Watched::spawn(Command::new(surfvib()).args([
