@@ -186,25 +186,88 @@ impl FrictionLaw {
     /// series with the slider).
     #[inline(always)]
     pub fn elastoplastic(&self, spring: &mut f64, v: f64, normal: f64, mass: f64) -> f64 {
+        self.elastoplastic_damped(spring, v, normal, self.contact_sigma1(normal, mass))
+    }
+
+    /// Dupont's contact damper coefficient `sigma1 = 2 zeta sqrt(k m)`,
+    /// `k = mu_d N / delta`, N s/m. A node whose normal force does not move
+    /// (gravity mode) can keep it: [`FrictionLaw::elastoplastic_damped`] with
+    /// it gives the same bits as [`FrictionLaw::elastoplastic`], without the
+    /// square root and division per step.
+    #[inline(always)]
+    pub fn contact_sigma1(&self, normal: f64, mass: f64) -> f64 {
+        self.contact_damping * (self.mu_dynamic * normal * mass / self.presliding).sqrt()
+    }
+
+    /// [`FrictionLaw::elastoplastic`] given the node's
+    /// [`FrictionLaw::contact_sigma1`].
+    #[inline(always)]
+    pub fn elastoplastic_damped(&self, spring: &mut f64, v: f64, normal: f64, sigma1: f64) -> f64 {
         let limit = self.limit(v.abs(), normal);
         let (new, elastic) = self.elastoplastic_spring(*spring, v, normal, limit);
         *spring = new;
-        // sigma1 = 2 zeta sqrt(k m), k = mu_d N / delta.
-        let sigma1 =
-            self.contact_damping * (self.mu_dynamic * normal * mass / self.presliding).sqrt();
+        self.contact_total(new, elastic, sigma1, v, limit)
+    }
+
+    /// [`FrictionLaw::elastoplastic_damped`] for the spring-slider
+    /// (`breakaway_ratio` 1, [`FrictionLaw::is_spring_slider`]), the default:
+    /// the same operations without the transition branch, which a vectorized
+    /// node loop cannot skip per lane and would otherwise compute (two
+    /// divisions and a polynomial) and throw away for every node.
+    #[inline(always)]
+    pub fn spring_slider(&self, spring: &mut f64, v: f64, normal: f64, sigma1: f64) -> f64 {
+        debug_assert!(self.is_spring_slider());
+        let limit = self.limit(v.abs(), normal);
+        let (new, elastic) = self.slider_spring(*spring, v, normal, limit);
+        *spring = new;
+        self.contact_total(new, elastic, sigma1, v, limit)
+    }
+
+    /// The per-node damping coefficient of this law for a node with a fixed
+    /// normal force: [`FrictionLaw::contact_sigma1`] (elastoplastic),
+    /// [`FrictionLaw::lugre_sigma1_ratio`] (LuGre), 0 for the others.
+    pub fn node_damping(&self, normal: f64, mass: f64) -> f64 {
+        match self.model {
+            FrictionModel::Elastoplastic => self.contact_sigma1(normal, mass),
+            FrictionModel::Lugre => self.lugre_sigma1_ratio(normal, mass),
+            _ => 0.0,
+        }
+    }
+
+    /// Whether the elastoplastic law is the spring-slider (no transition
+    /// between breakaway and the limit).
+    #[inline(always)]
+    pub fn is_spring_slider(&self) -> bool {
+        self.inv_transition == 0.0
+    }
+
+    /// Spring plus, while elastic, the damper, held within `[-L, L]` (the
+    /// damper sits in parallel with the spring, both in series with the
+    /// slider).
+    #[inline(always)]
+    fn contact_total(&self, spring: f64, elastic: bool, sigma1: f64, v: f64, limit: f64) -> f64 {
         let damper = if elastic { sigma1 * v } else { 0.0 };
-        (new + damper).max(-limit).min(limit)
+        (spring + damper).max(-limit).min(limit)
+    }
+
+    /// The spring-slider's spring force after the step, and whether the
+    /// step was elastic: `clamp(F + k v tau, -L, L)`.
+    #[inline(always)]
+    fn slider_spring(&self, force: f64, v: f64, normal: f64, limit: f64) -> (f64, bool) {
+        let step = self.stiffness_tau_per_normal * normal * v; // k du, N
+        let trial = force + step;
+        let new = trial.max(-limit).min(limit);
+        (new, new == trial)
     }
 
     /// The spring force after the step and whether the step was elastic.
     #[inline(always)]
     fn elastoplastic_spring(&self, force: f64, v: f64, normal: f64, limit: f64) -> (f64, bool) {
+        if self.is_spring_slider() {
+            return self.slider_spring(force, v, normal, limit);
+        }
         let step = self.stiffness_tau_per_normal * normal * v; // k du, N
         let trial = force + step;
-        if self.inv_transition == 0.0 {
-            let new = trial.max(-limit).min(limit);
-            return (new, new == trial);
-        }
         // Along the motion: f0 now, f1 if the whole step were elastic.
         let s = if v < 0.0 { -1.0 } else { 1.0 };
         let f0 = force * s;
@@ -260,6 +323,23 @@ impl FrictionLaw {
     /// of the exact curve, the same shape, and no libm call in the node loop).
     #[inline(always)]
     pub fn lugre(&self, bristle: &mut f64, v: f64, normal: f64, mass: f64) -> f64 {
+        self.lugre_damped(bristle, v, normal, self.lugre_sigma1_ratio(normal, mass))
+    }
+
+    /// LuGre's `sigma1 / sigma0` per step, `2 zeta sqrt(m / sigma0) / tau`
+    /// (used only while damping is on and the normal force positive). Like
+    /// [`FrictionLaw::contact_sigma1`] a node with a fixed normal force can
+    /// keep it for [`FrictionLaw::lugre_damped`].
+    #[inline(always)]
+    pub fn lugre_sigma1_ratio(&self, normal: f64, mass: f64) -> f64 {
+        let sigma0 = normal / self.delta_over_mu_d;
+        self.lugre_damping * (mass / sigma0).sqrt()
+    }
+
+    /// [`FrictionLaw::lugre`] given the node's
+    /// [`FrictionLaw::lugre_sigma1_ratio`].
+    #[inline(always)]
+    pub fn lugre_damped(&self, bristle: &mut f64, v: f64, normal: f64, ratio: f64) -> f64 {
         let speed = v.abs();
         let mu = self.mu_dynamic
             + (self.mu_static - self.mu_dynamic) * decay(v * v * self.inv_stribeck2);
@@ -270,8 +350,7 @@ impl FrictionLaw {
         *bristle = new;
         if self.lugre_damping > 0.0 && normal > 0.0 {
             // sigma1 dz/dt = (sigma1 / sigma0) dF0/dt, sigma1 = 2 zeta sqrt(m sigma0).
-            let sigma0 = normal / self.delta_over_mu_d;
-            new + self.lugre_damping * (mass / sigma0).sqrt() * (new - old)
+            new + ratio * (new - old)
         } else {
             new
         }
@@ -432,6 +511,93 @@ mod tests {
             let applied = law.elastoplastic(&mut spring, v, normal, 100.0);
             assert_eq!(spring, want);
             assert_eq!(applied, want, "no damping configured");
+        }
+    }
+
+    /// The elastoplastic force as first written, with sigma1 formed inline
+    /// (the reference the kept-sigma1 and spring-slider paths must match
+    /// bit for bit).
+    fn reference_elastoplastic(
+        law: &FrictionLaw,
+        spring: &mut f64,
+        v: f64,
+        normal: f64,
+        mass: f64,
+    ) -> f64 {
+        let limit = law.limit(v.abs(), normal);
+        let (new, elastic) = law.elastoplastic_spring(*spring, v, normal, limit);
+        *spring = new;
+        let sigma1 = law.contact_damping * (law.mu_dynamic * normal * mass / law.presliding).sqrt();
+        let damper = if elastic { sigma1 * v } else { 0.0 };
+        (new + damper).max(-limit).min(limit)
+    }
+
+    #[test]
+    fn kept_sigma1_and_the_spring_slider_give_the_same_bits() {
+        for ratio in [0.5, 1.0] {
+            let mut sp = spec(FrictionModel::Elastoplastic);
+            sp.presliding = 2e-5;
+            sp.breakaway_ratio = ratio;
+            sp.contact_damping_ratio = 0.5;
+            let law = FrictionLaw::new(&sp, 5e-4);
+            let (normal, mass) = (873.4, 121.7);
+            let sigma1 = law.contact_sigma1(normal, mass);
+            let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
+            let mut elastic_steps = 0;
+            for k in 0..5000 {
+                // Sticking, slipping and reversing, at both sides of v_cri.
+                let v = 0.02 * ((k as f64) * 0.011).sin() * ((k as f64) * 0.0007).cos();
+                let want = reference_elastoplastic(&law, &mut a, v, normal, mass);
+                let got = law.elastoplastic_damped(&mut b, v, normal, sigma1);
+                assert_eq!((got.to_bits(), b.to_bits()), (want.to_bits(), a.to_bits()));
+                if law.is_spring_slider() {
+                    let slider = law.spring_slider(&mut c, v, normal, sigma1);
+                    assert_eq!(
+                        (slider.to_bits(), c.to_bits()),
+                        (want.to_bits(), a.to_bits())
+                    );
+                }
+                if want != a {
+                    elastic_steps += 1;
+                }
+            }
+            // The damper acted (the comparison covers it, not only the spring).
+            assert!(elastic_steps > 100, "{ratio}: {elastic_steps}");
+        }
+    }
+
+    #[test]
+    fn kept_lugre_damping_gives_the_same_bits() {
+        let mut sp = spec(FrictionModel::Lugre);
+        sp.lugre_damping_ratio = 0.5;
+        let law = FrictionLaw::new(&sp, 1e-4);
+        for normal in [0.0, 873.4] {
+            let mass = 121.7;
+            let ratio = law.node_damping(normal, mass);
+            let (mut a, mut b) = (0.0, 0.0);
+            for k in 0..2000 {
+                let v = 0.02 * ((k as f64) * 0.011).sin();
+                // LuGre as first written, sigma1 / sigma0 formed inline.
+                let speed = v.abs();
+                let mu = law.mu_dynamic
+                    + (law.mu_static - law.mu_dynamic) * decay(v * v * law.inv_stribeck2);
+                let steady = (mu * normal).copysign(v);
+                let x = speed * law.tau_over_delta * law.mu_dynamic / mu.max(1e-300);
+                let old = a;
+                let new = steady + (old - steady) * decay(x);
+                a = new;
+                let want = if normal > 0.0 {
+                    let sigma0 = normal / law.delta_over_mu_d;
+                    new + law.lugre_damping * (mass / sigma0).sqrt() * (new - old)
+                } else {
+                    new
+                };
+                let got = law.lugre_damped(&mut b, v, normal, ratio);
+                assert_eq!((got.to_bits(), b.to_bits()), (want.to_bits(), a.to_bits()));
+                if normal > 0.0 && k > 0 {
+                    assert_ne!(want, new, "the damping acts");
+                }
+            }
         }
     }
 

@@ -141,6 +141,11 @@ pub struct Model {
     cb: Vec<f64>,
     /// Gravity-mode normal force per node (N); unused in full mode.
     normal: Vec<f64>,
+    /// Gravity mode: each node's damping coefficient
+    /// ([`FrictionLaw::node_damping`] of its law and gravity normal force),
+    /// kept so the node loop has no square root or division for it. Full
+    /// mode computes it per step from the normal force of the step.
+    node_damping: Vec<f64>,
     // State.
     u: Vec<f64>,
     v: Vec<f64>,
@@ -269,8 +274,12 @@ impl Model {
         let friction = initial.friction.clone();
         let axial_weight_total = grid.axial_weight_total();
         let top_at_rest = initial.displacement[0];
+        let node_damping = (0..n)
+            .map(|p| law.node_damping(grid.gravity_normal[p], grid.mass[p]))
+            .collect();
         let mut model = Model {
             normal: grid.gravity_normal.clone(),
+            node_damping,
             ca,
             cb,
             law,
@@ -331,6 +340,14 @@ impl Model {
         }
         self.step_top();
         match (self.law.model, self.normal_mode) {
+            // Every zone's law has the global one's breakaway ratio
+            // (`FrictionLaw::with_coefficients`).
+            (FrictionModel::Elastoplastic, NormalForce::Gravity) if self.law.is_spring_slider() => {
+                self.interior::<SPRING_SLIDER, false>()
+            }
+            (FrictionModel::Elastoplastic, NormalForce::Full) if self.law.is_spring_slider() => {
+                self.interior::<SPRING_SLIDER, true>()
+            }
             (FrictionModel::Elastoplastic, NormalForce::Gravity) => {
                 self.interior::<ELASTOPLASTIC, false>()
             }
@@ -600,6 +617,7 @@ impl Model {
             &self.grid.normal_c[r.clone()],
         );
         let mass = &self.grid.mass[r.clone()];
+        let kept_damping = &self.node_damping[r.clone()];
         let u_next = &mut self.u_next[r.clone()];
         let v = &mut self.v[r.clone()];
         let fr = &mut self.friction[r.clone()];
@@ -619,9 +637,21 @@ impl Model {
             } else {
                 normal[i]
             };
+            let damping = || {
+                if FULL {
+                    law.node_damping(n_i, mass[i])
+                } else {
+                    kept_damping[i]
+                }
+            };
             let f = match LAW {
+                SPRING_SLIDER => {
+                    let f = law.spring_slider(&mut fr[i], vel, n_i, damping());
+                    applied[i] = f;
+                    f
+                }
                 ELASTOPLASTIC => {
-                    let f = law.elastoplastic(&mut fr[i], vel, n_i, mass[i]);
+                    let f = law.elastoplastic_damped(&mut fr[i], vel, n_i, damping());
                     applied[i] = f;
                     f
                 }
@@ -636,7 +666,7 @@ impl Model {
                     f
                 }
                 LUGRE => {
-                    let f = law.lugre(&mut fr[i], vel, n_i, mass[i]);
+                    let f = law.lugre_damped(&mut fr[i], vel, n_i, damping());
                     applied[i] = f;
                     f
                 }
@@ -727,6 +757,9 @@ impl Model {
             });
         }
         let new = self.law.with_coefficients(mu_static, mu_dynamic);
+        for p in a..b {
+            self.node_damping[p] = new.node_damping(self.normal[p], self.grid.mass[p]);
+        }
         // What resumes at b, then every boundary in [a, b] goes.
         let resume = self.law_at(b);
         self.zones.retain(|z| z.start < a || z.start > b);
@@ -747,7 +780,19 @@ impl Model {
     /// non-finite once any term is): a state that diverged spreads NaN to
     /// every output, so callers check this each tick or every few steps.
     pub fn state_is_finite(&self) -> bool {
-        self.v.iter().sum::<f64>().is_finite() && self.u[0].is_finite()
+        // Eight partial sums: independent adds, which the compiler puts in
+        // vector lanes. One running sum is a chain of dependent adds, about
+        // 0.7 us per check for the paper's 841 nodes, a sixth of a lockstep
+        // tick (`surfvib bench tick`).
+        let mut lanes = [0.0f64; 8];
+        let chunks = self.v.chunks_exact(8);
+        let rest: f64 = chunks.remainder().iter().sum();
+        for c in chunks {
+            for (l, x) in lanes.iter_mut().zip(c) {
+                *l += x;
+            }
+        }
+        (lanes.iter().sum::<f64>() + rest).is_finite() && self.u[0].is_finite()
     }
 
     /// Where the state is not finite: the first node whose displacement or
@@ -1006,6 +1051,8 @@ const LUGRE: u8 = 1;
 const COULOMB: u8 = 2;
 const ELASTOPLASTIC: u8 = 3;
 const PAPER: u8 = 4;
+/// Elastoplastic at breakaway ratio 1 ([`FrictionLaw::spring_slider`]).
+const SPRING_SLIDER: u8 = 5;
 
 /// The stuck elastoplastic contact is a spring `k = mu_d N / delta` to the
 /// wall, so the leapfrog limit gains a term: `tau <= 2 / sqrt(max_p
@@ -1076,4 +1123,32 @@ pub fn default_time_step(limit: f64) -> f64 {
         return target;
     }
     TICK / (TICK / target).ceil()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use surfvib_shared::config::{Config, FrictionModel};
+
+    #[test]
+    fn kept_damping_follows_friction_intervals() {
+        for model in [FrictionModel::Elastoplastic, FrictionModel::Lugre] {
+            let mut cfg = Config::paper_default();
+            cfg.friction.model = model;
+            cfg.friction.lugre_damping_ratio = 0.5;
+            let spec = ModelSpec::from_config(&cfg, None).unwrap();
+            let mut m = Model::new(&spec).unwrap();
+            m.set_friction_interval(1000.0, 2500.0, 0.5, 0.4);
+            m.set_friction_interval(2000.0, 3000.0, 0.2, 0.1);
+            let mut changed = 0;
+            for p in 0..m.nodes() {
+                let want = m.law_at(p).node_damping(m.normal[p], m.grid.mass[p]);
+                assert_eq!(m.node_damping[p].to_bits(), want.to_bits(), "node {p}");
+                if want != m.law.node_damping(m.normal[p], m.grid.mass[p]) {
+                    changed += 1;
+                }
+            }
+            assert!(changed > 300, "{model:?}: {changed} nodes changed");
+        }
+    }
 }

@@ -2,6 +2,9 @@
 //! solver from 1k to 50k nodes, for every friction model, at the paper's dt
 //! (where the grid allows it) and at the default dt. The measurement is
 //! `surfvib_plant::throughput`, shared with `cargo bench -p surfvib-plant`.
+//! With `--baseline` each case also runs on the baseline copy of the node
+//! loop (SSE2, two lanes) right after the detected one, so the gain of the
+//! wider vectors is read off one run on one machine.
 
 use serde_json::{json, Value};
 use surfvib_plant::model::solver::Simd;
@@ -26,9 +29,13 @@ pub struct Args {
     /// Grid sizes to run, comma-separated node counts (default 1000,5000,20000,50000).
     #[arg(long, value_delimiter = ',')]
     pub nodes: Vec<usize>,
-    /// Friction models to run, comma-separated: dahl, lugre, coulomb (default all).
+    /// Friction models to run, comma-separated: elastoplastic, paper, dahl, lugre, coulomb (default all).
     #[arg(long, value_delimiter = ',')]
     pub friction: Vec<String>,
+    /// Also time every case on the baseline (SSE2, 2-lane) copy of the node
+    /// loop, right after the detected one, and show both and their ratio.
+    #[arg(long)]
+    pub baseline: bool,
 }
 
 /// Smallest and largest grid accepted (the paper's well is 4200 m long).
@@ -54,9 +61,11 @@ pub fn run(args: Args) -> CliResult {
         match throughput::FRICTION.iter().find(|(_, n)| n == name) {
             Some((m, _)) => wanted.push(*m),
             None => {
+                let names: Vec<&str> = throughput::FRICTION.iter().map(|(_, n)| *n).collect();
                 return Err(CliError::usage(format!(
-                    "--friction {name:?} is not allowed: use dahl, lugre or coulomb"
-                )))
+                    "--friction {name:?} is not allowed: use {}",
+                    names.join(", ")
+                )));
             }
         }
     }
@@ -72,6 +81,9 @@ pub fn run(args: Args) -> CliResult {
     if !args.friction.is_empty() {
         command.push_str(&format!(" --friction {}", args.friction.join(",")));
     }
+    if args.baseline {
+        command.push_str(" --baseline");
+    }
     let cases: Vec<_> = throughput::standard_cases(&nodes)
         .into_iter()
         .filter(|c| wanted.is_empty() || wanted.contains(&c.friction))
@@ -86,7 +98,13 @@ pub fn run(args: Args) -> CliResult {
             throughput::friction_name(case.friction),
             case.step.name()
         );
-        rows.push(throughput::measure(case, work, simd).map_err(CliError::failed)?);
+        let detected = throughput::measure(case, work, simd).map_err(CliError::failed)?;
+        let baseline = if args.baseline {
+            Some(throughput::measure(case, work, Simd::Baseline).map_err(CliError::failed)?)
+        } else {
+            None
+        };
+        rows.push((detected, baseline));
     }
     let report = report(&command, &rows, work, simd);
     if args.json {
@@ -103,12 +121,18 @@ fn join(v: &[usize]) -> String {
     v.iter().map(usize::to_string).collect::<Vec<_>>().join(",")
 }
 
-/// The JSON report: provenance, settings and one row per case.
-pub fn report(command: &str, rows: &[Measurement], work: Work, simd: Simd) -> Value {
+/// The JSON report: provenance, settings and one row per case (with the
+/// baseline copy's time and the ratio when it was measured).
+pub fn report(
+    command: &str,
+    rows: &[(Measurement, Option<Measurement>)],
+    work: Work,
+    simd: Simd,
+) -> Value {
     let rows: Vec<Value> = rows
         .iter()
-        .map(|m| {
-            json!({
+        .map(|(m, baseline)| {
+            let mut row = json!({
                 "friction": throughput::friction_name(m.case.friction),
                 "dt_requested": m.case.step.name(),
                 "nodes": m.nodes,
@@ -120,7 +144,12 @@ pub fn report(command: &str, rows: &[Measurement], work: Work, simd: Simd) -> Va
                 "realtime_factor": m.realtime_factor,
                 "steps_per_repetition": m.steps,
                 "note": m.dt_note(),
-            })
+            });
+            if let Some(b) = baseline {
+                row["baseline_ns_per_node_step"] = json!(b.ns_per_node_step);
+                row["speedup_over_baseline"] = json!(b.ns_per_node_step / m.ns_per_node_step);
+            }
+            row
         })
         .collect();
     json!({
@@ -149,9 +178,10 @@ fn rtf(x: f64) -> String {
     }
 }
 
-/// The cells of one table row: friction, nodes, dt asked, dt, ns, x real time, note.
-fn cells(r: &Value) -> [String; 7] {
-    [
+/// The cells of one table row: friction, nodes, dt asked, dt, ns, x real
+/// time, note, then the baseline's ns and the ratio if measured.
+fn cells(r: &Value) -> Vec<String> {
+    let mut c = vec![
         r["friction"].as_str().unwrap_or("?").to_string(),
         r["nodes"].to_string(),
         r["dt_requested"].as_str().unwrap_or("?").to_string(),
@@ -159,11 +189,24 @@ fn cells(r: &Value) -> [String; 7] {
         format!("{:.2}", f(&r["ns_per_node_step"])),
         rtf(f(&r["realtime_factor"])),
         r["note"].as_str().unwrap_or("").to_string(),
-    ]
+    ];
+    if r.get("baseline_ns_per_node_step").is_some() {
+        c.push(format!("{:.2}", f(&r["baseline_ns_per_node_step"])));
+        c.push(format!("{:.2}", f(&r["speedup_over_baseline"])));
+    }
+    c
 }
 
-fn cases(report: &Value) -> impl Iterator<Item = [String; 7]> + '_ {
+fn cases(report: &Value) -> impl Iterator<Item = Vec<String>> + '_ {
     report["cases"].as_array().into_iter().flatten().map(cells)
+}
+
+/// Whether the report carries the baseline columns.
+fn has_baseline(report: &Value) -> bool {
+    report["cases"].as_array().is_some_and(|c| {
+        c.iter()
+            .any(|r| r.get("baseline_ns_per_node_step").is_some())
+    })
 }
 
 /// The text table printed by default.
@@ -174,13 +217,19 @@ fn text(report: &Value) -> String {
         report["repetitions"],
         report["simd"].as_str().unwrap_or("?")
     );
+    let baseline = has_baseline(report);
     let line = |c: &[String]| {
+        let extra = if baseline {
+            format!("{:>12} {:>9}  ", c[7], c[8])
+        } else {
+            String::new()
+        };
         format!(
-            "{:<8} {:>7} {:>8} {:>11} {:>14} {:>12}  {}\n",
+            "{:<13} {:>7} {:>8} {:>11} {:>14} {:>12}  {extra}{}\n",
             c[0], c[1], c[2], c[3], c[4], c[5], c[6]
         )
     };
-    let head = [
+    let mut head = vec![
         "friction",
         "nodes",
         "dt asked",
@@ -189,7 +238,12 @@ fn text(report: &Value) -> String {
         "x real time",
         "note",
     ];
-    out.push_str(&line(&head.map(String::from)));
+    if baseline {
+        head.extend(["baseline ns", "x faster"]);
+    }
+    out.push_str(&line(
+        &head.iter().map(|h| h.to_string()).collect::<Vec<_>>(),
+    ));
     for c in cases(report) {
         out.push_str(&line(&c));
     }
@@ -209,10 +263,18 @@ pub fn markdown(report: &Value) -> String {
         report["repetitions"],
         report["simd"].as_str().unwrap_or("?")
     );
-    out.push_str(
-        "| friction | nodes | dt asked | dt (s) | ns per node-step | x real time | note |\n",
-    );
-    out.push_str("|---|---:|---|---:|---:|---:|---|\n");
+    if has_baseline(report) {
+        out.push_str(
+            "| friction | nodes | dt asked | dt (s) | ns per node-step | x real time | note \
+             | baseline ns per node-step | x faster than baseline |\n",
+        );
+        out.push_str("|---|---:|---|---:|---:|---:|---|---:|---:|\n");
+    } else {
+        out.push_str(
+            "| friction | nodes | dt asked | dt (s) | ns per node-step | x real time | note |\n",
+        );
+        out.push_str("|---|---:|---|---:|---:|---:|---|\n");
+    }
     for c in cases(report) {
         out.push_str(&format!("| {} |\n", c.join(" | ")));
     }
