@@ -4,9 +4,10 @@
 //! During the run tokio's handlers catch SIGINT/SIGTERM/SIGHUP; they stay
 //! installed when the runtime is gone, so afterwards those signals would be
 //! swallowed unseen. [`catch_stop_signals`] puts a flag in their place: the
-//! rewrite of the recording looks at it after every message it copies and
-//! abandons the copy (the original stays as it was), the pictures are
-//! skipped, and the launcher exits 130 as for any interrupted run.
+//! copy of the recording that adds the run report looks at it after every
+//! piece it copies and abandons the copy (the original stays as it was),
+//! the pictures are skipped if not drawn yet, and the launcher exits 130 as
+//! for any interrupted run.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -37,8 +38,8 @@ pub fn stop_asked() -> bool {
 
 /// Fault injection (tests, docs/reliability.md): with
 /// `SURFVIB_FAULT_STOP_IN_REWRITE=N` the launcher stops itself (SIGSTOP)
-/// once it has copied N messages into the new recording, so a test can
-/// signal it at a known moment of the rewrite.
+/// once it has copied N pieces (`recording::COPY_PIECE` bytes) into the new
+/// recording, so a test can signal it at a known moment of the copy.
 pub fn rewrite_fault() -> Option<u64> {
     std::env::var("SURFVIB_FAULT_STOP_IN_REWRITE")
         .ok()?
@@ -46,7 +47,7 @@ pub fn rewrite_fault() -> Option<u64> {
         .ok()
 }
 
-/// What the rewrite asks after each message copied: go on unless a stop
+/// What the copy asks after each piece copied: go on unless a stop
 /// signal came (SIGSTOPping first at the fault-injection count).
 pub fn keep_copying(fault_at: Option<u64>) -> impl FnMut(u64) -> bool {
     move |n| {

@@ -8,7 +8,7 @@
 
 use surfvib_plant::model::timeline::{Physical, Timeline};
 use surfvib_plant::offline::{self, RunOptions};
-use surfvib_shared::report::run::{BaselineReport, RunLatency};
+use surfvib_shared::report::run::{BaselineReport, RunLatency, RunTiming};
 use surfvib_shared::report::{ControllerReport, PlantReport, RunReport};
 use surfvib_shared::units::{m_per_s2_to_g, m_per_s_to_m_per_h, n_to_kn};
 
@@ -156,6 +156,8 @@ pub fn build(
         }),
         baseline_events_applied: info.baseline_events_applied.clone(),
         vibrator: plant.vibrator.clone(),
+        // The launcher adds it once the report is built.
+        timing: None,
     }
 }
 
@@ -221,6 +223,33 @@ fn opt(v: Option<u64>) -> String {
 
 fn gain(g: Option<f64>) -> String {
     g.map_or_else(|| "-".into(), |g| format!("{g:+.1}%"))
+}
+
+/// One line: where the launcher's wall time went.
+fn timing_text(t: &RunTiming) -> String {
+    let baseline = match t.baseline_s {
+        None => "none".to_string(),
+        Some(b) if t.baseline_beside_run => {
+            format!(
+                "{b:.2} beside the run, waited {:.2} after it",
+                t.baseline_wait_s
+            )
+        }
+        Some(b) => format!("{b:.2} after the run"),
+    };
+    format!(
+        "  launcher wall time, s: checks {:.2}, processes' start and stop {:.2}, run {:.2} ({:.1} ns/node-step), baseline {baseline}, plots {}, report {:.3}; after the run {:.2}, in all {:.2} ({:.1} ns/node-step over {} node-steps)",
+        t.plan_s,
+        t.start_stop_s,
+        t.run_s,
+        t.run_ns_per_node_step,
+        t.plots_s.map_or_else(|| "none".to_string(), |p| format!("{p:.2}")),
+        t.report_s,
+        t.post_run_s,
+        t.total_s,
+        t.total_ns_per_node_step,
+        t.node_steps
+    )
 }
 
 /// The report as the text a user reads.
@@ -383,6 +412,9 @@ pub fn text(r: &RunReport) -> String {
                 "; plant lockstep timeout shortened to {ms} ms"
             ))
         ));
+    }
+    if let Some(t) = &r.timing {
+        line(timing_text(t));
     }
     for w in &r.warnings {
         line(format!("  warning: {w}"));

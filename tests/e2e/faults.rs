@@ -1276,8 +1276,9 @@ fn signal_during_rewrite(s: &Scratch, sig: i32) -> (std::process::ExitStatus, St
                 "fixed",
             ])
             .args(["--instance", &s.instance, "--out", dir.to_str().unwrap()])
-            // About a third of the 3 s run's ~9,000 messages.
-            .env("SURFVIB_FAULT_STOP_IN_REWRITE", "3000"),
+            // After the first of the copy's pieces (a 3 s run's file
+            // is about 0.5 MB, two pieces of 256 KiB).
+            .env("SURFVIB_FAULT_STOP_IN_REWRITE", "1"),
     );
     wait_stopped(l.pid());
     // The copy is open and unnamed: nothing of it is in the directory.

@@ -44,18 +44,20 @@
 //! surfvib_plant::recording::export_csv("out/recording.mcap".as_ref(), "csv".as_ref()).unwrap();
 //! ```
 
+mod append;
 mod channels;
 mod event;
 mod export;
 mod reader;
 mod writer;
 
+pub use append::{append_attachment, AppendError, COPY_PIECE};
 pub use event::{Event, EventDeriver, EventKind};
 pub use export::{export_csv, export_recording_csv, ExportError};
 pub use reader::{
     read_recording, scan_recording, ReadError, RecordedAttachment, RecordedMessage, Recording,
 };
-pub use writer::{append_attachment, AppendError, McapRecorder, RunMeta, WriteError};
+pub use writer::{McapRecorder, RunMeta, WriteError};
 
 /// File name of the recording in `--out`.
 pub const FILE_NAME: &str = "recording.mcap";

@@ -440,6 +440,137 @@ fn python_mcap_reads_a_recording() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Python's stream reader with every CRC checked (chunks, data section)
+/// plus the summary CRC of the footer: the attachment names in file order.
+fn python_attachments(path: &Path) -> Vec<String> {
+    let script = r#"
+import sys, struct, zlib
+from mcap.stream_reader import StreamReader
+from mcap.records import Attachment
+from mcap.reader import make_reader
+names = [r.name for r in StreamReader(open(sys.argv[1], 'rb'), validate_crcs=True).records
+         if isinstance(r, Attachment)]
+b = open(sys.argv[1], 'rb').read()
+foot = b[-8 - 29:-8]
+assert foot[0] == 0x02, 'footer'
+summary_start, _, crc = struct.unpack('<QQI', foot[9:])
+assert zlib.crc32(b[summary_start:-8 - 4]) == crc, 'summary crc'
+indexed = [a.name for a in make_reader(open(sys.argv[1], 'rb')).iter_attachments()]
+assert indexed == names, (indexed, names)
+print('\n'.join(names))
+"#;
+    let out = Process::new("python3")
+        .args(["-c", script])
+        .arg(path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "python mcap on {}: {}",
+        path.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn an_appended_attachment_leaves_every_record_and_byte_of_the_data_in_place() {
+    assert!(python_has_mcap(), "python3 -m pip install mcap");
+    let dir = temp_dir("append");
+    let records = synthetic(3000);
+    record(&dir, &records, Some(r#"{"ticks": 3001}"#.into()));
+    let path = dir.join(FILE_NAME);
+    let before = std::fs::read(&path).unwrap();
+    let first = read_recording(&path).unwrap();
+    let names_before = python_attachments(&path);
+
+    let mut pieces = 0;
+    recording::append_attachment(
+        &path,
+        "run-report.json",
+        "application/json",
+        b"{\"a\": 1}",
+        &mut |n| {
+            pieces = n;
+            true
+        },
+    )
+    .unwrap();
+    recording::append_attachment(
+        &path,
+        "run-report.json",
+        "application/json",
+        b"{\"a\": 2}",
+        &mut |_| true,
+    )
+    .unwrap();
+    let after = std::fs::read(&path).unwrap();
+    assert!(pieces >= 1);
+
+    // The data section up to its Data End is copied byte for byte.
+    let summary_start =
+        u64::from_le_bytes(before[before.len() - 8 - 20..][..8].try_into().unwrap());
+    let data_end = summary_start as usize - 13;
+    assert_eq!(before[..data_end], after[..data_end]);
+
+    let rec = read_recording(&path).unwrap();
+    assert!(rec.complete, "{:?}", rec.incomplete);
+    assert!(rec.damaged.is_empty(), "{:?}", rec.damaged);
+    assert_eq!(rec.messages.len(), first.messages.len());
+    for (a, b) in rec.messages.iter().zip(&first.messages) {
+        assert_eq!(a.log_time_ns, b.log_time_ns);
+        assert!(same(&a.record, &b.record));
+    }
+    assert_eq!(
+        rec.attachment("run-report.json").unwrap().data,
+        b"{\"a\": 2}"
+    );
+    // At the time of the last message, like the recorder's own closing ones.
+    let last_ns = first.messages.iter().map(|m| m.log_time_ns).max().unwrap();
+    assert_eq!(
+        rec.attachment("run-report.json").unwrap().log_time_ns,
+        last_ns
+    );
+    assert_eq!(rec.plant_report().unwrap()["ticks"], 3001);
+    assert_eq!(rec.config_toml(), first.config_toml());
+
+    let mut names = names_before;
+    names.extend(["run-report.json".to_string(), "run-report.json".to_string()]);
+    assert_eq!(python_attachments(&path), names);
+    python_reads(&path, 3001);
+
+    // Abandoned: the original stays, nothing is left beside it.
+    let kept = std::fs::read(&path).unwrap();
+    let e = recording::append_attachment(&path, "x", "text/plain", b"x", &mut |_| false);
+    assert!(matches!(e, Err(recording::AppendError::Abandoned)), "{e:?}");
+    assert!(std::fs::read(&path).unwrap() == kept);
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, vec![std::ffi::OsString::from(FILE_NAME)]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_attachment_is_refused_by_a_recording_without_its_summary() {
+    let dir = temp_dir("append-cut");
+    record(&dir, &synthetic(1000), None);
+    let path = dir.join(FILE_NAME);
+    let whole = std::fs::read(&path).unwrap();
+    std::fs::write(&path, &whole[..whole.len() - 100]).unwrap();
+    let e = recording::append_attachment(&path, "x", "text/plain", b"x", &mut |_| true);
+    assert!(
+        matches!(e, Err(recording::AppendError::Incomplete(_))),
+        "{e:?}"
+    );
+    assert_eq!(std::fs::read(&path).unwrap(), whole[..whole.len() - 100]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 // ---- The real plant binary (real time, no controller) ----
 
 /// One real-time plant at a time (they pin to the same CPU).

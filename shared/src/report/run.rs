@@ -132,6 +132,58 @@ pub struct RunReport {
     /// The plant's envelope and the seconds each limit bound (`None`: no
     /// `[vibrator]`, an ideal force source).
     pub vibrator: Option<VibratorReport>,
+    /// Where the launcher's wall time went, up to this report (`None`: a
+    /// report written before the launcher measured it).
+    #[serde(default)]
+    pub timing: Option<RunTiming>,
+}
+
+/// The launcher's wall time by stage, s, up to the run report. The report
+/// is then added to the recording, which it cannot time itself: the log's
+/// last line and `surfvib bench run` give that remainder.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunTiming {
+    /// Checks of the input, the run directory and its config, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
+    pub plan_s: f64,
+    /// The processes' start-up before the plant's first tick and their
+    /// shut-down after its last (recording summary, their reports): the
+    /// processes' wall time less the tick loop's, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
+    pub start_stop_s: f64,
+    /// The plant's tick loop (its `wall_time_s`), s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
+    pub run_s: f64,
+    /// Compute time of the no-vibration baseline on its own thread, s
+    /// (`None`: no baseline).
+    pub baseline_s: Option<f64>,
+    /// The baseline ran beside the plant (lockstep runs whose length was
+    /// known before they started) rather than after it.
+    pub baseline_beside_run: bool,
+    /// How long the launcher waited for the baseline after the processes
+    /// ended, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
+    pub baseline_wait_s: f64,
+    /// Drawing the run's pictures from the recording, s (`None`: none drawn).
+    pub plots_s: Option<f64>,
+    /// Reading the processes' reports and building this one, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
+    pub report_s: f64,
+    /// From the processes' end to this report, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
+    pub post_run_s: f64,
+    /// From the launcher's start to this report, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
+    pub total_s: f64,
+    /// Nodes times the solver steps the plant made.
+    pub node_steps: u64,
+    /// The tick loop's wall time per node-step, ns (the kernel alone:
+    /// `surfvib bench solver`).
+    #[serde(deserialize_with = "super::f64_or_nan")]
+    pub run_ns_per_node_step: f64,
+    /// `total_s` per node-step, ns.
+    #[serde(deserialize_with = "super::f64_or_nan")]
+    pub total_ns_per_node_step: f64,
 }
 
 /// The offline run without vibration the run is compared with.

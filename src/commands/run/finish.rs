@@ -1,45 +1,77 @@
 //! After the processes ended: their reports, the no-vibration baseline,
-//! the run report (JSON and text files, an attachment of the recording),
-//! the pictures, what is printed, and the exit code.
+//! the pictures, the run report (JSON and text files with the time each
+//! stage took, then an attachment of the recording), what is printed, and
+//! the exit code.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Instant;
 
 use surfvib_plant::recording::scan_recording;
+use surfvib_shared::report::run::RunTiming;
 use surfvib_shared::report::{ControllerReport, PlantReport, RunReport};
 use surfvib_shared::{errln, out, outln};
 
+use super::baseline;
 use super::plan::RunPlan;
 use crate::error::{CliError, CliResult};
 use crate::input::Loaded;
 use crate::output::{print_json, write_text};
 use crate::plot;
 use crate::run::after;
-use crate::run::report::{self, Baseline, RunInfo};
+use crate::run::report::{self, RunInfo};
 use crate::run::supervise::Outcome;
 
+/// When the launcher's stages ended, for the report's timing.
+pub struct Clock {
+    /// The checks are done and the processes are about to start.
+    pub planned: Instant,
+    /// Both processes have ended.
+    pub processes_ended: Instant,
+}
+
 /// Reports, writes and prints the run; its exit code.
-pub fn finish(plan: &RunPlan, outcome: Outcome) -> CliResult {
+pub fn finish(
+    plan: &RunPlan,
+    outcome: Outcome,
+    clock: Clock,
+    early: Option<baseline::Early>,
+) -> CliResult {
+    let reports = Instant::now();
     let plant = match plant_report(&plan.out, &outcome) {
         Ok(p) => p,
         Err(end) => return end,
     };
     let controller: Option<ControllerReport> = read_json(&plan.out.join("controller-report.json"));
-    let (baseline, applied) = baseline(&plan.loaded, &plant)?;
-    let info = run_info(plan, &outcome, &plant, applied);
-    let report = report::build(&info, &plant, controller.as_ref(), baseline.as_ref());
+    let reports_s = reports.elapsed().as_secs_f64();
+    let base = baseline::finish(early, &plan.loaded, &plant)?;
+    let recording = plan.out.join(surfvib_plant::recording::FILE_NAME);
+    // The pictures come before the report so that it can say what they cost;
+    // they only read the recording, which the attachment does not change.
+    let drawn = Instant::now();
+    let plots = (recording.exists() && !outcome.interrupted && !after::stop_asked())
+        .then(|| run_plots(&plan.out, &recording, &plan.loaded))
+        .flatten();
+    let plots_s = plots.is_some().then(|| drawn.elapsed().as_secs_f64());
+    let built = Instant::now();
+    let info = run_info(plan, &outcome, &plant, base.applied.clone());
+    let mut report = report::build(&info, &plant, controller.as_ref(), base.baseline.as_ref());
+    let report_s = reports_s + built.elapsed().as_secs_f64();
+    report.timing = Some(timing(plan, &clock, &plant, &base, plots_s, report_s));
     let text = report::text(&report);
     write_text(
         &plan.out.join("run-report.json"),
         &(serde_json::to_string_pretty(&report).expect("JSON values serialize") + "\n"),
     )?;
     write_text(&plan.out.join("run-report.txt"), &text)?;
-    let recording = plan.out.join(surfvib_plant::recording::FILE_NAME);
+    let attached = Instant::now();
     attach_report(&recording, &report);
+    tracing::info!(
+        "post-run: adding the run report to the recording took {:.3} s; the launcher ran {:.3} s in all",
+        attached.elapsed().as_secs_f64(),
+        plan.started.elapsed().as_secs_f64()
+    );
     let interrupted = outcome.interrupted || after::stop_asked();
-    let plots = (recording.exists() && !interrupted)
-        .then(|| run_plots(&plan.out, &recording, &plan.loaded))
-        .flatten();
     if plan.json {
         print_json(&report);
     } else {
@@ -52,6 +84,37 @@ pub fn finish(plan: &RunPlan, outcome: Outcome) -> CliResult {
         }
     }
     Ok(exit_code(interrupted, &plant, &outcome))
+}
+
+/// The report's timing: each stage's wall time up to now (the report).
+fn timing(
+    plan: &RunPlan,
+    clock: &Clock,
+    plant: &PlantReport,
+    base: &baseline::Done,
+    plots_s: Option<f64>,
+    report_s: f64,
+) -> RunTiming {
+    let processes_s = (clock.processes_ended - clock.planned).as_secs_f64();
+    let e = &plan.expected;
+    let node_steps = plant.ticks * e.steps_per_tick * e.nodes;
+    let total_s = plan.started.elapsed().as_secs_f64();
+    let per = |s: f64| s * 1e9 / (node_steps.max(1) as f64);
+    RunTiming {
+        plan_s: (clock.planned - plan.started).as_secs_f64(),
+        start_stop_s: processes_s - plant.wall_time_s,
+        run_s: plant.wall_time_s,
+        baseline_s: base.compute_s,
+        baseline_beside_run: base.beside_run,
+        baseline_wait_s: base.wait_s,
+        plots_s,
+        report_s,
+        post_run_s: clock.processes_ended.elapsed().as_secs_f64(),
+        total_s,
+        node_steps,
+        run_ns_per_node_step: per(plant.wall_time_s),
+        total_ns_per_node_step: per(total_s),
+    }
 }
 
 /// The plant's report, or how the run ends without one: a problem the
@@ -77,24 +140,6 @@ fn plant_report(out: &Path, outcome: &Outcome) -> Result<PlantReport, CliResult>
         ))));
     };
     Ok(plant_report)
-}
-
-/// The no-vibration baseline over the plant's statistics window, and the
-/// scenario's event kinds it applied. A run stopped before the settle time
-/// has no statistics to compare.
-fn baseline(
-    loaded: &Loaded,
-    plant: &PlantReport,
-) -> Result<(Option<Baseline>, Vec<String>), CliError> {
-    let (sim_time, settle) = (plant.sim_time_s, plant.settle_s);
-    if sim_time > settle {
-        let (b, applied) = report::baseline(loaded, sim_time, settle)?;
-        return Ok((Some(b), applied));
-    }
-    tracing::warn!(
-        "the run ended at {sim_time:.1} s, before the statistics start ({settle:.1} s): no WOB/ROP statistics"
-    );
-    Ok((None, Vec::new()))
 }
 
 /// What the launcher itself knows about the run.
@@ -135,8 +180,9 @@ fn run_info(
 }
 
 /// The recording carries the run report too, so one file holds the whole
-/// run: added to a cleanly closed file by rewriting it beside itself and
-/// renaming. A failure is a warning: the recording stays as it was.
+/// run: added to a cleanly closed file by copying its bytes beside it with
+/// the attachment and a new summary, and renaming. A failure is a warning:
+/// the recording stays as it was.
 fn attach_report(recording: &Path, report: &RunReport) {
     if !recording.exists() {
         return;

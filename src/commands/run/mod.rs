@@ -16,6 +16,7 @@
 //! - [`finish`]: their reports, the baseline, the run report (files, the
 //!   recording's attachment, plots, stdout) and the exit code.
 
+mod baseline;
 mod finish;
 mod launch;
 mod plan;
@@ -131,6 +132,12 @@ impl WaitArg {
 
 pub fn run(args: Args) -> CliResult {
     let plan = plan::plan(&args)?;
+    let planned = std::time::Instant::now();
+    let early = baseline::start(&plan);
     let outcome = launch::launch(&plan);
-    finish::finish(&plan, outcome)
+    let clock = finish::Clock {
+        planned,
+        processes_ended: std::time::Instant::now(),
+    };
+    finish::finish(&plan, outcome, clock, early)
 }

@@ -40,6 +40,8 @@ pub struct RunPlan {
     pub controller_exe: Option<PathBuf>,
     /// Print the report as JSON.
     pub json: bool,
+    /// The plant's numbers for a run of full length.
+    pub expected: Expected,
 }
 
 /// The controller of the run.
@@ -85,7 +87,8 @@ pub fn plan(args: &Args) -> Result<RunPlan, CliError> {
         (lockstep && !controller_events.is_empty()).then_some(EVENT_LOCKSTEP_TIMEOUT_MS);
     let plant = plant_options(&flags, scenario, lockstep, &controller, lockstep_timeout_ms);
     // The plant's own checks of the same options, before anything starts.
-    drop(PlantSetup::new(&loaded, &plant)?);
+    let setup = PlantSetup::new(&loaded, &plant)?;
+    let expected = Expected::of(&setup);
     let out_dir = args
         .out
         .clone()
@@ -112,7 +115,37 @@ pub fn plan(args: &Args) -> Result<RunPlan, CliError> {
         plant_exe,
         controller_exe,
         json: args.json,
+        expected,
     })
+}
+
+/// What the plant's report will say of a run that goes its full length,
+/// known before it starts: the baseline can then be computed beside it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Expected {
+    /// The plant's `sim_time_s` after its last tick, s.
+    pub sim_time_s: f64,
+    /// The plant's `settle_s`, s.
+    pub settle_s: f64,
+    /// Nodes of the model.
+    pub nodes: u64,
+    /// Solver steps per tick.
+    pub steps_per_tick: u64,
+}
+
+impl Expected {
+    /// The numbers as the plant's tick loop and report compute them
+    /// (`rt::tick_loop`, `rt::report`), so they compare equal bit for bit.
+    fn of(setup: &PlantSetup) -> Expected {
+        let s = &setup.settings;
+        let tick_s = s.tick_ns as f64 * 1e-9;
+        Expected {
+            sim_time_s: s.ticks as f64 * tick_s,
+            settle_s: s.settle_ticks as f64 * s.tick_ns as f64 * 1e-9,
+            nodes: setup.model.nodes() as u64,
+            steps_per_tick: (tick_s / setup.model.dt()).round() as u64,
+        }
+    }
 }
 
 /// The run's flags, each checked on its own.
