@@ -31,6 +31,19 @@ pub(crate) trait FieldValue: Sized {
     fn put_json(&self, out: &mut Vec<u8>);
     fn put_csv(&self, out: &mut String);
     fn get_json(v: &Value) -> Option<Self>;
+    /// Reads the value straight from the JSON parser (the fast path of
+    /// [`JsonMessage::from_json_bytes`]): what [`FieldValue::get_json`]
+    /// accepts, to the same value, or an error.
+    fn de_json<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error>;
+}
+
+/// A field value as the fast path reads it.
+struct De<T>(T);
+
+impl<'de, T: FieldValue> serde::Deserialize<'de> for De<T> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        T::de_json(d).map(De)
+    }
 }
 
 impl FieldValue for u32 {
@@ -44,6 +57,9 @@ impl FieldValue for u32 {
     fn get_json(v: &Value) -> Option<u32> {
         v.as_u64().and_then(|x| u32::try_from(x).ok())
     }
+    fn de_json<'de, D: serde::Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
+        serde::Deserialize::deserialize(d)
+    }
 }
 
 impl FieldValue for u64 {
@@ -56,6 +72,9 @@ impl FieldValue for u64 {
     }
     fn get_json(v: &Value) -> Option<u64> {
         v.as_u64()
+    }
+    fn de_json<'de, D: serde::Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
+        serde::Deserialize::deserialize(d)
     }
 }
 
@@ -76,6 +95,10 @@ impl FieldValue for f64 {
             Value::Null => Some(f64::NAN),
             v => v.as_f64(),
         }
+    }
+    fn de_json<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        let v: Option<f64> = serde::Deserialize::deserialize(d)?;
+        Ok(v.unwrap_or(f64::NAN))
     }
 }
 
@@ -110,6 +133,10 @@ impl FieldValue for [f64; 3] {
             f64::get_json(&a[2])?,
         ])
     }
+    fn de_json<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+        let [a, b, c]: [De<f64>; 3] = serde::Deserialize::deserialize(d)?;
+        Ok([a.0, b.0, c.0])
+    }
 }
 
 impl FieldValue for EventKind {
@@ -126,6 +153,11 @@ impl FieldValue for EventKind {
     fn get_json(v: &Value) -> Option<EventKind> {
         EventKind::from_name(v.as_str()?)
     }
+    fn de_json<'de, D: serde::Deserializer<'de>>(d: D) -> Result<EventKind, D::Error> {
+        let name: std::borrow::Cow<'de, str> = serde::Deserialize::deserialize(d)?;
+        EventKind::from_name(&name)
+            .ok_or_else(|| serde::de::Error::custom(format!("unknown event kind {name:?}")))
+    }
 }
 
 /// A payload recorded on one channel.
@@ -141,6 +173,12 @@ pub(crate) trait JsonMessage: Sized {
     /// Appends the CSV values (no log time, no newline).
     fn write_csv(&self, out: &mut String);
     fn from_json(o: &Map<String, Value>) -> Result<Self, String>;
+    /// The payload read straight from its JSON bytes, without building a
+    /// [`Value`] tree (most of the time of reading a recording): `None` for
+    /// anything [`JsonMessage::from_json`] would not take as it is, whose
+    /// caller then goes that way for the message naming the field. Same
+    /// fields, same values, same last-key-wins: the same struct.
+    fn from_json_bytes(bytes: &[u8]) -> Option<Self>;
 
     /// The channel's JSON Schema.
     fn json_schema() -> String {
@@ -246,6 +284,56 @@ macro_rules! json_message {
 
             fn from_json(o: &Map<String, Value>) -> Result<Self, String> {
                 Ok(Self { $($name: get::<$t>(o, stringify!($name))?,)* })
+            }
+
+            fn from_json_bytes(bytes: &[u8]) -> Option<Self> {
+                #[allow(non_camel_case_types)]
+                enum Key { $($name,)* Other }
+                impl<'de> serde::Deserialize<'de> for Key {
+                    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Key, D::Error> {
+                        struct KeyVisitor;
+                        impl serde::de::Visitor<'_> for KeyVisitor {
+                            type Value = Key;
+                            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                                f.write_str("a field name")
+                            }
+                            fn visit_str<E: serde::de::Error>(self, k: &str) -> Result<Key, E> {
+                                Ok(match k {
+                                    $(stringify!($name) => Key::$name,)*
+                                    _ => Key::Other,
+                                })
+                            }
+                        }
+                        d.deserialize_identifier(KeyVisitor)
+                    }
+                }
+                // The fields as read (`None`: not there).
+                struct Object;
+                impl<'de> serde::de::Visitor<'de> for Object {
+                    type Value = ($(Option<$t>,)*);
+                    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                        f.write_str(concat!("a ", $schema, " object"))
+                    }
+                    fn visit_map<A: serde::de::MapAccess<'de>>(
+                        self,
+                        mut map: A,
+                    ) -> Result<Self::Value, A::Error> {
+                        $(let mut $name: Option<$t> = None;)*
+                        while let Some(key) = map.next_key::<Key>()? {
+                            match key {
+                                $(Key::$name => $name = Some(map.next_value::<De<$t>>()?.0),)*
+                                Key::Other => {
+                                    map.next_value::<serde::de::IgnoredAny>()?;
+                                }
+                            }
+                        }
+                        Ok(($($name,)*))
+                    }
+                }
+                let mut de = serde_json::Deserializer::from_slice(bytes);
+                let ($($name,)*) = serde::Deserializer::deserialize_map(&mut de, Object).ok()?;
+                de.end().ok()?;
+                Some(Self { $($name: $name?,)* })
             }
         }
     };
@@ -390,6 +478,80 @@ mod tests {
         let v: Value = serde_json::from_slice(&buf).unwrap();
         let back = GroundTruth::from_json(v.as_object().unwrap()).unwrap();
         assert!(back.rms_max_m_s2.is_nan() && back.section_rms_max_m_s2[1].is_nan());
+    }
+
+    /// The payload both ways: `Some` from the fast path only where the
+    /// Value path gives the same fields to the bit, `None` where that path
+    /// refuses it.
+    fn both_ways<T: JsonMessage + std::fmt::Debug>(text: &str) -> Option<T> {
+        let slow = serde_json::from_str::<Value>(text)
+            .ok()
+            .and_then(|v| T::from_json(v.as_object()?).ok());
+        let fast = T::from_json_bytes(text.as_bytes());
+        assert_eq!(
+            fast.as_ref().map(|f| format!("{f:?}")),
+            slow.as_ref().map(|s| format!("{s:?}")),
+            "{text}"
+        );
+        fast
+    }
+
+    #[test]
+    fn the_fast_reader_takes_what_the_value_reader_takes_to_the_same_bits() {
+        let e = r#"{"tick":3,"sim_time_s":0.1,"kind":"watchdog_tripped","value":1e-310}"#;
+        let ev: Event = both_ways(e).unwrap();
+        assert_eq!(ev.value.to_bits(), 1e-310f64.to_bits());
+        // Any order, unknown keys skipped, the last duplicate wins, integers
+        // as numbers, null as NaN, escapes in a key.
+        let shuffled = r#"{"value":null,"x":{"a":[1,2]},"kind":"watchdog_tripped","tick":9,"sim_time_s":5,"tick":3}"#;
+        let ev: Event = both_ways(shuffled).unwrap();
+        assert_eq!((ev.tick, ev.sim_time_s), (3, 5.0));
+        assert!(ev.value.is_nan());
+        // Refused both ways.
+        for bad in [
+            r#"{"tick":3,"sim_time_s":0.1,"kind":"watchdog_tripped"}"#,
+            r#"{"tick":-3,"sim_time_s":0.1,"kind":"watchdog_tripped","value":0}"#,
+            r#"{"tick":3.5,"sim_time_s":0.1,"kind":"watchdog_tripped","value":0}"#,
+            r#"{"tick":3,"sim_time_s":"0.1","kind":"watchdog_tripped","value":0}"#,
+            r#"{"tick":3,"sim_time_s":0.1,"kind":"no_such_kind","value":0}"#,
+            r#"{"tick":3,"sim_time_s":0.1,"kind":"watchdog_tripped","value":0} x"#,
+            r#"[3,0.1,"watchdog_tripped",0]"#,
+        ] {
+            assert!(both_ways::<Event>(bad).is_none(), "{bad}");
+        }
+        let mut buf = Vec::new();
+        Command::default().write_json(&mut buf);
+        let text = String::from_utf8(buf).unwrap();
+        let wide = text.replacen(
+            "\"protocol_version\":0",
+            "\"protocol_version\":4294967296",
+            1,
+        );
+        assert_ne!(wide, text);
+        assert!(both_ways::<Command>(&wide).is_none(), "{wide}");
+        // Every written payload, including non-finite values and extremes.
+        let mut buf = Vec::new();
+        let g = GroundTruth {
+            tick: u64::MAX,
+            wob_n: -0.0,
+            rop_m_s: 5e-324,
+            rms_max_m_s2: f64::NAN,
+            section_rms_max_m_s2: [f64::MAX, f64::NEG_INFINITY, 0.1 + 0.2],
+            ..GroundTruth::default()
+        };
+        g.write_json(&mut buf);
+        let back: GroundTruth = both_ways(std::str::from_utf8(&buf).unwrap()).unwrap();
+        assert_eq!(back.wob_n.to_bits(), (-0.0f64).to_bits());
+        assert_eq!(
+            back.section_rms_max_m_s2[2].to_bits(),
+            (0.1f64 + 0.2).to_bits()
+        );
+        let mut buf = Vec::new();
+        PlantSample::default().write_json(&mut buf);
+        both_ways::<PlantSample>(std::str::from_utf8(&buf).unwrap()).unwrap();
+        let mut buf = Vec::new();
+        Command::default().write_json(&mut buf);
+        both_ways::<Command>(std::str::from_utf8(&buf).unwrap()).unwrap();
     }
 
     #[test]

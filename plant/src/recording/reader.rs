@@ -775,6 +775,18 @@ impl Scan<'_> {
                     return Ok(false);
                 };
                 let decode = || -> Result<Option<Record>, String> {
+                    // Straight into the struct; what that does not take goes
+                    // through the Value tree, whose error names the field.
+                    let fast = match topic {
+                        Topic::Sample => PlantSample::from_json_bytes(&data).map(Record::Sample),
+                        Topic::Command => Command::from_json_bytes(&data).map(Record::Command),
+                        Topic::Truth => GroundTruth::from_json_bytes(&data).map(Record::Truth),
+                        Topic::Event => Event::from_json_bytes(&data).map(Record::Event),
+                        Topic::Other => return Ok(None),
+                    };
+                    if fast.is_some() {
+                        return Ok(fast);
+                    }
                     let v: Value = serde_json::from_slice(&data).map_err(|e| e.to_string())?;
                     let o = v.as_object().ok_or("not a JSON object")?;
                     Ok(Some(match topic {

@@ -44,15 +44,17 @@ pub fn finish(
     };
     let controller: Option<ControllerReport> = read_json(&plan.out.join("controller-report.json"));
     let reports_s = reports.elapsed().as_secs_f64();
-    let base = baseline::finish(early, &plan.loaded, &plant)?;
     let recording = plan.out.join(surfvib_plant::recording::FILE_NAME);
-    // The pictures come before the report so that it can say what they cost;
-    // they only read the recording, which the attachment does not change.
+    // The pictures come before the report so that it can say what they cost
+    // (they only read the recording, which the attachment does not change),
+    // and before the baseline is joined: a baseline still running beside the
+    // run then finishes on the other core while they are drawn.
     let drawn = Instant::now();
     let plots = (recording.exists() && !outcome.interrupted && !after::stop_asked())
         .then(|| run_plots(&plan.out, &recording, &plan.loaded))
         .flatten();
     let plots_s = plots.is_some().then(|| drawn.elapsed().as_secs_f64());
+    let base = baseline::finish(early, &plan.loaded, &plant)?;
     let built = Instant::now();
     let info = run_info(plan, &outcome, &plant, base.applied.clone());
     let mut report = report::build(&info, &plant, controller.as_ref(), base.baseline.as_ref());
