@@ -27,6 +27,7 @@ use surfvib_shared::wire::{self, Command, GroundTruth, PlantSample, PROTOCOL_VER
 use super::actuator::{Actuator, Rejection};
 use super::metrics::Running;
 use super::saturation::SaturationEvents;
+use super::stages::{Laps, Stage, TickTimes};
 use super::surface::RunningRms;
 use super::watchdog::Watchdog;
 use crate::model::solver::Divergence;
@@ -425,6 +426,8 @@ pub struct PlantCore {
     /// Fault injection: a NaN put into one node's velocity at this tick.
     poison_tick: Option<u64>,
     saturation: SaturationEvents,
+    /// The last tick's time per stage (only read by the loops' metrics).
+    times: TickTimes,
 }
 
 impl PlantCore {
@@ -462,6 +465,7 @@ impl PlantCore {
             diverged: None,
             poison_tick: None,
             saturation: SaturationEvents::new(),
+            times: TickTimes::default(),
         }
     }
 
@@ -647,6 +651,7 @@ impl PlantCore {
     /// 0, the initial state), sensors and telemetry. Returns the sample (its
     /// `send_time_ns` is left 0 for the caller) and the ground truth.
     pub fn tick(&mut self, k: u64, last: bool) -> (PlantSample, GroundTruth) {
+        let mut laps = Laps::start();
         let sim_time_s = k as f64 * self.tick_s;
         self.fire_events(sim_time_s);
         let last = last || self.timeline.ended();
@@ -656,6 +661,7 @@ impl PlantCore {
         }
         let (amplitude, frequency) = self.actuator.advance(self.tick_s);
         self.model.set_excitation(amplitude, frequency);
+        self.times.set(Stage::Events, laps.lap());
         if k > 0 {
             if self.poison_tick == Some(k) {
                 let (_, v) = self.model.state_mut();
@@ -669,13 +675,11 @@ impl PlantCore {
                 self.diverged = self.model.divergence().map(|d| (k, d));
             }
         }
+        self.times.set(Stage::Solver, laps.lap());
         let diverged = self.diverged.is_some();
         let last = last || diverged;
-        let out = self.model.outputs();
-        let tl = &mut self.signals;
-        let surface_accel = tl.read(SURFACE_ACCEL, sim_time_s, out.surface_acceleration);
-        let hook_load = tl.read(HOOK_LOAD, sim_time_s, out.hook_load);
-        let surface_rms = self.surface_rms.push(surface_accel);
+        // Reads only the model's sensors: its place among the readings
+        // below changes nothing they give.
         self.refresh_rms();
         let RmsReadings {
             near_bit,
@@ -685,6 +689,12 @@ impl PlantCore {
             ..
         } = self.rms;
         let grade = Grade::from_rms_g(max / STANDARD_GRAVITY);
+        self.times.set(Stage::Rms, laps.lap());
+        let out = self.model.outputs();
+        let tl = &mut self.signals;
+        let surface_accel = tl.read(SURFACE_ACCEL, sim_time_s, out.surface_acceleration);
+        let hook_load = tl.read(HOOK_LOAD, sim_time_s, out.hook_load);
+        let surface_rms = self.surface_rms.push(surface_accel);
 
         // Downhole values (as the tool reads them) reach the surface through
         // the telemetry channel.
@@ -778,6 +788,7 @@ impl PlantCore {
             envelope_max_power_w: vib.envelope[3],
             top_impedance_n_s_m: self.model.top_impedance(),
         };
+        self.times.set(Stage::Sensors, laps.lap());
         let truth = GroundTruth {
             protocol_version: PROTOCOL_VERSION,
             grade: u32::from(grade.number()),
@@ -795,7 +806,9 @@ impl PlantCore {
             // stay numbers for every reader, and the statistics keep the last
             // finite tick.
             self.last_tick = k;
-            return (finite_sample(sample), finite_truth(truth));
+            let out = (finite_sample(sample), finite_truth(truth));
+            self.times.set(Stage::Truth, laps.lap());
+            return out;
         }
         if k > 0 {
             self.stats.time_in_grade_s[grade.index()] += self.tick_s;
@@ -806,7 +819,14 @@ impl PlantCore {
             self.stats.rop.add(out.rop);
         }
         self.last_tick = k;
+        self.times.set(Stage::Truth, laps.lap());
         (sample, truth)
+    }
+
+    /// The last tick's time per stage of the core (the process loop's
+    /// stages are 0 here).
+    pub fn times(&self) -> &TickTimes {
+        &self.times
     }
 
     /// Rescans the per-node running RMS when the sensors have recomputed it.

@@ -17,11 +17,18 @@
 //! nothing until the hang ends. The launcher acts when its monitor sees
 //! the trigger, a few control periods later in a real run, so those two
 //! scenarios are close to, not identical with, a process run.
+//!
+//! The loop keeps the core's per-stage times ([`Lockstep::stages`]), with
+//! the controller's time at each boundary (its events and answer) as the `wait` stage (what the
+//! process plant waits for), and each tick's core compute time
+//! ([`Lockstep::compute`]).
 
 use surfvib_shared::scenario::{ControllerAction, ControllerEvents};
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
 
 use super::core::PlantCore;
+use super::metrics::Latency;
+use super::stages::{Laps, Stage, StageHistograms};
 use crate::setup::{PlantSetup, SetupError};
 
 /// What answers the plant's samples.
@@ -53,6 +60,8 @@ pub struct Lockstep {
     pending: ControllerEvents,
     /// The last tick run.
     last_tick: u64,
+    stages: StageHistograms,
+    compute: Latency,
 }
 
 impl Lockstep {
@@ -69,12 +78,25 @@ impl Lockstep {
             tick_ns,
             pending,
             last_tick: 0,
+            stages: StageHistograms::default(),
+            compute: Latency::default(),
         })
     }
 
     /// The plant now.
     pub fn core(&self) -> &PlantCore {
         &self.core
+    }
+
+    /// Time per stage so far: the core's every tick, the controller's
+    /// events and answer as `wait` at each boundary.
+    pub fn stages(&self) -> &StageHistograms {
+        &self.stages
+    }
+
+    /// The core's compute time per tick so far (the sum of its stages), ns.
+    pub fn compute(&self) -> &Latency {
+        &self.compute
     }
 
     /// The last tick run (the run's length is this many ticks).
@@ -92,6 +114,8 @@ impl Lockstep {
         loop {
             let last = k == self.ticks;
             let (sample, truth) = core.tick(k, last);
+            self.stages.record_core(core.times());
+            self.compute.record(core.times().core_ns());
             self.last_tick = k;
             if let Some((tick, d)) = core.diverged() {
                 return Err(format!("{d}, tick {tick}"));
@@ -101,6 +125,7 @@ impl Lockstep {
                 return Ok(());
             }
             if k % self.control_ticks == 0 {
+                let mut laps = Laps::start();
                 let t = sample.sim_time_s;
                 if hung_until.is_some_and(|u| t >= u) {
                     hung_until = None;
@@ -132,6 +157,7 @@ impl Lockstep {
                         core.command(&c);
                     }
                 }
+                self.stages.record(Stage::Wait, laps.lap());
             }
             k += 1;
         }

@@ -21,6 +21,15 @@ impl Default for Latency {
 }
 
 impl Latency {
+    /// 1 ns .. 10 s at 2 significant digits: about 25 kB instead of 230 kB,
+    /// for the per-stage times (1% is enough to aim a change).
+    pub fn coarse() -> Latency {
+        Latency {
+            hist: Histogram::new_with_bounds(1, 10_000_000_000, 2)
+                .expect("static histogram bounds are valid"),
+        }
+    }
+
     /// Records one value in ns (clamped into the histogram's range).
     #[inline]
     pub fn record(&mut self, ns: u64) {

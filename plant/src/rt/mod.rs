@@ -8,6 +8,8 @@
 //! - [`surface`]: running RMS of the surface accelerometer;
 //! - [`metrics`]: HdrHistograms of lateness, compute and latency;
 //! - [`recorder`]: the bounded queue and the I/O thread behind it;
+//! - [`stages`]: a tick's time per stage (solver, RMS, sensors, ..., publish,
+//!   record, lockstep wait), histograms always on;
 //! - [`report`]: the plant's report from what the loop counted;
 //! - [`saturation`]: vibrator saturation episodes as debounced events (pure);
 //! - [`core`]: the per-tick logic without I/O (shared with replay);
@@ -26,6 +28,7 @@ pub mod recorder;
 pub mod report;
 pub mod saturation;
 pub mod settings;
+pub mod stages;
 pub mod surface;
 pub mod tick_loop;
 pub mod watchdog;

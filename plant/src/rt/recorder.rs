@@ -18,6 +18,12 @@
 //! every half second of simulated time and after a second without records,
 //! so a SIGKILL loses about the last half second.
 //!
+//! The I/O thread polls the queue ([`POLL`]) instead of blocking on it: a
+//! receiver blocked in the queue makes every `try_send` wake it (a futex
+//! call, about 6 us of a real-time tick on a 2-core VM, `surfvib bench
+//! tick`), while a polled queue costs the tick an atomic or two per record
+//! and the I/O thread drains each batch at once.
+//!
 //! ```no_run
 //! # use surfvib_plant::rt::recorder::{self, Record};
 //! # use surfvib_plant::recording::RunMeta;
@@ -33,10 +39,10 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use surfvib_shared::errln;
 
-use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, Sender, TrySendError};
+use crossbeam_channel::{bounded, Receiver, Sender, TryRecvError, TrySendError};
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample, PROTOCOL_VERSION};
 
 pub use crate::recording::{Event, EventKind};
@@ -48,6 +54,11 @@ pub const QUEUE_CAPACITY: usize = 1 << 16;
 
 /// With no record for this long, the open chunk is flushed to the file.
 pub const IDLE_FLUSH: Duration = Duration::from_secs(1);
+
+/// How long the I/O thread sleeps when it finds the queue empty: at the
+/// fastest lockstep a few thousand records arrive meanwhile, far below
+/// [`QUEUE_CAPACITY`].
+pub const POLL: Duration = Duration::from_millis(2);
 
 /// How the recorder thread runs (see the module doc for the fault knobs).
 #[derive(Debug, Clone, Copy)]
@@ -266,19 +277,25 @@ fn drain(
     let mut deriver = EventDeriver::new();
     let mut derived = Vec::with_capacity(4);
     let mut said_version = false;
+    let mut idle_since = Instant::now();
     // Ends when the tick loop drops its sender.
     loop {
-        let r = match rx.recv_timeout(IDLE_FLUSH) {
+        let r = match rx.try_recv() {
             Ok(r) => r,
-            Err(RecvTimeoutError::Timeout) => {
-                if let Some(Err(e)) = out.as_mut().map(McapRecorder::flush) {
-                    failed(&mut report, format!("recording stopped: {e}"));
-                    out = None;
+            Err(TryRecvError::Empty) => {
+                if idle_since.elapsed() >= IDLE_FLUSH {
+                    idle_since = Instant::now();
+                    if let Some(Err(e)) = out.as_mut().map(McapRecorder::flush) {
+                        failed(&mut report, format!("recording stopped: {e}"));
+                        out = None;
+                    }
                 }
+                std::thread::sleep(POLL);
                 continue;
             }
-            Err(RecvTimeoutError::Disconnected) => break,
+            Err(TryRecvError::Disconnected) => break,
         };
+        idle_since = Instant::now();
         derived.clear();
         match &r {
             Record::Sample(s) => {

@@ -78,6 +78,7 @@ pub fn plant_report(
             command: r.command_latency.summary(),
             round_trip: r.round_trip.summary(),
         },
+        tick_stages: r.stages.summary(),
         rt_setup: setup.lines.clone(),
         vibrator: vibrator(r),
     }

@@ -30,13 +30,16 @@ use iceoryx2::service::builder::publish_subscribe::{
 use surfvib_shared::grade;
 use surfvib_shared::ipc::{Instance, Service as SvService};
 use surfvib_shared::scenario;
-use surfvib_shared::wire::{Command, GroundTruth, PlantSample, PlantSettings, PROTOCOL_VERSION};
+use surfvib_shared::wire::{
+    Command, GroundTruth, PlantSample, PlantSettings, FLAG_FINAL, PROTOCOL_VERSION,
+};
 
 use super::actuator::Actuator;
 use super::clock::{nap, now_ns, sleep_until};
 use super::core::{CommandOutcome, CoreSettings, PlantCore, Refusal, Rejections};
 use super::metrics::{Latency, Running};
 use super::recorder::{Record, RecordSink};
+use super::stages::{Laps, Stage, StageHistograms};
 use super::watchdog::Outages;
 use crate::model::telemetry::TelemetryChannel;
 use crate::model::vibrator::{VibratorSaturation, VibratorSpec};
@@ -108,6 +111,8 @@ pub struct LoopReport {
     pub tick_compute: Latency,
     pub command_latency: Latency,
     pub round_trip: Latency,
+    /// The tick's time per stage (core and loop; waits per boundary).
+    pub stages: StageHistograms,
     pub stopped_early: bool,
     /// The tick at which the model's state stopped being finite (the run
     /// ended there), and where.
@@ -363,6 +368,7 @@ pub fn run(
             break;
         }
         if settings.lockstep && k % settings.control_ticks == 0 {
+            let mut wait = Laps::start();
             if plant.waiting {
                 plant.await_answer(k, &ports, stop);
             } else {
@@ -374,6 +380,8 @@ pub fn run(
                     plant.event(k, EventKind::LockstepResumed, seq as f64);
                 }
             }
+            let waited = wait.lap();
+            plant.report.stages.record(Stage::Wait, waited);
         }
         k += 1;
     }
@@ -543,10 +551,17 @@ impl Plant<'_> {
         }));
     }
 
+    /// One tick: commands, the core, publishing and the recorder hand-off,
+    /// each stage timed (publishing and recording interleave to keep the
+    /// recording's order: events, then sample and truth).
     fn tick(&mut self, k: u64, ports: &Ports, last: bool) {
+        let mut laps = Laps::start();
         self.drain_commands(ports, k, None);
+        let commands = laps.lap();
         let (mut sample, truth): (PlantSample, GroundTruth) = self.core.tick(k, last);
+        laps = Laps::start();
         self.publish_settings(k, ports);
+        let mut publish = laps.lap();
         for i in 0..self.core.fired().len() {
             let index = self.core.fired()[i];
             self.event(k, EventKind::ScenarioEvent, f64::from(index));
@@ -555,11 +570,26 @@ impl Plant<'_> {
             let (kind, value) = self.core.saturation_events()[i];
             self.event(k, kind, value);
         }
-        sample.send_time_ns = now_ns();
+        let mut record = laps.lap();
+        sample.send_time_ns = laps.at();
         let _ = ports.samples.send_copy(sample);
-        let _ = ports.events.notify();
+        // In lockstep only a control boundary's sample (and the last) is
+        // answered, and a waiting controller reads every sample queued up to
+        // it when it wakes: a notify per tick would cost the tick a system
+        // call and the controller a wake-up 99 times in 100 for nothing (at
+        // 2 cores, half of a lockstep run's wall time; `surfvib bench tick`).
+        if !self.s.lockstep || k % self.s.control_ticks == 0 || sample.flags & FLAG_FINAL != 0 {
+            let _ = ports.events.notify();
+        }
         let _ = ports.truth.send_copy(truth);
+        publish += laps.lap();
         self.sink.push(Record::Sample(sample));
         self.sink.push(Record::Truth(truth));
+        record += laps.lap();
+        let stages = &mut self.report.stages;
+        stages.record_core(self.core.times());
+        stages.record(Stage::Commands, commands);
+        stages.record(Stage::Publish, publish);
+        stages.record(Stage::Record, record);
     }
 }

@@ -93,6 +93,10 @@ pub struct PlantReport {
     pub time_in_grade_s: BTreeMap<u32, f64>,
     /// Latency histograms, us.
     pub latency_us: PlantLatency,
+    /// Where the tick loop's time went, per stage (missing in reports of
+    /// older plants: all zero).
+    #[serde(default)]
+    pub tick_stages: TickStages,
     /// One line per real-time request: what was asked, whether granted.
     pub rt_setup: Vec<String>,
     /// The vibrator's envelope and the seconds each limit bound (`None`:
@@ -145,4 +149,48 @@ pub struct PlantLatency {
     pub command: LatencySummary,
     /// Sample sent -> its command received, us.
     pub round_trip: LatencySummary,
+}
+
+/// The tick loop's time per stage (`surfvib_plant::rt::stages`): the
+/// core's stages every tick, the process loop's every tick, `wait` once per
+/// lockstep control boundary.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TickStages {
+    /// Scenario events, watchdog, actuator.
+    pub events: StageTime,
+    /// Solver steps and the finite-state check.
+    pub solver: StageTime,
+    /// Running RMS along the string: maxima by section, grade.
+    pub rms: StageTime,
+    /// Surface sensors, faults, surface RMS, telemetry, the sample.
+    pub sensors: StageTime,
+    /// Ground truth and run statistics.
+    pub truth: StageTime,
+    /// Draining and applying commands.
+    pub commands: StageTime,
+    /// Publishing settings, sample, notify and ground truth.
+    pub publish: StageTime,
+    /// Queueing the records for the recorder thread.
+    pub record: StageTime,
+    /// Lockstep: waiting at control boundaries for the answer.
+    pub wait: StageTime,
+}
+
+/// One stage's times.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct StageTime {
+    /// Median, us.
+    #[serde(deserialize_with = "super::f64_or_nan")]
+    pub p50_us: f64,
+    /// 99th percentile, us.
+    #[serde(deserialize_with = "super::f64_or_nan")]
+    pub p99_us: f64,
+    /// Mean, us.
+    #[serde(deserialize_with = "super::f64_or_nan")]
+    pub mean_us: f64,
+    /// Sum over the run, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
+    pub total_s: f64,
+    /// Times recorded.
+    pub count: u64,
 }

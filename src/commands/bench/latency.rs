@@ -25,7 +25,7 @@ use surfvib_plant::rt::metrics::Latency;
 use surfvib_shared::flags::{non_negative, positive};
 use surfvib_shared::wire::FLAG_FINAL;
 
-pub use ticks::{TickCase, TickRun};
+pub use ticks::{run_loop, TickCase, TickRun};
 pub use transport::Transport;
 
 use super::{provenance, provenance_line};

@@ -1,6 +1,7 @@
 //! `surfvib bench`: benchmarks users run to compare control laws
-//! (`control`, `merge`), to measure transport and tick latency (`latency`)
-//! and solver throughput (`solver`). Every subcommand reports medians or
+//! (`control`, `merge`), to measure transport and tick latency (`latency`),
+//! solver throughput (`solver`) and where a plant tick's time goes against
+//! its kernel (`tick`). Every subcommand reports medians or
 //! percentiles and can print JSON.
 
 pub mod control;
@@ -9,6 +10,7 @@ pub mod merge;
 pub mod paper;
 pub mod report;
 pub mod solver;
+pub mod tick;
 
 use crate::error::CliResult;
 
@@ -28,6 +30,8 @@ pub enum Which {
     Latency(latency::Args),
     /// Solver ns per node-step and real-time factor, 1k to 50k nodes.
     Solver(solver::Args),
+    /// A plant tick's time per stage, and the lockstep plant's speed against its solver kernel.
+    Tick(tick::Args),
     /// Run every benchmark and regenerate docs/benchmarks.md with its pictures.
     Report(report::Args),
 }
@@ -38,6 +42,7 @@ pub fn run(args: Args) -> CliResult {
         Which::Merge(a) => merge::run(a),
         Which::Latency(a) => latency::run(a),
         Which::Solver(a) => solver::run(a),
+        Which::Tick(a) => tick::run(a),
         Which::Report(a) => report::run(a),
     }
 }

@@ -120,6 +120,23 @@ fn processes_section(lockstep: &Value, realtime: &Value) -> String {
         l(lockstep, "sample/p50"),
         met(sample < 5.0)
     ));
+    if let Some(t) = lockstep.get("timing").filter(|t| !t.is_null()) {
+        let num = |k: &str| t[k].as_f64().unwrap_or(f64::NAN);
+        let post_share = num("post_run_s") / num("total_s");
+        md.push_str(&format!(
+            "| the whole lockstep command's post-run work (plots, report; the baseline runs beside the run) under 25% of its wall time | {:.2} s of {:.2} s: {:.0}% (plant run {:.2} s, {:.1} ns per node-step; whole command {:.1} ns per node-step; baseline {} s beside the run, waited {:.2} s after it; plots {} s) | {} |\n",
+            num("post_run_s"),
+            num("total_s"),
+            100.0 * post_share,
+            num("run_s"),
+            num("run_ns_per_node_step"),
+            num("total_ns_per_node_step"),
+            t["baseline_s"].as_f64().map_or("-".to_string(), |b| format!("{b:.2}")),
+            num("baseline_wait_s"),
+            t["plots_s"].as_f64().map_or("-".to_string(), |p| format!("{p:.2}")),
+            met(post_share < 0.25)
+        ));
+    }
     let factor = lockstep["realtime_factor"].as_f64().unwrap_or(f64::NAN);
     md.push_str(&format!(
         "| lockstep at least 20x faster than real time | {:.0} s simulated in {:.2} s wall: {factor:.0}x | {} |\n\n",
@@ -256,7 +273,7 @@ pub fn run(args: Args) -> CliResult {
 
     // Plant and controller processes.
     let lockstep = run_report(
-        &["run", "--lockstep", "--duration", "30"],
+        &["run", "--lockstep", "--duration", "60"],
         &out.join("run-lockstep"),
     )?;
     let realtime = run_report(&["run", "--duration", "10"], &out.join("run-realtime"))?;
@@ -293,8 +310,16 @@ pub fn run(args: Args) -> CliResult {
         &pictures(&sweep_dir, "", &md_dir),
     ));
 
+    // Where a plant tick's time goes, against its kernel.
+    let mut tick_args = strings(&["bench", "tick", "--json"]);
+    if quick {
+        tick_args.extend(strings(&["--reps", "3", "--loop-duration", "2"]));
+    }
+    let tick = surfvib_json(&tick_args)?;
+    sections.push(super::tick::markdown(&tick));
+
     // Solver throughput.
-    let mut solver_args = strings(&["bench", "solver", "--json"]);
+    let mut solver_args = strings(&["bench", "solver", "--json", "--baseline"]);
     if quick {
         solver_args.push("--quick".into());
     }

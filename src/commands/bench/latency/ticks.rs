@@ -7,6 +7,11 @@
 //! process's real-time requests (mlockall, SCHED_FIFO 80, the last CPU; each
 //! reported, none required) and no controller attached: the watchdog holds
 //! the vibrator safe, which does not change the solver's work per tick.
+//!
+//! [`run_loop`] runs the same loop in lockstep too (`surfvib bench tick`
+//! compares the two): with no controller it gives up waiting after
+//! [`tick_loop::LOCKSTEP_GIVE_UP`] short timeouts and then runs as fast as
+//! it goes, the same ticks, ports and recorder thread as in real time.
 
 use std::sync::atomic::AtomicBool;
 
@@ -14,6 +19,7 @@ use surfvib_plant::model::telemetry::{TelemetryChannel, TelemetryConfig};
 use surfvib_plant::model::{Model, ModelSpec};
 use surfvib_plant::rt::actuator::{Actuator, DriveLimits};
 use surfvib_plant::rt::metrics::Latency;
+use surfvib_plant::rt::stages::StageHistograms;
 use surfvib_plant::rt::tick_loop::{self, Settings};
 use surfvib_plant::rt::{os, recorder};
 use surfvib_shared::config::Config;
@@ -42,6 +48,8 @@ pub struct TickRun {
     pub slipped_ticks: u64,
     pub lateness: Latency,
     pub compute: Latency,
+    /// The loop's time per stage.
+    pub stages: StageHistograms,
     /// What the OS granted (mlockall, SCHED_FIFO, CPU), in words.
     pub rt_setup: Vec<String>,
 }
@@ -60,8 +68,18 @@ fn model_for(tick_s: f64) -> Result<(Model, Config, u64), String> {
     Ok((model, cfg, steps as u64))
 }
 
-/// Runs the plant's tick loop for `duration_s` of wall time.
+/// Runs the plant's tick loop in real time for `duration_s` of wall time.
 pub fn run(case: TickCase, duration_s: f64) -> Result<TickRun, String> {
+    run_loop(case, duration_s, false)
+}
+
+/// Lockstep: how long to wait for the (absent) controller at each of the
+/// first boundaries, ns; short, so the timed run is the loop's own work.
+const NO_CONTROLLER_TIMEOUT_NS: u64 = 1_000_000;
+
+/// Runs the plant's tick loop for `duration_s` of simulated time, in real
+/// time (as much wall time) or in lockstep (as fast as it goes).
+pub fn run_loop(case: TickCase, duration_s: f64, lockstep: bool) -> Result<TickRun, String> {
     let tick_s = 1.0 / case.rate_hz;
     let (model, cfg, steps_per_tick) = model_for(tick_s)?;
     let spec = ModelSpec::from_config(&cfg, None).map_err(|e| e.to_string())?;
@@ -74,8 +92,12 @@ pub fn run(case: TickCase, duration_s: f64) -> Result<TickRun, String> {
         tick_ns: ns(tick_s),
         ticks: (duration_s / tick_s).round().max(1.0) as u64,
         control_ticks: (0.1 / tick_s).round().max(1.0) as u64,
-        lockstep: false,
-        lockstep_timeout_ns: ns(1.0),
+        lockstep,
+        lockstep_timeout_ns: if lockstep {
+            NO_CONTROLLER_TIMEOUT_NS
+        } else {
+            ns(1.0)
+        },
         watchdog_ns: ns(0.5),
         spin_guard_ns: ns(case.spin_guard_s),
         max_catchup_ticks: 10,
@@ -126,6 +148,7 @@ pub fn run(case: TickCase, duration_s: f64) -> Result<TickRun, String> {
         slipped_ticks: report.slipped_ticks,
         lateness: report.tick_lateness,
         compute: report.tick_compute,
+        stages: report.stages,
         rt_setup: setup.lines,
     })
 }

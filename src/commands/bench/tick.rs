@@ -1,0 +1,418 @@
+//! `surfvib bench tick`: where a plant tick's time goes, and how close the
+//! plant comes to its solver kernel.
+//!
+//! A subcommand of its own, not rows of `bench solver` (which times the
+//! kernel alone over a table of grid sizes) or `bench latency` (processes
+//! and wake-ups): the ratio it prints only means something when both sides
+//! run in one process on the same model, alternating, under the same load.
+//!
+//! 1. Kernel against plant: the paper's well (the embedded default) as
+//!    `surfvib run --lockstep` builds it, stepped by [`Lockstep`] with a
+//!    built-in law answering every control boundary (in this thread, as
+//!    the `bench control` harness does), then the same model (a copy of the
+//!    plant's at its end) stepped alone for the same number of solver steps.
+//!    Each side is timed `--reps` times, alternating; medians, in ns per
+//!    node-step, and kernel / plant (target at least 0.8).
+//! 2. The plant's per-stage breakdown of the median repetition (core stages
+//!    per tick; the law's time per boundary as `wait`).
+//! 3. The process loop (`rt::tick_loop`, iceoryx2 ports and the recorder
+//!    thread, no controller: the watchdog holds the vibrator safe) in real
+//!    time at 1 kHz and in lockstep: tick compute medians and their ratio
+//!    (target at most 1.5), each with its stage breakdown.
+
+use std::time::Instant;
+
+use serde_json::{json, Map, Value};
+use surfvib_controller::law::{by_name, LawArgs, LAW_NAMES};
+use surfvib_controller::runner::Runner;
+use surfvib_plant::model::solver::Simd;
+use surfvib_plant::rt::lockstep::{Controller, Lockstep};
+use surfvib_plant::rt::metrics::Latency;
+use surfvib_plant::rt::stages::{self, Stage, StageHistograms};
+use surfvib_plant::setup::{self, PlantOptions, PlantSetup};
+use surfvib_shared::flags::{at_most, positive};
+use surfvib_shared::wire::{Command, PlantSample};
+use surfvib_shared::{errln, out};
+
+use super::latency::{run_loop, TickCase};
+use super::{provenance, provenance_line};
+use crate::bench_control::harness::law_limits;
+use crate::error::{CliError, CliResult};
+use crate::output::print_json;
+
+/// Kernel over plant speed the issue asks for, at least.
+pub const TARGET_PLANT_OVER_KERNEL: f64 = 0.8;
+/// Real-time over lockstep tick compute median, at most.
+pub const TARGET_REALTIME_OVER_LOCKSTEP: f64 = 1.5;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Print JSON (with provenance).
+    #[arg(long)]
+    pub json: bool,
+    /// Repetitions of each side (kernel, plant), alternating; medians.
+    #[arg(long, default_value_t = 7)]
+    pub reps: usize,
+    /// Simulated time of one plant repetition, s.
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+    pub duration: f64,
+    /// The plant's controller: a built-in law (fixed, scan, adaptive).
+    #[arg(long, default_value = "adaptive")]
+    pub law: String,
+    /// Simulated time of each process-loop run (real time and lockstep), s.
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
+    pub loop_duration: f64,
+    /// Skip the process-loop runs (part 3).
+    #[arg(long)]
+    pub no_loop: bool,
+}
+
+/// Most repetitions and seconds accepted (a typo of 1e9 is refused, not run).
+const MAX_REPS: usize = 1000;
+const MAX_DURATION_S: f64 = 3600.0;
+
+/// A built-in law answering the lockstep plant.
+struct Law<'a> {
+    runner: Option<Runner>,
+    new_runner: &'a dyn Fn() -> Result<Runner, String>,
+}
+
+impl Controller for Law<'_> {
+    fn answer(&mut self, sample: &PlantSample) -> Result<Option<Command>, String> {
+        match self.runner.as_mut() {
+            Some(r) => Ok(r.on_sample(sample, 0).map_err(|e| e.to_string())?.command),
+            None => Ok(None),
+        }
+    }
+
+    fn kill(&mut self) {
+        self.runner = None;
+    }
+
+    fn restart(&mut self) -> Result<(), String> {
+        self.runner = Some((self.new_runner)()?);
+        Ok(())
+    }
+}
+
+/// One repetition of both sides.
+struct Rep {
+    plant_s: f64,
+    kernel_s: f64,
+    stages: StageHistograms,
+    compute: Latency,
+}
+
+/// What part 1 measured.
+struct Side {
+    nodes: usize,
+    dt_s: f64,
+    steps_per_tick: u64,
+    ticks: u64,
+    reps: Vec<Rep>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn checked(args: &Args) -> Result<(usize, f64, f64), CliError> {
+    if !(1..=MAX_REPS).contains(&args.reps) {
+        return Err(CliError::usage(format!(
+            "--reps {} is not allowed: use 1 to {MAX_REPS} repetitions",
+            args.reps
+        )));
+    }
+    if !LAW_NAMES.contains(&args.law.as_str()) {
+        return Err(CliError::usage(format!(
+            "--law {:?} is not allowed: use one of {}",
+            args.law,
+            LAW_NAMES.join(", ")
+        )));
+    }
+    let d = positive("duration", args.duration, "s")
+        .and_then(|d| at_most("duration", d, MAX_DURATION_S, "s"))
+        .map_err(CliError::usage)?;
+    let l = positive("loop-duration", args.loop_duration, "s")
+        .and_then(|d| at_most("loop-duration", d, MAX_DURATION_S, "s"))
+        .map_err(CliError::usage)?;
+    Ok((args.reps, d, l))
+}
+
+/// Part 1: the plant in lockstep with `law` against its kernel.
+fn kernel_and_plant(law: &str, duration_s: f64, reps: usize) -> Result<Side, String> {
+    let loaded = setup::load(None, None).map_err(|e| e.to_string())?;
+    let options = PlantOptions {
+        duration: duration_s,
+        lockstep: true,
+        ..PlantOptions::default()
+    };
+    let period_s = options.control_period_ms * 1e-3;
+    let mut side = None::<Side>;
+    let mut runs = Vec::with_capacity(reps);
+    // One repetition more than counted: the first warms caches and pages.
+    for rep in 0..=reps {
+        errln!("bench tick: repetition {rep}/{reps}");
+        let plant = PlantSetup::new(&loaded, &options).map_err(|e| e.to_string())?;
+        let (tick_s, dt_s) = (plant.settings.tick_ns as f64 * 1e-9, plant.model.dt());
+        let steps_per_tick = (tick_s / dt_s).round() as u64;
+        let law_args = LawArgs {
+            amplitude_n: None,
+            frequency_hz: None,
+            period_s,
+            plant_limits: Some(law_limits(&plant.limits)),
+        };
+        let new_runner = || by_name(law, &law_args).map(|l| Runner::new(l, period_s));
+        let mut ctl = Law {
+            runner: Some(new_runner()?),
+            new_runner: &new_runner,
+        };
+        let mut lockstep = Lockstep::new(plant).map_err(|e| e.to_string())?;
+        let t = Instant::now();
+        lockstep.run(&mut ctl)?;
+        let plant_s = t.elapsed().as_secs_f64();
+        // Tick 0 is the initial state: no steps.
+        let ticks = lockstep.last_tick();
+        let mut kernel = lockstep.core().model().clone();
+        let t = Instant::now();
+        kernel.run_steps(ticks * steps_per_tick);
+        let kernel_s = t.elapsed().as_secs_f64();
+        if rep > 0 {
+            runs.push(Rep {
+                plant_s,
+                kernel_s,
+                stages: lockstep.stages().clone(),
+                compute: lockstep.compute().clone(),
+            });
+        }
+        side.get_or_insert(Side {
+            nodes: kernel.nodes(),
+            dt_s,
+            steps_per_tick,
+            ticks,
+            reps: Vec::new(),
+        });
+    }
+    let mut side = side.expect("at least one repetition ran");
+    side.reps = runs;
+    Ok(side)
+}
+
+/// A stage summary as JSON, with its share of `whole_s`.
+fn stage_json(h: &StageHistograms, s: Stage, whole_s: f64) -> Value {
+    let t = h.time(s);
+    json!({
+        "p50_us": t.p50_us,
+        "p99_us": t.p99_us,
+        "mean_us": t.mean_us,
+        "count": t.count,
+        "total_s": t.total_s,
+        "share": t.total_s / whole_s.max(1e-12),
+    })
+}
+
+fn stages_json(h: &StageHistograms, which: &[Stage], whole_s: f64) -> Value {
+    let mut m = Map::new();
+    for &s in which {
+        m.insert(s.name().into(), stage_json(h, s, whole_s));
+    }
+    Value::Object(m)
+}
+
+fn compute_json(l: &Latency) -> Value {
+    json!({
+        "p50_us": l.quantile_ns(0.5) as f64 * 1e-3,
+        "p99_us": l.quantile_ns(0.99) as f64 * 1e-3,
+        "count": l.count(),
+    })
+}
+
+/// The process loop's stages: the core's, commands, publish, record and
+/// (lockstep) the waits.
+const LOOP_STAGES: [Stage; stages::COUNT] = stages::ALL;
+
+pub fn run(args: Args) -> CliResult {
+    let (reps, duration, loop_duration) = checked(&args)?;
+    let mut command = format!(
+        "surfvib bench tick --reps {reps} --duration {duration} --law {}",
+        args.law
+    );
+    if args.no_loop {
+        command.push_str(" --no-loop");
+    } else {
+        command.push_str(&format!(" --loop-duration {loop_duration}"));
+    }
+    let side = kernel_and_plant(&args.law, duration, reps).map_err(CliError::failed)?;
+    let node_steps = (side.ticks * side.steps_per_tick) as f64 * side.nodes as f64;
+    let per = |s: f64| s * 1e9 / node_steps;
+    let kernel_ns = per(median(side.reps.iter().map(|r| r.kernel_s).collect()));
+    let plant_s = median(side.reps.iter().map(|r| r.plant_s).collect());
+    let plant_ns = per(plant_s);
+    // The median repetition's breakdown (the first whose time is the median).
+    let mid = side
+        .reps
+        .iter()
+        .find(|r| r.plant_s == plant_s)
+        .expect("the median is one of the repetitions");
+    let mut in_process = stages_json(&mid.stages, &stages::CORE, mid.plant_s);
+    in_process["wait"] = stage_json(&mid.stages, Stage::Wait, mid.plant_s);
+    let mut report = json!({
+        "provenance": provenance(&command),
+        "well": "the paper's 4200 m well (embedded default config), as `surfvib run --lockstep` builds it",
+        "simd": format!("{:?}", Simd::detect()),
+        "law": args.law,
+        "nodes": side.nodes,
+        "dt_s": side.dt_s,
+        "steps_per_tick": side.steps_per_tick,
+        "ticks": side.ticks,
+        "repetitions": reps,
+        "statistic": "median of the repetitions, kernel and plant alternating in one thread",
+        "kernel_ns_per_node_step": kernel_ns,
+        "plant_ns_per_node_step": plant_ns,
+        "plant_over_kernel_speed": kernel_ns / plant_ns,
+        "target_plant_over_kernel_speed": TARGET_PLANT_OVER_KERNEL,
+        "plant_tick_compute_us": compute_json(&mid.compute),
+        "plant_stages": in_process,
+    });
+    if !args.no_loop {
+        // The plant's own default spin guard: what `surfvib run` does.
+        let case = TickCase {
+            rate_hz: 1000.0,
+            spin_guard_s: PlantOptions::default().spin_us * 1e-6,
+        };
+        errln!("bench tick: process loop, lockstep");
+        let lock = run_loop(case, loop_duration, true).map_err(CliError::failed)?;
+        errln!("bench tick: process loop, real time ({loop_duration} s)");
+        let rt = run_loop(case, loop_duration, false).map_err(CliError::failed)?;
+        let p50 = |r: &super::latency::TickRun| r.compute.quantile_ns(0.5) as f64;
+        let loop_json = |r: &super::latency::TickRun| {
+            let whole: f64 = LOOP_STAGES
+                .iter()
+                .map(|&s| r.stages.total_ns(s) as f64 * 1e-9)
+                .sum();
+            json!({
+                "ticks": r.ticks,
+                "overruns": r.overruns,
+                "tick_compute_us": compute_json(&r.compute),
+                "stages": stages_json(&r.stages, &LOOP_STAGES, whole),
+                "rt_setup": r.rt_setup,
+            })
+        };
+        report["process_loop"] = json!({
+            "lockstep": loop_json(&lock),
+            "real_time": loop_json(&rt),
+            "real_time_over_lockstep_compute_p50": p50(&rt) / p50(&lock).max(1.0),
+            "target_real_time_over_lockstep": TARGET_REALTIME_OVER_LOCKSTEP,
+        });
+    }
+    if args.json {
+        print_json(&report);
+    } else {
+        out!("{}", text(&report));
+    }
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+/// One stage table: name, p50, p99, mean (us), share.
+fn stage_table(stages: &Value, share_of: &str) -> String {
+    let mut out = format!(
+        "  {:<9} {:>9} {:>9} {:>9} {:>8}  {}\n",
+        "stage", "p50 us", "p99 us", "mean us", "count", share_of
+    );
+    // In tick order (the JSON object's keys are sorted).
+    for (name, s) in stages::ALL
+        .iter()
+        .filter_map(|st| Some((st.name(), stages.get(st.name())?)))
+    {
+        out.push_str(&format!(
+            "  {:<9} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>6.1}%\n",
+            name,
+            f(&s["p50_us"]),
+            f(&s["p99_us"]),
+            f(&s["mean_us"]),
+            s["count"],
+            100.0 * f(&s["share"])
+        ));
+    }
+    out
+}
+
+fn text(r: &Value) -> String {
+    let mut out = format!(
+        "plant tick against its kernel: {} nodes, dt {:.3e} s, {} steps per tick, {} ticks, law {}, {} (median of {} repetitions)\n",
+        r["nodes"], f(&r["dt_s"]), r["steps_per_tick"], r["ticks"],
+        r["law"].as_str().unwrap_or("?"), r["simd"].as_str().unwrap_or("?"), r["repetitions"]
+    );
+    out.push_str(&format!(
+        "  kernel {:.2} ns per node-step, plant in lockstep {:.2} ns per node-step: plant at {:.3} of the kernel's speed (target >= {})\n",
+        f(&r["kernel_ns_per_node_step"]),
+        f(&r["plant_ns_per_node_step"]),
+        f(&r["plant_over_kernel_speed"]),
+        r["target_plant_over_kernel_speed"]
+    ));
+    out.push_str(&format!(
+        "  core tick compute p50 {:.2} us, p99 {:.2} us\n",
+        f(&r["plant_tick_compute_us"]["p50_us"]),
+        f(&r["plant_tick_compute_us"]["p99_us"])
+    ));
+    out.push_str(&stage_table(&r["plant_stages"], "of plant time"));
+    if let Some(l) = r.get("process_loop") {
+        for (key, title) in [
+            ("lockstep", "process loop, lockstep (no controller)"),
+            ("real_time", "process loop, real time 1 kHz (no controller)"),
+        ] {
+            let x = &l[key];
+            out.push_str(&format!(
+                "{title}: {} ticks, tick compute p50 {:.2} us, p99 {:.2} us, {} overruns\n",
+                x["ticks"],
+                f(&x["tick_compute_us"]["p50_us"]),
+                f(&x["tick_compute_us"]["p99_us"]),
+                x["overruns"]
+            ));
+            out.push_str(&stage_table(&x["stages"], "of staged time"));
+        }
+        out.push_str(&format!(
+            "  real time / lockstep tick compute p50: {:.2} (target <= {})\n",
+            f(&l["real_time_over_lockstep_compute_p50"]),
+            l["target_real_time_over_lockstep"]
+        ));
+    }
+    out.push_str(&format!("{}\n", provenance_line(&r["provenance"])));
+    out
+}
+
+/// The markdown section of `bench report`: the targets as a table, then the
+/// stage breakdowns as printed.
+pub fn markdown(r: &Value) -> String {
+    let mut md = String::from("## Plant tick against its kernel\n\n");
+    md.push_str(&format!("{}\n\n", provenance_line(&r["provenance"])));
+    md.push_str("| target | measured | verdict |\n|---|---|---|\n");
+    let speed = f(&r["plant_over_kernel_speed"]);
+    md.push_str(&format!(
+        "| the plant in lockstep with a built-in law ({}) at least {} of its kernel's speed, one thread, alternating | kernel {:.2} ns, plant {:.2} ns per node-step: {speed:.3} | {} |\n",
+        r["law"].as_str().unwrap_or("?"),
+        TARGET_PLANT_OVER_KERNEL,
+        f(&r["kernel_ns_per_node_step"]),
+        f(&r["plant_ns_per_node_step"]),
+        if speed >= TARGET_PLANT_OVER_KERNEL { "met" } else { "missed" }
+    ));
+    if let Some(l) = r.get("process_loop") {
+        let ratio = f(&l["real_time_over_lockstep_compute_p50"]);
+        md.push_str(&format!(
+            "| process loop: real-time tick compute median at most {} x the lockstep one | {:.2} us against {:.2} us: {ratio:.2} | {} |\n",
+            TARGET_REALTIME_OVER_LOCKSTEP,
+            f(&l["real_time"]["tick_compute_us"]["p50_us"]),
+            f(&l["lockstep"]["tick_compute_us"]["p50_us"]),
+            if ratio <= TARGET_REALTIME_OVER_LOCKSTEP { "met" } else { "missed" }
+        ));
+    }
+    md.push_str("\n```text\n");
+    md.push_str(&text(r));
+    md.push_str("```\n");
+    md
+}
