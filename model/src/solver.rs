@@ -780,19 +780,7 @@ impl Model {
     /// non-finite once any term is): a state that diverged spreads NaN to
     /// every output, so callers check this each tick or every few steps.
     pub fn state_is_finite(&self) -> bool {
-        // Eight partial sums: independent adds, which the compiler puts in
-        // vector lanes. One running sum is a chain of dependent adds, about
-        // 0.7 us per check for the paper's 841 nodes, a sixth of a lockstep
-        // tick (`surfvib bench tick`).
-        let mut lanes = [0.0f64; 8];
-        let chunks = self.v.chunks_exact(8);
-        let rest: f64 = chunks.remainder().iter().sum();
-        for c in chunks {
-            for (l, x) in lanes.iter_mut().zip(c) {
-                *l += x;
-            }
-        }
-        (lanes.iter().sum::<f64>() + rest).is_finite() && self.u[0].is_finite()
+        lane_sum(&self.v).is_finite() && self.u[0].is_finite()
     }
 
     /// Where the state is not finite: the first node whose displacement or
@@ -1123,6 +1111,24 @@ pub fn default_time_step(limit: f64) -> f64 {
         return target;
     }
     TICK / (TICK / target).ceil()
+}
+
+/// The sum of `x` in eight partial sums (independent adds, which the
+/// compiler puts in vector lanes), then those eight and the remainder. A
+/// plain `iter().sum()` is one chain of dependent adds, about 0.7 us for the
+/// paper's 841 nodes: a sixth of a lockstep tick (`surfvib bench tick`), a
+/// quarter of `simulate`. Not the same bits as the chained sum: use it for
+/// checks and statistics, not for the state.
+pub fn lane_sum(x: &[f64]) -> f64 {
+    let mut lanes = [0.0f64; 8];
+    let chunks = x.chunks_exact(8);
+    let rest: f64 = chunks.remainder().iter().sum();
+    for c in chunks {
+        for (l, v) in lanes.iter_mut().zip(c) {
+            *l += v;
+        }
+    }
+    lanes.iter().sum::<f64>() + rest
 }
 
 #[cfg(test)]

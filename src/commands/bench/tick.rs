@@ -11,8 +11,11 @@
 //!    built-in law answering every control boundary (in this thread, as
 //!    the `bench control` harness does), then the same model (a copy of the
 //!    plant's at its end) stepped alone for the same number of solver steps.
-//!    Each side is timed `--reps` times, alternating; medians, in ns per
-//!    node-step, and kernel / plant (target at least 0.8).
+//!    Then the offline runner (`offline::run`, what `surfvib simulate`
+//!    runs: statistics every step, a time series every 1 ms) over the same
+//!    simulated time from the same initial state. Each side is timed
+//!    `--reps` times, alternating; medians, in ns per node-step, kernel /
+//!    plant (target at least 0.8) and kernel / offline (at least 0.9).
 //! 2. The plant's per-stage breakdown of the median repetition (core stages
 //!    per tick; the law's time per boundary as `wait`).
 //! 3. The process loop (`rt::tick_loop`, iceoryx2 ports and the recorder
@@ -26,6 +29,7 @@ use serde_json::{json, Map, Value};
 use surfvib_controller::law::{by_name, LawArgs, LAW_NAMES};
 use surfvib_controller::runner::Runner;
 use surfvib_plant::model::solver::Simd;
+use surfvib_plant::offline::{self, RunOptions};
 use surfvib_plant::rt::lockstep::{Controller, Lockstep};
 use surfvib_plant::rt::metrics::Latency;
 use surfvib_plant::rt::stages::{self, Stage, StageHistograms};
@@ -42,6 +46,10 @@ use crate::output::print_json;
 
 /// Kernel over plant speed the issue asks for, at least.
 pub const TARGET_PLANT_OVER_KERNEL: f64 = 0.8;
+/// Kernel over offline runner (`simulate`) speed, at least.
+pub const TARGET_OFFLINE_OVER_KERNEL: f64 = 0.9;
+/// `simulate`'s default time-series interval, s.
+const SIMULATE_SAMPLE_INTERVAL_S: f64 = 1e-3;
 /// Real-time over lockstep tick compute median, at most.
 pub const TARGET_REALTIME_OVER_LOCKSTEP: f64 = 1.5;
 
@@ -95,10 +103,12 @@ impl Controller for Law<'_> {
     }
 }
 
-/// One repetition of both sides.
+/// One repetition of every side.
 struct Rep {
     plant_s: f64,
     kernel_s: f64,
+    /// The offline runner (`simulate`'s loop) over the same simulated time.
+    offline_s: f64,
     stages: StageHistograms,
     compute: Latency,
 }
@@ -168,6 +178,14 @@ fn kernel_and_plant(law: &str, duration_s: f64, reps: usize) -> Result<Side, Str
             runner: Some(new_runner()?),
             new_runner: &new_runner,
         };
+        // What `surfvib simulate` runs: the offline loop with its statistics
+        // and a time series at its default interval, from the same state.
+        let mut offline_model = plant.model.clone();
+        let offline_opts = RunOptions {
+            duration: duration_s,
+            settle: setup::settle_s(duration_s),
+            sample_interval: SIMULATE_SAMPLE_INTERVAL_S.max(dt_s),
+        };
         let mut lockstep = Lockstep::new(plant).map_err(|e| e.to_string())?;
         let t = Instant::now();
         lockstep.run(&mut ctl)?;
@@ -178,10 +196,17 @@ fn kernel_and_plant(law: &str, duration_s: f64, reps: usize) -> Result<Side, Str
         let t = Instant::now();
         kernel.run_steps(ticks * steps_per_tick);
         let kernel_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let offline = offline::run(&mut offline_model, &offline_opts, &mut |_| {});
+        let offline_s = t.elapsed().as_secs_f64();
+        if let Some(d) = offline.diverged {
+            return Err(format!("the offline run diverged: {d}"));
+        }
         if rep > 0 {
             runs.push(Rep {
                 plant_s,
                 kernel_s,
+                offline_s,
                 stages: lockstep.stages().clone(),
                 compute: lockstep.compute().clone(),
             });
@@ -249,6 +274,9 @@ pub fn run(args: Args) -> CliResult {
     let kernel_ns = per(median(side.reps.iter().map(|r| r.kernel_s).collect()));
     let plant_s = median(side.reps.iter().map(|r| r.plant_s).collect());
     let plant_ns = per(plant_s);
+    // The offline loop steps from tick 0's state for the whole duration:
+    // the same node-steps as the plant's ticks.
+    let offline_ns = per(median(side.reps.iter().map(|r| r.offline_s).collect()));
     // The median repetition's breakdown (the first whose time is the median).
     let mid = side
         .reps
@@ -272,6 +300,9 @@ pub fn run(args: Args) -> CliResult {
         "plant_ns_per_node_step": plant_ns,
         "plant_over_kernel_speed": kernel_ns / plant_ns,
         "target_plant_over_kernel_speed": TARGET_PLANT_OVER_KERNEL,
+        "offline_ns_per_node_step": offline_ns,
+        "offline_over_kernel_speed": kernel_ns / offline_ns,
+        "target_offline_over_kernel_speed": TARGET_OFFLINE_OVER_KERNEL,
         "plant_tick_compute_us": compute_json(&mid.compute),
         "plant_stages": in_process,
     });
@@ -356,6 +387,12 @@ fn text(r: &Value) -> String {
         r["target_plant_over_kernel_speed"]
     ));
     out.push_str(&format!(
+        "  offline runner (simulate's loop, statistics and a 1 ms time series) {:.2} ns per node-step: at {:.3} of the kernel's speed (target >= {})\n",
+        f(&r["offline_ns_per_node_step"]),
+        f(&r["offline_over_kernel_speed"]),
+        r["target_offline_over_kernel_speed"]
+    ));
+    out.push_str(&format!(
         "  core tick compute p50 {:.2} us, p99 {:.2} us\n",
         f(&r["plant_tick_compute_us"]["p50_us"]),
         f(&r["plant_tick_compute_us"]["p99_us"])
@@ -400,6 +437,13 @@ pub fn markdown(r: &Value) -> String {
         f(&r["kernel_ns_per_node_step"]),
         f(&r["plant_ns_per_node_step"]),
         if speed >= TARGET_PLANT_OVER_KERNEL { "met" } else { "missed" }
+    ));
+    let offline = f(&r["offline_over_kernel_speed"]);
+    md.push_str(&format!(
+        "| the offline runner (`simulate`'s loop) at least {} of its kernel's speed, same process, alternating | {:.2} ns per node-step: {offline:.3} | {} |\n",
+        TARGET_OFFLINE_OVER_KERNEL,
+        f(&r["offline_ns_per_node_step"]),
+        if offline >= TARGET_OFFLINE_OVER_KERNEL { "met" } else { "missed" }
     ));
     if let Some(l) = r.get("process_loop") {
         let ratio = f(&l["real_time_over_lockstep_compute_p50"]);
