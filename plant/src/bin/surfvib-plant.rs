@@ -117,6 +117,7 @@ fn main() -> ExitCode {
     let inst = instance.clone();
     let rt = std::thread::Builder::new()
         .name("surfvib-rt".into())
+        .stack_size(os::THREAD_STACK_BYTES)
         .spawn(move || {
             let setup = os::request(true, fifo, cpu);
             for line in &setup.lines {

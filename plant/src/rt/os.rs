@@ -4,6 +4,13 @@
 //! required (a container or an unprivileged user gets a working, noisier
 //! plant, and says so).
 
+/// Stack size of the plant's own threads (tick loop, recorder), bytes.
+/// `mlockall` faults in and locks every page of a thread's stack mapping, so
+/// Rust's default of 2 MiB per thread is 2 MiB of resident memory each;
+/// neither thread recurses or keeps large values on its stack (the model,
+/// the queues and zstd's contexts live on the heap).
+pub const THREAD_STACK_BYTES: usize = 1 << 20;
+
 /// What was asked and what the OS granted.
 #[derive(Debug, Clone, Default)]
 pub struct RtSetup {

@@ -188,6 +188,7 @@ fn spawn(
     let (closing_tx, closing_rx) = bounded(1);
     let handle = std::thread::Builder::new()
         .name("surfvib-recorder".into())
+        .stack_size(super::os::THREAD_STACK_BYTES)
         .spawn(move || drain(rx, out, drained_tx, closing_rx, options))
         .map_err(|source| WriteError::Create {
             path: PathBuf::from("(recorder thread)"),
