@@ -721,8 +721,10 @@ def run(args: argparse.Namespace) -> int:
                     f"({stats.samples} samples, {stats.commands} commands): the plant is gone",
                 )
             if listener is not None:
-                # Wakes on the plant's notify after each send; the time-out only
-                # bounds the wait, so a plant that never notifies still works.
+                # Wakes on the plant's notify (each sample in real time, each
+                # control boundary and the final sample in lockstep; the loop
+                # above reads every queued sample); the time-out only bounds
+                # the wait, so a plant that never notifies still works.
                 listener.timed_wait(wait_timeout)
             else:
                 time.sleep(poll_s)

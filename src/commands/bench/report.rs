@@ -328,7 +328,7 @@ pub fn run(args: Args) -> CliResult {
 
     let mut md = String::from(
         "# Benchmarks\n\nEvery number and picture here is written by one command, \
-         `surfvib bench report` (about 20 minutes on 2 cores, most of it the 912 lockstep runs of the control-law benchmark; `--quick` for a shorter look), which runs \
+         `surfvib bench report` (about 5 minutes on 2 cores, half of it the 912 lockstep runs of the control-law benchmark; `--quick` for a shorter look), which runs \
          each benchmark below as its own process and says which command, machine and date \
          produced it. Rerun it to reproduce. The machine is a shared 2-core VM and noisy: \
          benchmarks report medians and percentiles, and runs differ by 10-20% between invocations.\n\n",
