@@ -1,6 +1,8 @@
 //! The recorder thread: everything the tick loop publishes also goes into a
-//! bounded crossbeam queue that the tick loop never waits on (a full queue
-//! drops the record and counts it); a named I/O thread drains it into
+//! bounded crossbeam queue that the real-time tick loop never waits on (a
+//! full queue drops the record and counts it; in lockstep, where there is no
+//! deadline to keep, the tick waits for room instead, so a lockstep
+//! recording is complete however fast the plant runs); a named I/O thread drains it into
 //! `recording.mcap` (see [`crate::recording`]), deriving the events it can
 //! see in the stream on the way.
 //!
@@ -95,18 +97,40 @@ pub enum Record {
 /// The tick loop's end of the queue.
 pub struct RecordSink {
     tx: Sender<Record>,
-    /// Records dropped because the queue was full.
+    /// Records dropped because the queue was full (or the I/O thread gone).
     pub dropped: u64,
+    /// Wait for room instead of dropping ([`RecordSink::wait_when_full`]).
+    wait_when_full: bool,
 }
 
 impl RecordSink {
-    /// Queues a record without ever blocking.
+    /// Queues a record: without ever blocking (a full queue drops it and
+    /// counts it), or, after [`RecordSink::wait_when_full`], waiting for
+    /// room. Only a gone I/O thread then drops records.
     #[inline]
     pub fn push(&mut self, r: Record) {
-        match self.tx.try_send(r) {
-            Ok(()) => {}
-            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => self.dropped += 1,
+        let sent = if self.wait_when_full {
+            self.tx.send(r).is_ok()
+        } else {
+            match self.tx.try_send(r) {
+                Ok(()) => true,
+                Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => false,
+            }
+        };
+        if !sent {
+            self.dropped += 1;
         }
+    }
+
+    /// Lockstep: a full queue makes [`RecordSink::push`] wait for the I/O
+    /// thread. The plant keeps no deadline there and, stepping at the
+    /// kernel's speed after a dead controller, produces records faster than
+    /// JSON and zstd write them (25 samples were lost at tick 110507 of
+    /// `a_dead_controller_in_lockstep_costs_three_timeouts_not_one_per_boundary`
+    /// on a 2-core VM). The I/O thread drains even after a write error, so
+    /// this never stalls the plant for good.
+    pub fn wait_when_full(&mut self) {
+        self.wait_when_full = true;
     }
 }
 
@@ -195,7 +219,11 @@ fn spawn(
             source,
         })?;
     Ok((
-        RecordSink { tx, dropped: 0 },
+        RecordSink {
+            tx,
+            dropped: 0,
+            wait_when_full: false,
+        },
         Parts {
             handle,
             drained_rx,

@@ -293,6 +293,9 @@ pub fn run(
 ) -> Result<LoopReport, LoopError> {
     let node = instance.node("plant").map_err(ipc("plant node"))?;
     let ports = open_ports(&node, instance)?;
+    if settings.lockstep {
+        sink.wait_when_full();
+    }
     on_ready();
 
     let tick_s = settings.tick_ns as f64 * 1e-9;
