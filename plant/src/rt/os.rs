@@ -11,6 +11,9 @@
 /// the queues and zstd's contexts live on the heap).
 pub const THREAD_STACK_BYTES: usize = 1 << 20;
 
+/// The tick thread's timer slack, ns (the kernel's default is 50 us).
+pub const TIMER_SLACK_NS: libc::c_ulong = 1_000;
+
 /// What was asked and what the OS granted.
 #[derive(Debug, Clone, Default)]
 pub struct RtSetup {
@@ -21,8 +24,8 @@ pub struct RtSetup {
     pub cpu: Option<usize>,
 }
 
-/// Locks memory and, for the calling thread, sets SCHED_FIFO at `fifo` and
-/// pins it to `cpu` (each when `Some`).
+/// Locks memory and, for the calling thread, sets a 1 us timer slack,
+/// SCHED_FIFO at `fifo` and pins it to `cpu` (each when `Some`).
 pub fn request(lock_memory: bool, fifo: Option<i32>, cpu: Option<usize>) -> RtSetup {
     let mut s = RtSetup::default();
     if lock_memory {
@@ -55,6 +58,21 @@ pub fn request(lock_memory: bool, fifo: Option<i32>, cpu: Option<usize>) -> RtSe
             ));
         }
     }
+    // The kernel lets a normal thread's timed sleeps end up to 50 us late
+    // (timer slack) to batch wake-ups; the tick thread's sleeps are its
+    // deadlines and, in lockstep, its 20 us naps while it waits for an
+    // answer, so 50 us of slack was most of each wait. SCHED_FIFO threads
+    // have none; this is for the runs that do not get it.
+    // SAFETY: prctl with PR_SET_TIMERSLACK takes a plain integer.
+    let rc = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, TIMER_SLACK_NS, 0, 0, 0) };
+    s.lines.push(if rc == 0 {
+        format!("timer slack: {TIMER_SLACK_NS} ns")
+    } else {
+        format!(
+            "timer slack refused ({}): sleeps may end up to 50 us late",
+            last_error()
+        )
+    });
     if let Some(c) = cpu {
         // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET stays in bounds for c < 1024.
         let rc = unsafe {
