@@ -20,7 +20,10 @@
 //!   launcher's own peak (VmPeak) was 16 MiB. Need: 96 MiB, room for larger
 //!   models than the paper's. Below about 14 MiB the kernel cannot even
 //!   map the executable (SIGSEGV or the loader's error before any code of
-//!   ours runs).
+//!   ours runs); the launcher, a 13 MB executable, needs about 17 MiB
+//!   before its first line runs (below that Rust's runtime aborts on an
+//!   allocation, 2026-12-23), which `surfvib run` then checks before it
+//!   parses its flags.
 
 /// Descriptors a run's process needs open at once, with headroom.
 pub const OPEN_FILES_NEEDED: u64 = 64;

@@ -1393,9 +1393,14 @@ fn too_few_open_files_or_too_little_address_space_are_refused_naming_the_limit()
         );
     }
     for limit in ["-v 16384", "-v 38912"] {
-        refused_under(limit, "RLIMIT_AS", &s, &surfvib(), &run);
         refused_under(limit, "RLIMIT_AS", &s, &sibling("surfvib-plant"), &plant);
         refused_under(limit, "RLIMIT_AS", &s, &sibling("surfvib-controller"), &ctl);
+    }
+    // The launcher is a 13 MB executable: under about 17 MiB Rust's runtime
+    // aborts on an allocation before any code of ours runs (its size, not
+    // ours to name), so its lowest case is 20 MiB.
+    for limit in ["-v 20480", "-v 38912"] {
+        refused_under(limit, "RLIMIT_AS", &s, &surfvib(), &run);
     }
     // At the stated needs the run passes.
     let ok = Command::new("bash")
