@@ -430,6 +430,12 @@ pub struct PlantCore {
     times: TickTimes,
 }
 
+/// Solver steps in one tick of `tick_s` for a model stepping `dt_s` (the
+/// setup checks that the tick is a whole number of them).
+pub fn steps_per_tick(tick_s: f64, dt_s: f64) -> u64 {
+    (tick_s / dt_s).round() as u64
+}
+
 impl PlantCore {
     /// `model` must divide a tick into a whole number of solver steps.
     pub fn new(
@@ -440,7 +446,7 @@ impl PlantCore {
     ) -> PlantCore {
         let tick_s = s.tick_ns as f64 * 1e-9;
         PlantCore {
-            steps_per_tick: (tick_s / model.dt()).round() as u64,
+            steps_per_tick: steps_per_tick(tick_s, model.dt()),
             // The surface accelerometer's running RMS over the same window
             // as the string's (`numerics.rms_window_s`), one value per tick.
             surface_rms: RunningRms::new((model.rms_window_s() / tick_s).round().max(1.0) as usize),

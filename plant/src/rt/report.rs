@@ -66,7 +66,7 @@ pub fn plant_report(
             files: rec.files.iter().map(|p| p.display().to_string()).collect(),
             error: rec.error.clone(),
         },
-        settle_s: s.settle_ticks as f64 * s.tick_ns as f64 * 1e-9,
+        settle_s: s.settle_s(),
         wob_mean_kn: n_to_kn(r.wob.mean()),
         wob_std_kn: n_to_kn(r.wob.std()),
         rop_mean_m_per_h: m_per_s_to_m_per_h(r.rop.mean()),

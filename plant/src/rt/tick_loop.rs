@@ -298,7 +298,6 @@ pub fn run(
     }
     on_ready();
 
-    let tick_s = settings.tick_ns as f64 * 1e-9;
     let published = super::settings::at_start(
         &settings,
         &actuator.limits,
@@ -391,7 +390,7 @@ pub fn run(
     let mut report = plant.report;
     let stats = *plant.core.stats();
     report.ticks = k;
-    report.sim_time_s = k as f64 * tick_s;
+    report.sim_time_s = settings.sim_time_s(k);
     report.wall_time_s = (now_ns() - start) as f64 * 1e-9;
     report.watchdog_trips = plant.core.watchdog().trips;
     report.watchdog_time_s = plant.core.watchdog().tripped_ns as f64 * 1e-9;
@@ -415,6 +414,31 @@ pub fn run(
 }
 
 impl Settings {
+    /// One tick, s.
+    pub fn tick_s(&self) -> f64 {
+        self.tick_ns as f64 * 1e-9
+    }
+
+    /// Simulated time after `ticks` ticks, s: the report's `sim_time_s`. The
+    /// launcher computes the baseline of a run of full length with it before
+    /// the plant starts, and uses it only if the report's is bitwise equal,
+    /// so both must come from here.
+    pub fn sim_time_s(&self, ticks: u64) -> f64 {
+        ticks as f64 * self.tick_s()
+    }
+
+    /// When the statistics start, s: the report's `settle_s` (see
+    /// [`Settings::sim_time_s`]).
+    pub fn settle_s(&self) -> f64 {
+        self.settle_ticks as f64 * self.tick_ns as f64 * 1e-9
+    }
+
+    /// Solver steps per tick for a model stepping `dt_s`, as
+    /// [`PlantCore`] steps them.
+    pub fn steps_per_tick(&self, dt_s: f64) -> u64 {
+        super::core::steps_per_tick(self.tick_s(), dt_s)
+    }
+
     /// The part of the settings the per-tick logic depends on.
     pub fn core(&self) -> CoreSettings {
         CoreSettings {

@@ -395,6 +395,23 @@ fn python_has_mcap() -> bool {
         .is_ok_and(|s| s.success())
 }
 
+/// Runs a Python `script` on the recording at `path` (its argv[1]); its
+/// stdout. A failing script fails the test with its stderr.
+fn python(script: &str, path: &Path) -> String {
+    let out = Process::new("python3")
+        .args(["-c", script])
+        .arg(path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "python mcap on {}: {}",
+        path.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
 /// Python's `make_reader(...).iter_messages()` reads at least `min_samples`
 /// samples (and no exception) from `path`.
 fn python_reads(path: &Path, min_samples: usize) {
@@ -413,18 +430,7 @@ for schema, channel, message in r.iter_messages():
     c[channel.topic] += 1
 print(c['/plant/sample'])
 "#;
-    let out = Process::new("python3")
-        .args(["-c", script])
-        .arg(path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "python mcap on {}: {}",
-        path.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let n: usize = String::from_utf8_lossy(&out.stdout).trim().parse().unwrap();
+    let n: usize = python(script, path).trim().parse().unwrap();
     assert!(
         n >= min_samples,
         "python read {n} samples from {}",
@@ -459,21 +465,7 @@ indexed = [a.name for a in make_reader(open(sys.argv[1], 'rb')).iter_attachments
 assert indexed == names, (indexed, names)
 print('\n'.join(names))
 "#;
-    let out = Process::new("python3")
-        .args(["-c", script])
-        .arg(path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "python mcap on {}: {}",
-        path.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .map(str::to_string)
-        .collect()
+    python(script, path).lines().map(str::to_string).collect()
 }
 
 #[test]

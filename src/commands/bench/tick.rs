@@ -165,8 +165,8 @@ fn kernel_and_plant(law: &str, duration_s: f64, reps: usize) -> Result<Side, Str
     for rep in 0..=reps {
         errln!("bench tick: repetition {rep}/{reps}");
         let plant = PlantSetup::new(&loaded, &options).map_err(|e| e.to_string())?;
-        let (tick_s, dt_s) = (plant.settings.tick_ns as f64 * 1e-9, plant.model.dt());
-        let steps_per_tick = (tick_s / dt_s).round() as u64;
+        let dt_s = plant.model.dt();
+        let steps_per_tick = plant.settings.steps_per_tick(dt_s);
         let law_args = LawArgs {
             amplitude_n: None,
             frequency_hz: None,

@@ -134,16 +134,15 @@ pub struct Expected {
 }
 
 impl Expected {
-    /// The numbers as the plant's tick loop and report compute them
-    /// (`rt::tick_loop`, `rt::report`), so they compare equal bit for bit.
+    /// The numbers by the functions the plant's tick loop and report use,
+    /// so they compare equal bit for bit.
     fn of(setup: &PlantSetup) -> Expected {
         let s = &setup.settings;
-        let tick_s = s.tick_ns as f64 * 1e-9;
         Expected {
-            sim_time_s: s.ticks as f64 * tick_s,
-            settle_s: s.settle_ticks as f64 * s.tick_ns as f64 * 1e-9,
+            sim_time_s: s.sim_time_s(s.ticks),
+            settle_s: s.settle_s(),
             nodes: setup.model.nodes() as u64,
-            steps_per_tick: (tick_s / setup.model.dt()).round() as u64,
+            steps_per_tick: s.steps_per_tick(setup.model.dt()),
         }
     }
 }
