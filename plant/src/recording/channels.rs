@@ -1,11 +1,14 @@
-//! The four channels' JSON encoding, JSON Schema and CSV columns, all from
-//! one field table per payload (so they cannot disagree).
+//! The four channels' encodings (CDR with a `ros2msg` schema, which the
+//! recorder writes; JSON with a JSON Schema, which older recordings hold
+//! and the reader still takes) and CSV columns, all from one field table
+//! per payload (so they cannot disagree).
 
 use std::fmt::Write as _;
 
 use serde_json::{Map, Value};
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
 
+use super::cdr::{CdrIn, CdrOut};
 use super::event::{Event, EventKind};
 
 /// JSON type of a field, for its schema.
@@ -22,17 +25,22 @@ pub(crate) enum Kind {
 pub(crate) struct Field {
     pub name: &'static str,
     pub kind: Kind,
+    /// Its type in the `ros2msg` schema.
+    pub cdr_type: &'static str,
     pub description: &'static str,
 }
 
 /// A field value: how it is written (JSON, CSV) and read back.
 pub(crate) trait FieldValue: Sized {
     const KIND: Kind;
+    const CDR_TYPE: &'static str;
+    fn put_cdr(&self, out: &mut CdrOut<'_>);
+    fn get_cdr(r: &mut CdrIn<'_>) -> Result<Self, String>;
     fn put_json(&self, out: &mut Vec<u8>);
     fn put_csv(&self, out: &mut String);
     fn get_json(v: &Value) -> Option<Self>;
     /// Reads the value straight from the JSON parser (the fast path of
-    /// [`JsonMessage::from_json_bytes`]): what [`FieldValue::get_json`]
+    /// [`ChannelMessage::from_json_bytes`]): what [`FieldValue::get_json`]
     /// accepts, to the same value, or an error.
     fn de_json<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error>;
 }
@@ -48,6 +56,13 @@ impl<'de, T: FieldValue> serde::Deserialize<'de> for De<T> {
 
 impl FieldValue for u32 {
     const KIND: Kind = Kind::Integer;
+    const CDR_TYPE: &'static str = "uint32";
+    fn put_cdr(&self, out: &mut CdrOut<'_>) {
+        out.u32(*self);
+    }
+    fn get_cdr(r: &mut CdrIn<'_>) -> Result<u32, String> {
+        r.u32()
+    }
     fn put_json(&self, out: &mut Vec<u8>) {
         let _ = std::io::Write::write_fmt(out, format_args!("{self}"));
     }
@@ -64,6 +79,13 @@ impl FieldValue for u32 {
 
 impl FieldValue for u64 {
     const KIND: Kind = Kind::Integer;
+    const CDR_TYPE: &'static str = "uint64";
+    fn put_cdr(&self, out: &mut CdrOut<'_>) {
+        out.u64(*self);
+    }
+    fn get_cdr(r: &mut CdrIn<'_>) -> Result<u64, String> {
+        r.u64()
+    }
     fn put_json(&self, out: &mut Vec<u8>) {
         let _ = std::io::Write::write_fmt(out, format_args!("{self}"));
     }
@@ -80,6 +102,13 @@ impl FieldValue for u64 {
 
 impl FieldValue for f64 {
     const KIND: Kind = Kind::Number;
+    const CDR_TYPE: &'static str = "float64";
+    fn put_cdr(&self, out: &mut CdrOut<'_>) {
+        out.f64(*self);
+    }
+    fn get_cdr(r: &mut CdrIn<'_>) -> Result<f64, String> {
+        r.f64()
+    }
     /// Shortest representation that parses back to the same bits; `null`
     /// for a non-finite value (JSON has no NaN).
     fn put_json(&self, out: &mut Vec<u8>) {
@@ -104,6 +133,15 @@ impl FieldValue for f64 {
 
 impl FieldValue for [f64; 3] {
     const KIND: Kind = Kind::Numbers3;
+    const CDR_TYPE: &'static str = "float64[3]";
+    fn put_cdr(&self, out: &mut CdrOut<'_>) {
+        for x in self {
+            out.f64(*x);
+        }
+    }
+    fn get_cdr(r: &mut CdrIn<'_>) -> Result<[f64; 3], String> {
+        Ok([r.f64()?, r.f64()?, r.f64()?])
+    }
     fn put_json(&self, out: &mut Vec<u8>) {
         out.push(b'[');
         for (i, x) in self.iter().enumerate() {
@@ -141,6 +179,14 @@ impl FieldValue for [f64; 3] {
 
 impl FieldValue for EventKind {
     const KIND: Kind = Kind::Enum(EventKind::ALL);
+    const CDR_TYPE: &'static str = "string";
+    fn put_cdr(&self, out: &mut CdrOut<'_>) {
+        out.string(self.name());
+    }
+    fn get_cdr(r: &mut CdrIn<'_>) -> Result<EventKind, String> {
+        let name = r.string()?;
+        EventKind::from_name(name).ok_or_else(|| format!("unknown event kind {name:?}"))
+    }
     fn put_json(&self, out: &mut Vec<u8>) {
         // Names are plain snake_case: no escaping needed.
         out.push(b'"');
@@ -161,13 +207,19 @@ impl FieldValue for EventKind {
 }
 
 /// A payload recorded on one channel.
-pub(crate) trait JsonMessage: Sized {
+pub(crate) trait ChannelMessage: Sized {
     const TOPIC: &'static str;
+    /// The JSON Schema's title; the `ros2msg` schema is named
+    /// [`ChannelMessage::ros2msg_name`].
     const SCHEMA_NAME: &'static str;
     const DESCRIPTION: &'static str;
     /// The CSV file `surfvib export` writes the channel into.
     const CSV_FILE: &'static str;
     const FIELDS: &'static [Field];
+    /// Appends the CDR payload (header, fields in table order).
+    fn write_cdr(&self, out: &mut Vec<u8>);
+    /// The payload from its CDR bytes; the error names the field.
+    fn from_cdr_bytes(bytes: &[u8]) -> Result<Self, String>;
     /// Appends the JSON object (fields in table order, no whitespace).
     fn write_json(&self, out: &mut Vec<u8>);
     /// Appends the CSV values (no log time, no newline).
@@ -175,10 +227,31 @@ pub(crate) trait JsonMessage: Sized {
     fn from_json(o: &Map<String, Value>) -> Result<Self, String>;
     /// The payload read straight from its JSON bytes, without building a
     /// [`Value`] tree (most of the time of reading a recording): `None` for
-    /// anything [`JsonMessage::from_json`] would not take as it is, whose
+    /// anything [`ChannelMessage::from_json`] would not take as it is, whose
     /// caller then goes that way for the message naming the field. Same
     /// fields, same values, same last-key-wins: the same struct.
     fn from_json_bytes(bytes: &[u8]) -> Option<Self>;
+
+    /// `surfvib/msg/PlantSample` for `surfvib.PlantSample`: a ROS 2 type
+    /// name, which Foxglove and `mcap-ros2-support` expect.
+    fn ros2msg_name() -> String {
+        Self::SCHEMA_NAME.replacen('.', "/msg/", 1)
+    }
+
+    /// The channel's `ros2msg` schema: the fields in CDR order, each after
+    /// its description as a comment.
+    fn ros2msg_schema() -> String {
+        let mut text = format!("# {}\n", Self::DESCRIPTION);
+        for f in Self::FIELDS {
+            let _ = writeln!(text, "\n# {}", f.description);
+            if let Kind::Enum(all) = f.kind {
+                let names: Vec<&str> = all.iter().map(|k| k.name()).collect();
+                let _ = writeln!(text, "# One of: {}.", names.join(", "));
+            }
+            let _ = writeln!(text, "{} {}", f.cdr_type, f.name);
+        }
+        text
+    }
 
     /// The channel's JSON Schema.
     fn json_schema() -> String {
@@ -238,16 +311,16 @@ fn get<T: FieldValue>(o: &Map<String, Value>, name: &str) -> Result<T, String> {
     T::get_json(v).ok_or_else(|| format!("field {name} has an unexpected value {v}"))
 }
 
-/// Implements [`JsonMessage`] for a struct from its field table. The struct
+/// Implements [`ChannelMessage`] for a struct from its field table. The struct
 /// literal in `from_json` names every field, so a field added to the wire
 /// struct and not here does not compile.
-macro_rules! json_message {
+macro_rules! channel_message {
     (
         $ty:ty, topic: $topic:expr, schema: $schema:literal, csv: $csv:literal,
         description: $desc:literal,
         fields: { $($name:ident: $t:ty = $fdesc:literal,)* }
     ) => {
-        impl JsonMessage for $ty {
+        impl ChannelMessage for $ty {
             const TOPIC: &'static str = $topic;
             const SCHEMA_NAME: &'static str = $schema;
             const DESCRIPTION: &'static str = $desc;
@@ -255,8 +328,24 @@ macro_rules! json_message {
             const FIELDS: &'static [Field] = &[$(Field {
                 name: stringify!($name),
                 kind: <$t as FieldValue>::KIND,
+                cdr_type: <$t as FieldValue>::CDR_TYPE,
                 description: $fdesc,
             },)*];
+
+            fn write_cdr(&self, out: &mut Vec<u8>) {
+                let mut cdr = CdrOut::new(out);
+                $(<$t as FieldValue>::put_cdr(&self.$name, &mut cdr);)*
+            }
+
+            fn from_cdr_bytes(bytes: &[u8]) -> Result<Self, String> {
+                let mut cdr = CdrIn::new(bytes)?;
+                let v = Self {
+                    $($name: <$t as FieldValue>::get_cdr(&mut cdr)
+                        .map_err(|e| format!("field {}: {e}", stringify!($name)))?,)*
+                };
+                cdr.end()?;
+                Ok(v)
+            }
 
             fn write_json(&self, out: &mut Vec<u8>) {
                 let mut sep = b'{';
@@ -339,7 +428,7 @@ macro_rules! json_message {
     };
 }
 
-json_message! {
+channel_message! {
     PlantSample, topic: super::TOPIC_SAMPLE, schema: "surfvib.PlantSample", csv: "samples.csv",
     description: "What the rig's sensors show the controller, every plant tick (surfvib_shared::wire::PlantSample).",
     fields: {
@@ -372,7 +461,7 @@ json_message! {
     }
 }
 
-json_message! {
+channel_message! {
     Command, topic: super::TOPIC_COMMAND, schema: "surfvib.Command", csv: "commands.csv",
     description: "A controller's command as the plant received it (surfvib_shared::wire::Command).",
     fields: {
@@ -387,7 +476,7 @@ json_message! {
     }
 }
 
-json_message! {
+channel_message! {
     GroundTruth, topic: super::TOPIC_GROUND_TRUTH, schema: "surfvib.GroundTruth", csv: "ground_truth.csv",
     description: "What really happens along the string, every plant tick (surfvib_shared::wire::GroundTruth).",
     fields: {
@@ -404,7 +493,7 @@ json_message! {
     }
 }
 
-json_message! {
+channel_message! {
     Event, topic: super::TOPIC_EVENTS, schema: "surfvib.Event", csv: "events.csv",
     description: "Something that happened in the run (watchdog, controller, rejections, timeouts, end).",
     fields: {
@@ -480,10 +569,22 @@ mod tests {
         assert!(back.rms_max_m_s2.is_nan() && back.section_rms_max_m_s2[1].is_nan());
     }
 
+    /// Non-finite values, -0, a subnormal, the largest integer.
+    fn extreme_truth() -> GroundTruth {
+        GroundTruth {
+            tick: u64::MAX,
+            wob_n: -0.0,
+            rop_m_s: 5e-324,
+            rms_max_m_s2: f64::NAN,
+            section_rms_max_m_s2: [f64::MAX, f64::NEG_INFINITY, 0.1 + 0.2],
+            ..GroundTruth::default()
+        }
+    }
+
     /// The payload both ways: `Some` from the fast path only where the
     /// Value path gives the same fields to the bit, `None` where that path
     /// refuses it.
-    fn both_ways<T: JsonMessage + std::fmt::Debug>(text: &str) -> Option<T> {
+    fn both_ways<T: ChannelMessage + std::fmt::Debug>(text: &str) -> Option<T> {
         let slow = serde_json::from_str::<Value>(text)
             .ok()
             .and_then(|v| T::from_json(v.as_object()?).ok());
@@ -531,14 +632,7 @@ mod tests {
         assert!(both_ways::<Command>(&wide).is_none(), "{wide}");
         // Every written payload, including non-finite values and extremes.
         let mut buf = Vec::new();
-        let g = GroundTruth {
-            tick: u64::MAX,
-            wob_n: -0.0,
-            rop_m_s: 5e-324,
-            rms_max_m_s2: f64::NAN,
-            section_rms_max_m_s2: [f64::MAX, f64::NEG_INFINITY, 0.1 + 0.2],
-            ..GroundTruth::default()
-        };
+        let g = extreme_truth();
         g.write_json(&mut buf);
         let back: GroundTruth = both_ways(std::str::from_utf8(&buf).unwrap()).unwrap();
         assert_eq!(back.wob_n.to_bits(), (-0.0f64).to_bits());
@@ -556,7 +650,7 @@ mod tests {
 
     #[test]
     fn schemas_list_every_field_and_csv_headers_match_rows() {
-        fn check<T: JsonMessage + Default>() {
+        fn check<T: ChannelMessage + Default>() {
             let schema: Value = serde_json::from_str(&T::json_schema()).unwrap();
             let props = schema["properties"].as_object().unwrap();
             assert_eq!(props.len(), T::FIELDS.len());
@@ -577,6 +671,72 @@ mod tests {
         check::<PlantSample>();
         check::<Command>();
         check::<GroundTruth>();
+    }
+
+    /// CDR round trip to the bit (NaN, -0, extremes included), and a
+    /// payload cut short or with bytes left over is an error naming where.
+    #[test]
+    fn cdr_round_trips_bit_for_bit_and_refuses_damage() {
+        fn check<T: ChannelMessage + std::fmt::Debug>(v: &T) {
+            let mut buf = Vec::new();
+            v.write_cdr(&mut buf);
+            let back = T::from_cdr_bytes(&buf).unwrap();
+            assert_eq!(format!("{back:?}"), format!("{v:?}"));
+            let mut again = Vec::new();
+            back.write_cdr(&mut again);
+            assert_eq!(again, buf, "{v:?}");
+            let cut = T::from_cdr_bytes(&buf[..buf.len() - 1]).unwrap_err();
+            assert!(cut.starts_with("field "), "{cut}");
+            buf.push(0);
+            assert!(T::from_cdr_bytes(&buf).is_err());
+        }
+        check(&extreme_truth());
+        check(&PlantSample {
+            flags: u32::MAX,
+            send_time_ns: u64::MAX - 1,
+            hook_load_n: 1.0 / 3.0,
+            ..PlantSample::default()
+        });
+        check(&Command::default());
+        for kind in EventKind::ALL {
+            check(&Event {
+                tick: 3,
+                sim_time_s: 0.003,
+                kind: *kind,
+                value: f64::NAN,
+            });
+        }
+        // A PlantSample: the header, its four u32 in two adjacent pairs and
+        // 22 eight-byte fields; no padding (against about 720 bytes of JSON).
+        let mut buf = Vec::new();
+        PlantSample::default().write_cdr(&mut buf);
+        assert_eq!(buf.len(), 4 + 2 * 8 + 22 * 8);
+    }
+
+    #[test]
+    fn ros2msg_schemas_declare_every_field_in_order() {
+        fn fields<T: ChannelMessage>() -> Vec<String> {
+            T::ros2msg_schema()
+                .lines()
+                .filter(|l| !l.is_empty() && !l.starts_with('#'))
+                .map(str::to_string)
+                .collect()
+        }
+        fn expect<T: ChannelMessage>() -> Vec<String> {
+            T::FIELDS
+                .iter()
+                .map(|f| format!("{} {}", f.cdr_type, f.name))
+                .collect()
+        }
+        assert_eq!(fields::<PlantSample>(), expect::<PlantSample>());
+        assert_eq!(
+            fields::<GroundTruth>()[9],
+            "float64[3] section_rms_max_m_s2"
+        );
+        assert_eq!(fields::<Event>()[2], "string kind");
+        assert_eq!(fields::<Command>(), expect::<Command>());
+        assert_eq!(PlantSample::ros2msg_name(), "surfvib/msg/PlantSample");
+        assert!(Event::ros2msg_schema().contains("# One of: "));
     }
 
     #[test]

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use surfvib_shared::private_fs;
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
 
-use super::channels::JsonMessage;
+use super::channels::ChannelMessage;
 use super::event::Event;
 use super::reader::{read_recording, ReadError, Recording};
 use crate::rt::recorder::Record;
@@ -63,7 +63,7 @@ pub fn export_recording_csv(rec: &Recording, out_dir: &Path) -> Result<Vec<PathB
     ])
 }
 
-fn write_channel<T: JsonMessage>(
+fn write_channel<T: ChannelMessage>(
     rec: &Recording,
     dir: &Path,
     pick: impl Fn(&Record) -> Option<&T>,

@@ -14,11 +14,27 @@
 //! | `/plant/ground_truth` | [`GroundTruth`](surfvib_shared::wire::GroundTruth) | its `sim_time_s`, ns |
 //! | `/events` | [`Event`] | its `sim_time_s`, ns |
 //!
-//! Every channel has message encoding `json` and a JSON Schema (schema
-//! encoding `jsonschema`) whose field names are those of
-//! `surfvib_shared::wire` (units in the names), so the mcap CLI, Python
-//! `mcap` and Foxglove decode and plot them. Non-finite floats are written as
-//! `null`. Publish time equals log time: no wall-clock time enters the file
+//! Every channel has message encoding `cdr` (plain little-endian CDR, as
+//! ROS 2 writes it) and a `ros2msg` schema, named like
+//! `surfvib/msg/PlantSample`, whose fields are those of
+//! `surfvib_shared::wire` (units in the names, each described in a comment),
+//! so Foxglove, the mcap CLI and Python `mcap` with `mcap-ros2-support`
+//! decode and plot them from the file alone; floats keep their bits, NaN
+//! included. A 60 s run's payloads are 17 MB in CDR against 61 MB in the
+//! JSON that older recordings hold (message encoding `json`,
+//! JSON Schemas, non-finite floats as `null`): writing and reading them
+//! was most of the recorder's and the plots' time. The reader takes both;
+//! [`RunMeta::encoding`] still writes JSON.
+//!
+//! ```python
+//! from mcap.reader import make_reader
+//! from mcap_ros2.decoder import DecoderFactory
+//! r = make_reader(open("recording.mcap", "rb"), decoder_factories=[DecoderFactory()])
+//! for schema, channel, message, sample in r.iter_decoded_messages(topics=["/plant/sample"]):
+//!     print(sample.tick, sample.wob_n)
+//! ```
+//!
+//! Publish time equals log time: no wall-clock time enters the file
 //! except the `send_time_ns` fields the wire contract carries, so two lockstep
 //! runs of the same config differ only there (and in the wall-clock fields of
 //! the plant report).
@@ -45,6 +61,7 @@
 //! ```
 
 mod append;
+mod cdr;
 mod channels;
 mod event;
 mod export;
@@ -58,6 +75,29 @@ pub use reader::{
     read_recording, scan_recording, ReadError, RecordedAttachment, RecordedMessage, Recording,
 };
 pub use writer::{McapRecorder, RunMeta, WriteError};
+
+/// How the messages' payloads are encoded.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum PayloadEncoding {
+    /// Plain CDR with a `ros2msg` schema (what the recorder writes): under
+    /// a third of JSON's bytes, and no text to format or parse.
+    #[default]
+    Cdr,
+    /// JSON with a JSON Schema: what older recordings hold;
+    /// still read, and written on request.
+    Json,
+}
+
+impl PayloadEncoding {
+    /// The channel's message encoding and its schema's encoding, as MCAP
+    /// names them.
+    pub fn mcap_names(self) -> (&'static str, &'static str) {
+        match self {
+            PayloadEncoding::Cdr => ("cdr", "ros2msg"),
+            PayloadEncoding::Json => ("json", "jsonschema"),
+        }
+    }
+}
 
 /// File name of the recording in `--out`.
 pub const FILE_NAME: &str = "recording.mcap";

@@ -16,8 +16,9 @@ use mcap::records::Record as McapRecord;
 use serde_json::Value;
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
 
-use super::channels::JsonMessage;
+use super::channels::ChannelMessage;
 use super::event::Event;
+use super::PayloadEncoding;
 use super::{ATTACHMENT_CONFIG, ATTACHMENT_PLANT_REPORT, METADATA_NAME};
 use crate::rt::recorder::Record;
 
@@ -268,13 +269,30 @@ impl Recording {
     }
 }
 
+/// A channel surfvib reads: which payload, how it is encoded.
 #[derive(Clone, Copy)]
 enum Topic {
-    Sample,
-    Command,
-    Truth,
-    Event,
+    Sample(PayloadEncoding),
+    Command(PayloadEncoding),
+    Truth(PayloadEncoding),
+    Event(PayloadEncoding),
     Other,
+}
+
+/// One payload; the error names the field.
+fn decode<T: ChannelMessage>(data: &[u8], encoding: PayloadEncoding) -> Result<T, String> {
+    match encoding {
+        PayloadEncoding::Cdr => T::from_cdr_bytes(data),
+        // Straight into the struct; what that does not take goes through
+        // the Value tree, whose error names the field.
+        PayloadEncoding::Json => match T::from_json_bytes(data) {
+            Some(v) => Ok(v),
+            None => {
+                let v: Value = serde_json::from_slice(data).map_err(|e| e.to_string())?;
+                T::from_json(v.as_object().ok_or("not a JSON object")?)
+            }
+        },
+    }
 }
 
 /// Reads `path`. An incomplete file (a run killed by SIGKILL, a truncated
@@ -320,7 +338,7 @@ const RESYNC_MAX_RECORD: u64 = 1 << 20;
 /// Every length in the file is checked against the file's size before
 /// anything is allocated for it, so no record makes the reader allocate
 /// more than the file holds (a chunk's decompressed data: at most its
-/// declared size and [`MAX_CHUNK_UNCOMPRESSED`]). A record that does not
+/// declared size and `MAX_CHUNK_UNCOMPRESSED`). A record that does not
 /// check out (an unknown opcode, a length past the end of the file, a chunk
 /// whose CRC, compression or inner records are wrong) is skipped and
 /// recorded in [`Recording::damaged`]: by its length when that fits, else
@@ -756,11 +774,17 @@ impl Scan<'_> {
         let rec = &mut self.rec;
         match parsed {
             McapRecord::Channel(c) => {
-                let topic = match (c.topic.as_str(), c.message_encoding.as_str()) {
-                    (super::TOPIC_SAMPLE, "json") => Topic::Sample,
-                    (super::TOPIC_COMMAND, "json") => Topic::Command,
-                    (super::TOPIC_GROUND_TRUTH, "json") => Topic::Truth,
-                    (super::TOPIC_EVENTS, "json") => Topic::Event,
+                let encoding = match c.message_encoding.as_str() {
+                    "cdr" => Some(PayloadEncoding::Cdr),
+                    "json" => Some(PayloadEncoding::Json),
+                    _ => None,
+                };
+                let topic = match (c.topic.as_str(), encoding) {
+                    (_, None) => Topic::Other,
+                    (super::TOPIC_SAMPLE, Some(e)) => Topic::Sample(e),
+                    (super::TOPIC_COMMAND, Some(e)) => Topic::Command(e),
+                    (super::TOPIC_GROUND_TRUTH, Some(e)) => Topic::Truth(e),
+                    (super::TOPIC_EVENTS, Some(e)) => Topic::Event(e),
                     _ => Topic::Other,
                 };
                 self.channels.insert(c.id, (topic, c.topic));
@@ -775,25 +799,11 @@ impl Scan<'_> {
                     return Ok(false);
                 };
                 let decode = || -> Result<Option<Record>, String> {
-                    // Straight into the struct; what that does not take goes
-                    // through the Value tree, whose error names the field.
-                    let fast = match topic {
-                        Topic::Sample => PlantSample::from_json_bytes(&data).map(Record::Sample),
-                        Topic::Command => Command::from_json_bytes(&data).map(Record::Command),
-                        Topic::Truth => GroundTruth::from_json_bytes(&data).map(Record::Truth),
-                        Topic::Event => Event::from_json_bytes(&data).map(Record::Event),
-                        Topic::Other => return Ok(None),
-                    };
-                    if fast.is_some() {
-                        return Ok(fast);
-                    }
-                    let v: Value = serde_json::from_slice(&data).map_err(|e| e.to_string())?;
-                    let o = v.as_object().ok_or("not a JSON object")?;
-                    Ok(Some(match topic {
-                        Topic::Sample => Record::Sample(PlantSample::from_json(o)?),
-                        Topic::Command => Record::Command(Command::from_json(o)?),
-                        Topic::Truth => Record::Truth(GroundTruth::from_json(o)?),
-                        Topic::Event => Record::Event(Event::from_json(o)?),
+                    Ok(Some(match *topic {
+                        Topic::Sample(e) => Record::Sample(decode(&data, e)?),
+                        Topic::Command(e) => Record::Command(decode(&data, e)?),
+                        Topic::Truth(e) => Record::Truth(decode(&data, e)?),
+                        Topic::Event(e) => Record::Event(decode(&data, e)?),
                         Topic::Other => return Ok(None),
                     }))
                 };

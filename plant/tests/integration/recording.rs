@@ -1,7 +1,8 @@
 //! The MCAP recording: what the recorder thread writes reads back exactly;
 //! a file cut anywhere (a SIGKILL) still yields every whole chunk; the real
 //! plant binary records a run, and leaves a readable file when killed.
-//! Python `mcap` is checked too when it is installed (`pip install mcap`).
+//! Python `mcap` decodes them too (`pip install mcap mcap-ros2-support`;
+//! .ci/run installs both).
 //! Run in release: `cargo test --release -p surfvib-plant --test integration -- recording::`.
 
 use std::path::{Path, PathBuf};
@@ -10,7 +11,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use surfvib_plant::recording::{
-    self, export_csv, read_recording, EventKind, McapRecorder, RunMeta, FILE_NAME,
+    self, export_csv, read_recording, EventKind, McapRecorder, PayloadEncoding, RunMeta, FILE_NAME,
 };
 use surfvib_plant::rt::recorder::{self, Event, Record};
 use surfvib_shared::wire::{
@@ -116,7 +117,18 @@ fn synthetic(ticks: u64) -> Vec<Record> {
 
 /// Records `records` through the recorder thread into `dir`.
 fn record(dir: &Path, records: &[Record], report: Option<String>) -> recorder::RecorderReport {
-    let (mut sink, mut rec) = recorder::start_with(Some(dir), &meta()).unwrap();
+    record_as(dir, records, report, PayloadEncoding::default())
+}
+
+/// [`record`] with the payloads in `encoding`.
+fn record_as(
+    dir: &Path,
+    records: &[Record],
+    report: Option<String>,
+    encoding: PayloadEncoding,
+) -> recorder::RecorderReport {
+    let meta = RunMeta { encoding, ..meta() };
+    let (mut sink, mut rec) = recorder::start_with(Some(dir), &meta).unwrap();
     for r in records {
         sink.push(*r);
     }
@@ -140,9 +152,19 @@ fn same(a: &Record, b: &Record) -> bool {
 
 #[test]
 fn records_read_back_exactly_with_config_version_report_and_events() {
-    let dir = temp_dir("roundtrip");
+    read_back_exactly(PayloadEncoding::Cdr);
+}
+
+/// Recordings made before the payloads became CDR still read, to the bit.
+#[test]
+fn json_recordings_read_back_exactly_too() {
+    read_back_exactly(PayloadEncoding::Json);
+}
+
+fn read_back_exactly(encoding: PayloadEncoding) {
+    let dir = temp_dir(&format!("roundtrip-{encoding:?}"));
     let records = synthetic(3000);
-    let report = record(&dir, &records, Some(r#"{"ticks": 3001}"#.into()));
+    let report = record_as(&dir, &records, Some(r#"{"ticks": 3001}"#.into()), encoding);
     assert_eq!(report.error, None);
     assert_eq!(report.files, vec![dir.join(FILE_NAME)]);
     assert_eq!(report.truths, 3001);
@@ -385,11 +407,11 @@ fn an_unwritable_recording_is_an_error_at_start() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-// ---- Python `mcap` (required: `python3 -m pip install mcap`; .ci/run installs it) ----
+// ---- Python `mcap` (required: `python3 -m pip install mcap mcap-ros2-support`; .ci/run installs them) ----
 
 fn python_has_mcap() -> bool {
     Process::new("python3")
-        .args(["-c", "import mcap.reader"])
+        .args(["-c", "import mcap.reader, mcap_ros2.decoder"])
         .stderr(Stdio::null())
         .status()
         .is_ok_and(|s| s.success())
@@ -412,37 +434,67 @@ fn python(script: &str, path: &Path) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
-/// Python's `make_reader(...).iter_messages()` reads at least `min_samples`
-/// samples (and no exception) from `path`.
-fn python_reads(path: &Path, min_samples: usize) {
+/// Python's `make_reader(...).iter_decoded_messages()` with the ROS 2
+/// decoder (`mcap-ros2-support`, from the schemas in the file alone) reads
+/// at least `min_samples` samples (and no exception) from `path`; the
+/// last sample's tick, wob_n and downhole_rms_m_s2 as Python prints them.
+fn python_reads(path: &Path, min_samples: usize) -> String {
     assert!(
         python_has_mcap(),
-        "the Python MCAP reader is needed to check {}: python3 -m pip install mcap",
+        "the Python MCAP reader is needed to check {}: python3 -m pip install mcap mcap-ros2-support",
         path.display()
     );
     let script = r#"
 import sys, collections
 from mcap.reader import make_reader
-r = make_reader(open(sys.argv[1], 'rb'))
+from mcap_ros2.decoder import DecoderFactory
+r = make_reader(open(sys.argv[1], 'rb'), decoder_factories=[DecoderFactory()])
 c = collections.Counter()
-for schema, channel, message in r.iter_messages():
-    assert schema.encoding == 'jsonschema' and channel.message_encoding == 'json'
+last = None
+for schema, channel, message, m in r.iter_decoded_messages():
+    assert schema.encoding == 'ros2msg' and channel.message_encoding == 'cdr'
     c[channel.topic] += 1
+    if channel.topic == '/plant/sample':
+        last = m
 print(c['/plant/sample'])
+print(last.tick, repr(last.wob_n), repr(last.downhole_rms_m_s2))
 "#;
-    let n: usize = python(script, path).trim().parse().unwrap();
+    let out = python(script, path);
+    let (n, last) = out.trim().split_once('\n').unwrap();
+    let n: usize = n.parse().unwrap();
     assert!(
         n >= min_samples,
         "python read {n} samples from {}",
         path.display()
     );
+    last.to_string()
 }
 
 #[test]
 fn python_mcap_reads_a_recording() {
     let dir = temp_dir("python");
-    record(&dir, &synthetic(2000), Some("{}".into()));
-    python_reads(&dir.join(FILE_NAME), 2001);
+    let records = synthetic(2000);
+    record(&dir, &records, Some("{}".into()));
+    let last = python_reads(&dir.join(FILE_NAME), 2001);
+    let Some(Record::Sample(s)) = records
+        .iter()
+        .rev()
+        .find(|r| matches!(r, Record::Sample(_)))
+    else {
+        unreachable!("synthetic records hold samples")
+    };
+    // Python's repr of a float is its shortest round trip, as Rust's Debug.
+    let expect = format!(
+        "{} {:?} {}",
+        s.tick,
+        s.wob_n,
+        if s.downhole_rms_m_s2.is_nan() {
+            "nan".to_string()
+        } else {
+            format!("{:?}", s.downhole_rms_m_s2)
+        }
+    );
+    assert_eq!(last, expect);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -470,7 +522,10 @@ print('\n'.join(names))
 
 #[test]
 fn an_appended_attachment_leaves_every_record_and_byte_of_the_data_in_place() {
-    assert!(python_has_mcap(), "python3 -m pip install mcap");
+    assert!(
+        python_has_mcap(),
+        "python3 -m pip install mcap mcap-ros2-support"
+    );
     let dir = temp_dir("append");
     let records = synthetic(3000);
     record(&dir, &records, Some(r#"{"ticks": 3001}"#.into()));
