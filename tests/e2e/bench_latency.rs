@@ -243,3 +243,66 @@ fn bad_bench_flags_are_usage_errors() {
         cli(args).usage_error(&[needle]);
     }
 }
+
+/// `bench tick`: every part in a tiny run (the whole command as a real
+/// `surfvib run --lockstep` child), its ratios finite and positive; no
+/// speed is checked. Bad flags exit 2 naming them.
+#[test]
+fn bench_tick_reports_the_plant_the_process_loop_and_the_whole_command_against_the_kernel() {
+    let r = json(&[
+        "bench",
+        "tick",
+        "--json",
+        "--reps",
+        "1",
+        "--duration",
+        "0.2",
+        "--loop-duration",
+        "0.2",
+        "--command-duration",
+        "1",
+        "--command-reps",
+        "1",
+    ]);
+    let positive = |v: &Value, what: &str| {
+        let x = v.as_f64().unwrap_or_else(|| panic!("{what}: {v}"));
+        assert!(x.is_finite() && x > 0.0, "{what}: {x}");
+        x
+    };
+    positive(&r["plant_over_kernel_speed"], "plant/kernel");
+    positive(&r["offline_over_kernel_speed"], "offline/kernel");
+    positive(
+        &r["process_loop"]["real_time_over_lockstep_compute_p50"],
+        "real time/lockstep",
+    );
+    let w = &r["whole_command"];
+    assert_eq!(
+        w["command"].as_str(),
+        Some("surfvib run --lockstep --duration 1")
+    );
+    // 1 s of 1 ms ticks, 2 solver steps each, 841 nodes.
+    assert_eq!(w["node_steps"].as_f64(), Some(1000.0 * 2.0 * 841.0));
+    let speed = positive(&w["command_over_kernel_speed"], "command/kernel");
+    let kernel = positive(&w["kernel_s"], "kernel_s");
+    let command = positive(&w["command_s"], "command_s");
+    assert!((kernel / command - speed).abs() < 1e-12);
+    let share = positive(&w["post_run_share"], "post-run share");
+    assert!(share < 1.0, "{share}");
+    let t = &w["median_run_timing"];
+    assert!(positive(&t["total_s"], "total_s") <= command, "{t}");
+    assert!(r["provenance"]["command"]
+        .as_str()
+        .is_some_and(|c| c.contains("--command-reps 1")));
+    for (args, needle) in [
+        (
+            &["bench", "tick", "--command-reps", "0"][..],
+            "--command-reps 0",
+        ),
+        (
+            &["bench", "tick", "--command-duration", "-1"][..],
+            "--command-duration",
+        ),
+    ] {
+        cli(args).usage_error(&[needle]);
+    }
+}

@@ -89,7 +89,7 @@ fn main() -> ExitCode {
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     install_signal_handlers();
 
-    let options = match recorder_options() {
+    let options = match recorder_options(args.options.lockstep) {
         Ok(o) => o,
         Err(e) => return usage(e),
     };
@@ -225,8 +225,9 @@ fn nan_fault() -> Result<Option<u64>, String> {
 /// The recorder's options: the fault-injection knobs from the environment
 /// (`SURFVIB_FAULT_RECORD_DELAY_US`: sleep before each record written, a
 /// slow disk on purpose; `SURFVIB_FAULT_RECORD_QUEUE`: queue capacity in
-/// records), and a write error stopping the run.
-fn recorder_options() -> Result<recorder::Options, String> {
+/// records), the queue's capacity for the mode, and a write error
+/// stopping the run.
+fn recorder_options(lockstep: bool) -> Result<recorder::Options, String> {
     let knob = |name: &str| -> Result<Option<u64>, String> {
         match std::env::var(name) {
             Err(_) => Ok(None),
@@ -237,6 +238,11 @@ fn recorder_options() -> Result<recorder::Options, String> {
     };
     let mut o = recorder::Options {
         stop_on_error: Some(&STOP),
+        queue_capacity: if lockstep {
+            recorder::LOCKSTEP_QUEUE_CAPACITY
+        } else {
+            recorder::QUEUE_CAPACITY
+        },
         ..recorder::Options::default()
     };
     if let Some(us) = knob("SURFVIB_FAULT_RECORD_DELAY_US")? {

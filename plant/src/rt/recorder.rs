@@ -54,12 +54,19 @@ use crate::recording::{EventDeriver, McapRecorder, RunMeta, WriteError, FILE_NAM
 /// absorbed without drops.
 pub const QUEUE_CAPACITY: usize = 1 << 16;
 
+/// Queue capacity in lockstep, where a full queue makes the tick wait
+/// instead of dropping: a few [`POLL`]s of the fastest plant (two records
+/// per tick every 3 us or so). The real-time queue's 13 MB (a record is
+/// about 200 bytes) would all be faulted in at start (mlockall) for
+/// nothing: 12% of the plant process's start-up.
+pub const LOCKSTEP_QUEUE_CAPACITY: usize = 1 << 13;
+
 /// With no record for this long, the open chunk is flushed to the file.
 pub const IDLE_FLUSH: Duration = Duration::from_secs(1);
 
 /// How long the I/O thread sleeps when it finds the queue empty: at the
-/// fastest lockstep a few thousand records arrive meanwhile, far below
-/// [`QUEUE_CAPACITY`].
+/// fastest lockstep about 1500 records arrive meanwhile, a fifth of
+/// [`LOCKSTEP_QUEUE_CAPACITY`].
 pub const POLL: Duration = Duration::from_millis(2);
 
 /// How the recorder thread runs (see the module doc for the fault knobs).

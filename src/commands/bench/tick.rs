@@ -22,6 +22,12 @@
 //!    thread, no controller: the watchdog holds the vibrator safe) in real
 //!    time at 1 kHz and in lockstep: tick compute medians and their ratio
 //!    (target at most 1.5), each with its stage breakdown.
+//! 4. The whole command: `surfvib run --lockstep --duration D` (this
+//!    binary, a child process: the plant and controller processes, the
+//!    recording, the baseline, the plots, the report) timed from spawn to
+//!    exit, alternating with the kernel stepping the same model for the same
+//!    node-steps in this process: kernel / command (target at least 0.6),
+//!    and the post-run share of the median run's own timing (under 25%).
 
 use std::time::Instant;
 
@@ -52,6 +58,10 @@ pub const TARGET_OFFLINE_OVER_KERNEL: f64 = 0.9;
 const SIMULATE_SAMPLE_INTERVAL_S: f64 = 1e-3;
 /// Real-time over lockstep tick compute median, at most.
 pub const TARGET_REALTIME_OVER_LOCKSTEP: f64 = 1.5;
+/// Kernel over whole `surfvib run --lockstep` command speed, at least.
+pub const TARGET_COMMAND_OVER_KERNEL: f64 = 0.6;
+/// The whole command's post-run share of its wall time, under.
+pub const TARGET_POST_RUN_SHARE: f64 = 0.25;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -73,6 +83,15 @@ pub struct Args {
     /// Skip the process-loop runs (part 3).
     #[arg(long)]
     pub no_loop: bool,
+    /// Simulated time of each whole `surfvib run --lockstep` (part 4), s.
+    #[arg(long, default_value_t = 60.0, allow_negative_numbers = true)]
+    pub command_duration: f64,
+    /// Repetitions of the whole command and its kernel, alternating.
+    #[arg(long, default_value_t = 5)]
+    pub command_reps: usize,
+    /// Skip the whole-command runs (part 4).
+    #[arg(long)]
+    pub no_command: bool,
 }
 
 /// Most repetitions and seconds accepted (a typo of 1e9 is refused, not run).
@@ -128,12 +147,16 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn checked(args: &Args) -> Result<(usize, f64, f64), CliError> {
-    if !(1..=MAX_REPS).contains(&args.reps) {
-        return Err(CliError::usage(format!(
-            "--reps {} is not allowed: use 1 to {MAX_REPS} repetitions",
-            args.reps
-        )));
+    for (flag, reps) in [("reps", args.reps), ("command-reps", args.command_reps)] {
+        if !(1..=MAX_REPS).contains(&reps) {
+            return Err(CliError::usage(format!(
+                "--{flag} {reps} is not allowed: use 1 to {MAX_REPS} repetitions"
+            )));
+        }
     }
+    positive("command-duration", args.command_duration, "s")
+        .and_then(|d| at_most("command-duration", d, MAX_DURATION_S, "s"))
+        .map_err(CliError::usage)?;
     if !LAW_NAMES.contains(&args.law.as_str()) {
         return Err(CliError::usage(format!(
             "--law {:?} is not allowed: use one of {}",
@@ -222,6 +245,87 @@ fn kernel_and_plant(law: &str, duration_s: f64, reps: usize) -> Result<Side, Str
     let mut side = side.expect("at least one repetition ran");
     side.reps = runs;
     Ok(side)
+}
+
+/// Part 4: the whole `surfvib run --lockstep --duration D` command (a
+/// child process) against the kernel stepping the same model for the same
+/// node-steps, alternating; the JSON section.
+fn whole_command(duration_s: f64, reps: usize) -> Result<Value, String> {
+    let loaded = setup::load(None, None).map_err(|e| e.to_string())?;
+    let options = PlantOptions {
+        duration: duration_s,
+        lockstep: true,
+        ..PlantOptions::default()
+    };
+    let plant = PlantSetup::new(&loaded, &options).map_err(|e| e.to_string())?;
+    // Tick 0 is the initial state: `ticks` ticks of steps after it.
+    let steps = plant.settings.ticks * plant.settings.steps_per_tick(plant.model.dt());
+    let node_steps = steps as f64 * plant.model.nodes() as f64;
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find this program: {e}"))?;
+    let dir = std::env::temp_dir().join(format!("surfvib-bench-command-{}", std::process::id()));
+    let (mut kernel_s, mut command_s, mut timings) = (Vec::new(), Vec::new(), Vec::new());
+    let mut done = || -> Result<(), String> {
+        // One repetition more than counted: the first warms caches and pages.
+        for rep in 0..=reps {
+            errln!("bench tick: whole command, repetition {rep}/{reps}");
+            let mut kernel = plant.model.clone();
+            let t = Instant::now();
+            kernel.run_steps(steps);
+            let k = t.elapsed().as_secs_f64();
+            let _ = std::fs::remove_dir_all(&dir);
+            let t = Instant::now();
+            let out = std::process::Command::new(&exe)
+                .args(["run", "--lockstep", "--json", "--duration"])
+                .arg(duration_s.to_string())
+                .arg("--out")
+                .arg(&dir)
+                .stdin(std::process::Stdio::null())
+                .output()
+                .map_err(|e| format!("cannot start {}: {e}", exe.display()))?;
+            let c = t.elapsed().as_secs_f64();
+            if !out.status.success() {
+                let err = String::from_utf8_lossy(&out.stderr);
+                return Err(format!(
+                    "surfvib run --lockstep failed ({}): {}",
+                    out.status,
+                    err.lines().last().unwrap_or("")
+                ));
+            }
+            let report: Value = serde_json::from_slice(&out.stdout)
+                .map_err(|e| format!("surfvib run --json printed no run report: {e}"))?;
+            if rep > 0 {
+                kernel_s.push(k);
+                command_s.push(c);
+                timings.push((c, report["timing"].clone()));
+            }
+        }
+        Ok(())
+    };
+    let result = done();
+    let _ = std::fs::remove_dir_all(&dir);
+    result?;
+    let command = median(command_s.clone());
+    let kernel = median(kernel_s);
+    let timing = timings
+        .iter()
+        .find(|(c, _)| *c == command)
+        .map(|(_, t)| t.clone())
+        .unwrap_or(Value::Null);
+    let post_run_share = f(&timing["post_run_s"]) / f(&timing["total_s"]);
+    Ok(json!({
+        "command": format!("surfvib run --lockstep --duration {duration_s}"),
+        "repetitions": reps,
+        "node_steps": node_steps,
+        "kernel_s": kernel,
+        "command_s": command,
+        "kernel_ns_per_node_step": kernel * 1e9 / node_steps,
+        "command_ns_per_node_step": command * 1e9 / node_steps,
+        "command_over_kernel_speed": kernel / command,
+        "target_command_over_kernel_speed": TARGET_COMMAND_OVER_KERNEL,
+        "post_run_share": post_run_share,
+        "target_post_run_share": TARGET_POST_RUN_SHARE,
+        "median_run_timing": timing,
+    }))
 }
 
 /// A stage summary as JSON, with its share of `whole_s`.
@@ -337,6 +441,18 @@ pub fn run(args: Args) -> CliResult {
             "target_real_time_over_lockstep": TARGET_REALTIME_OVER_LOCKSTEP,
         });
     }
+    if !args.no_command {
+        command.push_str(&format!(
+            " --command-duration {} --command-reps {}",
+            args.command_duration, args.command_reps
+        ));
+        report["provenance"] = provenance(&command);
+        report["whole_command"] =
+            whole_command(args.command_duration, args.command_reps).map_err(CliError::failed)?;
+    } else {
+        command.push_str(" --no-command");
+        report["provenance"] = provenance(&command);
+    }
     if args.json {
         print_json(&report);
     } else {
@@ -419,6 +535,33 @@ fn text(r: &Value) -> String {
             l["target_real_time_over_lockstep"]
         ));
     }
+    if let Some(w) = r.get("whole_command") {
+        let t = &w["median_run_timing"];
+        out.push_str(&format!(
+            "whole command `{}` (median of {}, alternating with its kernel): {:.3} s against the kernel's {:.3} s for {:.3e} node-steps ({:.2} against {:.2} ns per node-step): at {:.3} of the kernel's speed (target >= {})\n",
+            w["command"].as_str().unwrap_or("?"),
+            w["repetitions"],
+            f(&w["command_s"]),
+            f(&w["kernel_s"]),
+            f(&w["node_steps"]),
+            f(&w["command_ns_per_node_step"]),
+            f(&w["kernel_ns_per_node_step"]),
+            f(&w["command_over_kernel_speed"]),
+            w["target_command_over_kernel_speed"]
+        ));
+        out.push_str(&format!(
+            "  its own timing, s: start and stop {:.3}, plant run {:.3}, baseline {:.3} beside the run (waited {:.3} after it), plots {:.3}, post-run {:.3} of {:.3}: {:.1}% (target < {:.0}%)\n",
+            f(&t["start_stop_s"]),
+            f(&t["run_s"]),
+            f(&t["baseline_s"]),
+            f(&t["baseline_wait_s"]),
+            f(&t["plots_s"]),
+            f(&t["post_run_s"]),
+            f(&t["total_s"]),
+            100.0 * f(&w["post_run_share"]),
+            100.0 * TARGET_POST_RUN_SHARE
+        ));
+    }
     out.push_str(&format!("{}\n", provenance_line(&r["provenance"])));
     out
 }
@@ -453,6 +596,24 @@ pub fn markdown(r: &Value) -> String {
             f(&l["real_time"]["tick_compute_us"]["p50_us"]),
             f(&l["lockstep"]["tick_compute_us"]["p50_us"]),
             if ratio <= TARGET_REALTIME_OVER_LOCKSTEP { "met" } else { "missed" }
+        ));
+    }
+    if let Some(w) = r.get("whole_command") {
+        let speed = f(&w["command_over_kernel_speed"]);
+        md.push_str(&format!(
+            "| the whole `{}` command (processes, recording, baseline, plots, report) at least {} of its kernel's speed, alternating | {:.3} s against {:.3} s: {speed:.3} | {} |\n",
+            w["command"].as_str().unwrap_or("?"),
+            TARGET_COMMAND_OVER_KERNEL,
+            f(&w["command_s"]),
+            f(&w["kernel_s"]),
+            if speed >= TARGET_COMMAND_OVER_KERNEL { "met" } else { "missed" }
+        ));
+        let share = f(&w["post_run_share"]);
+        md.push_str(&format!(
+            "| its post-run work under {:.0}% of its wall time (the median run's own timing) | {:.1}% | {} |\n",
+            100.0 * TARGET_POST_RUN_SHARE,
+            100.0 * share,
+            if share < TARGET_POST_RUN_SHARE { "met" } else { "missed" }
         ));
     }
     md.push_str("\n```text\n");
