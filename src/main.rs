@@ -39,6 +39,8 @@ enum Command {
     Friction(commands::friction::Args),
     /// Run the model as fast as it goes; write a time series and an RMS profile.
     Simulate(commands::simulate::Args),
+    /// The plant model of a config as an FMI 3.0 co-simulation FMU.
+    Fmu(commands::fmu::Args),
     /// Run amplitude x frequency cases in parallel: grade by depth, mean WOB/ROP.
     Sweep(commands::sweep::Args),
     /// Run the validation cases and print expected, obtained and verdict.
@@ -70,6 +72,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Friction(a) => commands::friction::run(a),
         Command::Simulate(a) => commands::simulate::run(a),
+        Command::Fmu(a) => commands::fmu::run(a),
         Command::Sweep(a) => commands::sweep::run(a),
         Command::Validate(a) => commands::validate::run(a),
         Command::Check(a) => commands::check::run(a),

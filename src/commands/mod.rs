@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod check;
 pub mod export;
+pub mod fmu;
 pub mod friction;
 pub mod replay;
 pub mod run;

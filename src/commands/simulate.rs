@@ -56,6 +56,11 @@ pub struct Args {
     /// (timeseries.svg/.png, profile.svg/.png) here.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Write timeseries.csv's numbers in full (the shortest text that reads
+    /// back to the same bits) instead of fixed decimals: for comparing runs
+    /// bit for bit, e.g. against the FMU (`surfvib fmu`).
+    #[arg(long, requires = "out")]
+    pub full_precision: bool,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -138,7 +143,7 @@ pub fn run(args: Args) -> CliResult {
     merge(&mut summary, extra);
 
     if let Some(dir) = &out {
-        write_outputs(dir, &spec, &result)?;
+        write_outputs(dir, &spec, &result, args.full_precision)?;
         let setting = plot::sources::Setting {
             amplitude: match op.excitation {
                 Excitation::Force => op.amplitude_kn,
@@ -179,10 +184,20 @@ fn probe_depths(spec: &surfvib_plant::model::ModelSpec) -> Vec<f64> {
     mds
 }
 
+/// `x` with `decimals` decimals, or in full (Rust's shortest round trip).
+fn number(x: f64, decimals: usize, full: bool) -> String {
+    if full {
+        format!("{x}")
+    } else {
+        format!("{x:.decimals$}")
+    }
+}
+
 fn write_outputs(
     dir: &std::path::Path,
     spec: &surfvib_plant::model::ModelSpec,
     r: &RunResult,
+    full: bool,
 ) -> Result<(), CliError> {
     // Probe columns: displacement, velocity and acceleration at each probed MD.
     let first_probes = if r.series.probe_count > 0 && !r.series.samples.is_empty() {
@@ -203,27 +218,28 @@ fn write_outputs(
     }
     write_csv(&dir.join("timeseries.csv"), &header, |w: &mut dyn Write| {
         for (i, o) in r.series.samples.iter().enumerate() {
+            let n = |x: f64, decimals: usize| number(x, decimals, full);
             write!(
                 w,
-                "{:.6},{:.4},{:.4},{:.4},{:.6},{:.5},{:.6},{:.6},{}",
-                o.time,
-                n_to_kn(o.wob),
-                m_per_s_to_m_per_h(o.rop),
-                n_to_kn(o.hook_load),
-                o.bit_depth,
-                m_per_s2_to_g(o.surface_acceleration),
-                o.surface_velocity,
-                o.excitation * excitation_scale,
+                "{},{},{},{},{},{},{},{},{}",
+                n(o.time, 6),
+                n(n_to_kn(o.wob), 4),
+                n(m_per_s_to_m_per_h(o.rop), 4),
+                n(n_to_kn(o.hook_load), 4),
+                n(o.bit_depth, 6),
+                n(m_per_s2_to_g(o.surface_acceleration), 5),
+                n(o.surface_velocity, 6),
+                n(o.excitation * excitation_scale, 6),
                 u8::from(o.off_bottom)
             )?;
             if r.series.probe_count > 0 {
                 for pr in r.series.probes_at(i) {
                     write!(
                         w,
-                        ",{:.7},{:.6},{:.5}",
-                        pr.displacement,
-                        pr.velocity,
-                        m_per_s2_to_g(pr.acceleration)
+                        ",{},{},{}",
+                        n(pr.displacement, 7),
+                        n(pr.velocity, 6),
+                        n(m_per_s2_to_g(pr.acceleration), 5)
                     )?;
                 }
             }

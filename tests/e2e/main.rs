@@ -14,6 +14,7 @@ mod bench_latency;
 mod cli;
 mod damaged_recordings;
 mod faults;
+mod fmu;
 mod plots;
 mod python_controller;
 mod replay;
