@@ -41,6 +41,8 @@ enum Command {
     Simulate(commands::simulate::Args),
     /// The plant model of a config as an FMI 3.0 co-simulation FMU.
     Fmu(commands::fmu::Args),
+    /// The register map of the Modbus TCP device (`run --controller modbus`).
+    ModbusMap(commands::modbus_map::Args),
     /// Run amplitude x frequency cases in parallel: grade by depth, mean WOB/ROP.
     Sweep(commands::sweep::Args),
     /// Run the validation cases and print expected, obtained and verdict.
@@ -73,6 +75,7 @@ fn main() -> ExitCode {
         Command::Friction(a) => commands::friction::run(a),
         Command::Simulate(a) => commands::simulate::run(a),
         Command::Fmu(a) => commands::fmu::run(a),
+        Command::ModbusMap(a) => commands::modbus_map::run(a),
         Command::Sweep(a) => commands::sweep::run(a),
         Command::Validate(a) => commands::validate::run(a),
         Command::Check(a) => commands::check::run(a),

@@ -14,6 +14,9 @@
 //!   of iceoryx2 so it is tested in-process.
 //! - [`ipc`]: the process's iceoryx2 side: open the plant's services, wait for
 //!   samples (busy-poll or event-driven), publish commands, notice a dead plant.
+//! - [`modbus`]: the Modbus TCP device (`--law modbus`): a PLC as the
+//!   controller, the register map, the server and the heartbeat rules.
 pub mod ipc;
 pub mod law;
+pub mod modbus;
 pub mod runner;

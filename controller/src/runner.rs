@@ -165,8 +165,9 @@ impl Runner {
             let periods = ((s.sim_time_s + TIME_EPS) / self.period_s).floor();
             self.next_due_s = (periods + 1.0) * self.period_s;
         }
-        let command = control.then(|| {
-            let set = self.law.update(&observation(s));
+        let obs = observation(s);
+        self.law.observe(&obs, last);
+        let command = control.then(|| self.law.decide(&obs)).flatten().map(|set| {
             self.seq += 1;
             self.counts.commands_sent += 1;
             Command {
@@ -217,6 +218,8 @@ pub fn observation(s: &PlantSample) -> Observation {
             max_power_w: s.envelope_max_power_w,
             impedance_n_s_m: s.top_impedance_n_s_m,
         }),
+        last_command_seq: s.last_command_seq,
+        sent_ns: s.send_time_ns,
     }
 }
 

@@ -8,6 +8,7 @@
 
 use surfvib_plant::model::timeline::{Physical, Timeline};
 use surfvib_plant::offline::{self, RunOptions};
+use surfvib_shared::report::controller::{ModbusReport, SampleLatency};
 use surfvib_shared::report::run::{BaselineReport, RunLatency, RunTiming};
 use surfvib_shared::report::{ControllerReport, PlantReport, RunReport};
 use surfvib_shared::units::{m_per_s2_to_g, m_per_s_to_m_per_h, n_to_kn};
@@ -156,6 +157,7 @@ pub fn build(
         }),
         baseline_events_applied: info.baseline_events_applied.clone(),
         vibrator: plant.vibrator.clone(),
+        modbus: controller.and_then(|c| c.modbus.clone()),
         // The launcher adds it once the report is built.
         timing: None,
     }
@@ -403,6 +405,11 @@ pub fn text(r: &RunReport) -> String {
             why.wrong_version
         ));
     }
+    if let Some(m) = &r.modbus {
+        for l in modbus_text(m) {
+            line(l);
+        }
+    }
     let (kills, hangs) = (r.controller_kills, r.controller_hangs);
     if kills > 0 || hangs > 0 {
         line(format!(
@@ -429,6 +436,45 @@ pub fn text(r: &RunReport) -> String {
         }
     ));
     s
+}
+
+/// The Modbus device's lines of the text report.
+fn modbus_text(m: &ModbusReport) -> Vec<String> {
+    let us = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.0}"));
+    let lat = |s: &SampleLatency| {
+        format!(
+            "p50 {} p99 {} max {} us ({})",
+            us(s.p50),
+            us(s.p99),
+            us(s.max),
+            s.count
+        )
+    };
+    vec![
+        format!(
+            "  modbus {} (words {}): setpoint writes {}, heartbeats {}; refused: {} values (exception 3), {} addresses (2), {} functions (1), {} busy (6)",
+            m.listen,
+            m.word_order,
+            m.setpoint_writes,
+            m.heartbeats,
+            m.rejected_values,
+            m.rejected_addresses,
+            m.rejected_functions,
+            m.rejected_busy
+        ),
+        format!(
+            "  modbus heartbeat (timeout {} s): {} control step(s) before the first, lost {} time(s), {} step(s) without a command while stale",
+            m.heartbeat_timeout_s,
+            m.steps_before_first_heartbeat,
+            m.heartbeat_losses,
+            m.steps_heartbeat_stale
+        ),
+        format!(
+            "  modbus write -> command {}; write -> applied {}",
+            lat(&m.write_to_command_us),
+            lat(&m.write_to_applied_us)
+        ),
+    ]
 }
 
 #[cfg(test)]

@@ -98,7 +98,8 @@ fn latency_json_has_every_transport_and_percentile_and_hgrm_files_parse() {
             "iceoryx2-busy",
             "iceoryx2-event",
             "unix-socket",
-            "udp-loopback"
+            "udp-loopback",
+            "modbus-tcp"
         ]
     );
     for t in r["transports"].as_array().unwrap() {
@@ -139,7 +140,7 @@ fn latency_json_has_every_transport_and_percentile_and_hgrm_files_parse() {
         .iter()
         .map(|f| f.as_str().unwrap())
         .collect();
-    assert_eq!(files.len(), 4 * 3 + 4 * 2, "{files:?}");
+    assert_eq!(files.len(), 5 * 3 + 4 * 2, "{files:?}");
     for f in files {
         let text = std::fs::read_to_string(out.join(f)).unwrap();
         let (rows, total) = parse_hgrm(&text);

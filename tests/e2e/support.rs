@@ -349,16 +349,16 @@ impl Watched {
         }
     }
 
-    /// Waits for a stderr line containing `needle`.
-    pub fn wait_for(&mut self, needle: &str, timeout: Duration) {
+    /// Waits for a stderr line containing `needle`; returns that line.
+    pub fn wait_for(&mut self, needle: &str, timeout: Duration) -> String {
         let until = Instant::now() + timeout;
         while Instant::now() < until {
             match self.lines.recv_timeout(Duration::from_millis(50)) {
                 Ok(l) => {
                     let hit = l.contains(needle);
-                    self.seen.push(l);
+                    self.seen.push(l.clone());
                     if hit {
-                        return;
+                        return l;
                     }
                 }
                 Err(mpsc::RecvTimeoutError::Timeout) => {}

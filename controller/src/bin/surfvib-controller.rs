@@ -21,12 +21,16 @@ use clap::{Parser, ValueEnum};
 use surfvib_controller::ipc::{self, Ending, Hooks, Ports, Wait};
 use surfvib_controller::law::ActuatorLimits;
 use surfvib_controller::law::{by_name, LawArgs};
+use surfvib_controller::modbus::map::WordOrder;
+use surfvib_controller::modbus::Device;
 use surfvib_controller::runner::{percentiles_us, Runner};
 use surfvib_shared::ipc::Instance;
 use surfvib_shared::report::controller::{ControllerLatency, PlantSettingsSeen};
 use surfvib_shared::report::ControllerReport;
 
 const NAME: &str = "surfvib-controller";
+/// `--law modbus`: the Modbus TCP device, not a law of the registry.
+const MODBUS: &str = "modbus";
 
 #[derive(Parser)]
 #[command(
@@ -38,9 +42,27 @@ struct Args {
     /// Instance id of the run (the plant's --instance).
     #[arg(long, value_name = "ID")]
     instance: String,
-    /// Control law: fixed, scan or adaptive.
+    /// Control law: fixed, scan or adaptive; or modbus: a PLC over Modbus
+    /// TCP is the controller (real time only; see --modbus-listen).
     #[arg(long, value_name = "LAW", default_value = "adaptive")]
     law: String,
+    /// With --law modbus: the address the Modbus TCP device listens on
+    /// (port 0: one the OS chooses; the address is printed).
+    #[arg(long, value_name = "ADDR:PORT")]
+    modbus_listen: Option<std::net::SocketAddr>,
+    /// With --law modbus: word order of the 32-bit floats (big: high word
+    /// first; little: low word first).
+    #[arg(long, value_enum, default_value_t = WordOrderArg::Big)]
+    modbus_word_order: WordOrderArg,
+    /// With --law modbus: a heartbeat older than this stops the commands
+    /// (the plant's watchdog then acts), s.
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
+    modbus_heartbeat_timeout_s: f64,
     /// Amplitude of the fixed law, kN.
     #[arg(long, value_name = "KN", allow_negative_numbers = true)]
     amplitude_kn: Option<f64>,
@@ -84,6 +106,12 @@ struct Args {
         allow_negative_numbers = true
     )]
     startup_timeout_s: f64,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum WordOrderArg {
+    Big,
+    Little,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -216,7 +244,26 @@ fn main() -> ExitCode {
         };
         // Checked now, so a bad --law is refused before waiting for a plant;
         // built again with the plant's period and limits once they are known.
-        by_name(&args.law, &law_args).map_err(|e| format!("--law: {e}"))?;
+        if args.law == MODBUS {
+            if args.modbus_listen.is_none() {
+                return Err(
+                    "--law modbus needs --modbus-listen ADDR:PORT (e.g. 127.0.0.1:1502)"
+                        .to_string(),
+                );
+            }
+            day(
+                "--modbus-heartbeat-timeout-s",
+                args.modbus_heartbeat_timeout_s,
+            )?;
+        } else {
+            if args.modbus_listen.is_some() {
+                return Err(format!(
+                    "--modbus-listen is for --law modbus, not --law {}",
+                    args.law
+                ));
+            }
+            by_name(&args.law, &law_args).map_err(|e| format!("--law: {e}"))?;
+        }
         if let Some(dir) = &args.out {
             surfvib_shared::private_fs::create_dir_all(dir).map_err(|e| {
                 format!("--out {}: cannot create the directory: {e}", dir.display())
@@ -264,16 +311,38 @@ fn main() -> ExitCode {
         }
     }
     let period_s = plant.control_period_s;
-    let law = match by_name(
-        &args.law,
-        &LawArgs {
-            period_s,
-            plant_limits: Some(ActuatorLimits::of_plant(&plant)),
-            ..law_args
-        },
-    ) {
-        Ok(l) => l,
-        Err(e) => return usage(format!("--law: {e}")),
+    let mut device = None;
+    let law = if args.law == MODBUS {
+        let listen = args.modbus_listen.expect("checked above");
+        let order = match args.modbus_word_order {
+            WordOrderArg::Big => WordOrder::Big,
+            WordOrderArg::Little => WordOrder::Little,
+        };
+        match Device::start(listen, order, args.modbus_heartbeat_timeout_s, &plant) {
+            Ok((d, law)) => {
+                errln!(
+                    "{NAME}: modbus: listening on {} (word order {}, heartbeat timeout {} s)",
+                    d.addr(),
+                    order.name(),
+                    args.modbus_heartbeat_timeout_s
+                );
+                device = Some(d);
+                Box::new(law)
+            }
+            Err(e) => return usage(format!("--modbus-listen {listen}: cannot listen: {e}")),
+        }
+    } else {
+        match by_name(
+            &args.law,
+            &LawArgs {
+                period_s,
+                plant_limits: Some(ActuatorLimits::of_plant(&plant)),
+                ..law_args
+            },
+        ) {
+            Ok(l) => l,
+            Err(e) => return usage(format!("--law: {e}")),
+        }
     };
     if let Err(e) = ports.connect() {
         errln!("{NAME}: failed: {e}");
@@ -347,6 +416,7 @@ fn main() -> ExitCode {
         latency_us: ControllerLatency {
             sample: percentiles_us(runner.latency_ns()),
         },
+        modbus: device.map(Device::finish),
     };
     if let Some(dir) = &args.out {
         let path = dir.join("controller-report.json");

@@ -84,6 +84,13 @@ pub struct Observation {
     /// force source). The built-in laws cap their amplitude to it
     /// ([`ActuatorLimits::envelope`]).
     pub envelope: Option<Envelope>,
+    /// Sequence number of the last command the plant applied (0: none
+    /// yet); the runner numbers commands 1, 2, ... in the order the law
+    /// answers.
+    pub last_command_seq: u64,
+    /// When the plant sent this sample, CLOCK_MONOTONIC ns (in lockstep a
+    /// simulated clock).
+    pub sent_ns: u64,
 }
 
 /// The vibrator setting a law asks for.
@@ -104,4 +111,14 @@ pub trait ControlLaw: Send {
     fn name(&self) -> &'static str;
     /// The setpoint for this control step.
     fn update(&mut self, obs: &Observation) -> Setpoint;
+    /// What to answer a control step with: `None` sends no command, and
+    /// the plant's watchdog acts when commands stop. The built-in laws
+    /// always answer (`update`); a bridge to an outside controller (the
+    /// Modbus device) goes quiet when the outside one does.
+    fn decide(&mut self, obs: &Observation) -> Option<Setpoint> {
+        Some(self.update(obs))
+    }
+    /// Every sample, not only at control steps (`last`: the plant's final
+    /// one); the built-in laws ignore it, a bridge publishes it.
+    fn observe(&mut self, _obs: &Observation, _last: bool) {}
 }

@@ -87,6 +87,8 @@ impl Toy {
             watchdog_tripped: watchdog,
             rejected_commands: 0,
             envelope: self.envelope,
+            last_command_seq: self.tick,
+            sent_ns: 0,
         }
     }
 
@@ -247,6 +249,8 @@ fn hostile_observations(seed: u64, n: usize) -> Vec<Observation> {
             watchdog_tripped: rng.next() % 50 == 0,
             rejected_commands: rng.next() % 4,
             envelope: None,
+            last_command_seq: rng.next(),
+            sent_ns: rng.next(),
         })
         .collect()
 }

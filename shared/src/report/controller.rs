@@ -37,6 +37,49 @@ pub struct ControllerReport {
     pub plant_silent_s: Option<f64>,
     /// Latency histograms, us.
     pub latency_us: ControllerLatency,
+    /// The Modbus TCP device's counters (`--law modbus` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub modbus: Option<ModbusReport>,
+}
+
+/// What the Modbus TCP device (a PLC as the controller) saw.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ModbusReport {
+    /// The address it listened on.
+    pub listen: String,
+    /// Word order of its 32-bit floats: "big" or "little".
+    pub word_order: String,
+    /// Heartbeat timeout, s.
+    #[serde(deserialize_with = "super::f64_or_nan")]
+    pub heartbeat_timeout_s: f64,
+    /// Setpoint writes (enable, amplitude, frequency) accepted.
+    pub setpoint_writes: u64,
+    /// Heartbeat changes seen.
+    pub heartbeats: u64,
+    /// Writes refused with exception 3: a setpoint out of range or NaN, an
+    /// enable other than 0 or 1 (and reads of 0 or more than 125 registers).
+    pub rejected_values: u64,
+    /// Requests refused with exception 2: an address outside the map, or a
+    /// write of half a float.
+    pub rejected_addresses: u64,
+    /// Requests refused with exception 1: a function code not served.
+    pub rejected_functions: u64,
+    /// Writes refused with exception 6: another client holds the write.
+    pub rejected_busy: u64,
+    /// Control steps answered with "no vibration" before the first
+    /// heartbeat (no PLC yet).
+    pub steps_before_first_heartbeat: u64,
+    /// Control steps without a command because the heartbeat was stale
+    /// (the plant's watchdog then acts).
+    pub steps_heartbeat_stale: u64,
+    /// Times the heartbeat went stale.
+    pub heartbeat_losses: u64,
+    /// From an accepted setpoint write to the command that carries it, us.
+    pub write_to_command_us: SampleLatency,
+    /// From an accepted setpoint write to the plant's sample saying it
+    /// applied the command carrying it, us: the PLC's write-to-actuator
+    /// delay, up to the tick that reports it.
+    pub write_to_applied_us: SampleLatency,
 }
 
 /// The plant's settings the controller ran with.

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::controller::SampleLatency;
+use super::controller::{ModbusReport, SampleLatency};
 use super::{LatencySummary, RejectedByReason, VibratorReport};
 
 /// The run report.
@@ -132,6 +132,10 @@ pub struct RunReport {
     /// The plant's envelope and the seconds each limit bound (`None`: no
     /// `[vibrator]`, an ideal force source).
     pub vibrator: Option<VibratorReport>,
+    /// The Modbus TCP device's counters and latencies (`--controller
+    /// modbus` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub modbus: Option<ModbusReport>,
     /// Where the launcher's wall time went, up to this report (`None`: a
     /// report written before the launcher measured it).
     #[serde(default)]

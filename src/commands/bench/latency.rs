@@ -1,6 +1,6 @@
 //! `surfvib bench latency`: how long the real payloads take between two
-//! processes over iceoryx2 (busy-poll and event-driven) and over Unix
-//! socket and UDP loopback baselines, and how late the plant's ticks wake
+//! processes over iceoryx2 (busy-poll and event-driven), over Unix
+//! socket and UDP loopback baselines and through the Modbus TCP device, and how late the plant's ticks wake
 //! and how long they compute at 1 kHz and 10 kHz, with and without the spin
 //! guard.
 //!
@@ -11,6 +11,7 @@
 //! the bench the command's and the round trip; the first [`WARMUP`]
 //! exchanges are not counted. Ticks: [`ticks`].
 
+mod modbus;
 mod ticks;
 mod transport;
 
@@ -276,6 +277,10 @@ fn exchange(
     let total = WARMUP + plan.samples;
     let mut command = Latency::default();
     let mut round_trip = Latency::default();
+    // Where messages carry no clock: each sample's send and its command's
+    // arrival, for the peer's times to be joined with.
+    let local = !t.carries_clocks();
+    let mut own_times: Vec<(u64, u64)> = Vec::with_capacity(if local { total as usize } else { 0 });
     let result = listening.run(|end| -> Result<(), String> {
         let start = now_ns() + plan.interval_ns;
         for k in 0..total {
@@ -291,8 +296,13 @@ fn exchange(
                     c.answers_tick
                 ));
             }
+            if local {
+                own_times.push((s.send_time_ns, now));
+            }
             if k >= WARMUP {
-                command.record(now.saturating_sub(c.send_time_ns));
+                if !local {
+                    command.record(now.saturating_sub(c.send_time_ns));
+                }
                 round_trip.record(now.saturating_sub(c.sample_send_time_ns));
             }
         }
@@ -329,13 +339,23 @@ fn exchange(
             peer_setup.push(l.to_string());
             continue;
         }
-        let parsed = line
-            .split_once(' ')
-            .and_then(|(k, ns)| Some((k.parse::<u64>().ok()?, ns.parse::<u64>().ok()?)));
-        match parsed {
-            Some((k, ns)) if k >= WARMUP => sample.record(ns),
-            Some(_) => {}
-            None => return Err(format!("the peer printed {line:?}, not `tick ns`")),
+        let fields: Option<Vec<u64>> = line.split(' ').map(|f| f.parse().ok()).collect();
+        match (fields.as_deref(), local) {
+            (Some(&[k, ns]), false) if k >= WARMUP => sample.record(ns),
+            (Some(&[k, seen, sent]), true) if k >= WARMUP => {
+                let &(sample_sent, command_seen) = own_times
+                    .get(k as usize)
+                    .ok_or_else(|| format!("the peer reported exchange {k}, never sent"))?;
+                sample.record(seen.saturating_sub(sample_sent));
+                command.record(command_seen.saturating_sub(sent));
+            }
+            (Some(&[_, _]), false) | (Some(&[_, _, _]), true) => {}
+            _ => {
+                return Err(format!(
+                    "the peer printed {line:?}, not `tick ns`{}",
+                    if local { " seen sent" } else { "" }
+                ))
+            }
         }
     }
     if sample.count() != plan.samples {
@@ -367,14 +387,16 @@ fn peer(name: &str, address: &str, cpu: Option<usize>) -> CliResult {
     })?;
     quiet_iceoryx2();
     let setup = surfvib_plant::rt::os::request(false, None, cpu);
-    let mut seen: Vec<(u64, u64)> = Vec::with_capacity(16_384);
+    // (tick, one-way ns), or where messages carry no clock (tick, seen at,
+    // command sent at) for the bench to join with its own times.
+    let mut seen: Vec<(u64, u64, u64)> = Vec::with_capacity(16_384);
     transport::connect(t, address, |end| -> Result<(), String> {
         loop {
             let s = end.receive()?;
             let now = now_ns();
-            seen.push((s.tick, now.saturating_sub(s.send_time_ns)));
             let mut c = transport::answer(&s);
             c.send_time_ns = now_ns();
+            seen.push((s.tick, now.saturating_sub(s.send_time_ns), c.send_time_ns));
             end.send(&c)?;
             if s.flags & FLAG_FINAL != 0 {
                 return Ok(());
@@ -387,8 +409,13 @@ fn peer(name: &str, address: &str, cpu: Option<usize>) -> CliResult {
     for l in &setup.lines {
         writeln!(out, "setup {l}").map_err(|e| CliError::failed(format!("stdout: {e}")))?;
     }
-    for (k, ns) in seen {
-        writeln!(out, "{k} {ns}").map_err(|e| CliError::failed(format!("stdout: {e}")))?;
+    for (k, ns, sent) in seen {
+        let line = if t.carries_clocks() {
+            writeln!(out, "{k} {ns}")
+        } else {
+            writeln!(out, "{k} {ns} {sent}")
+        };
+        line.map_err(|e| CliError::failed(format!("stdout: {e}")))?;
     }
     out.flush()
         .map_err(|e| CliError::failed(format!("stdout: {e}")))?;
@@ -735,7 +762,9 @@ pub fn markdown(report: &Value) -> String {
     let mut out = format!(
         "{}\n\nTransport latency between two processes, in us: {} exchanges per transport \
          (after {} warm-up), one every {} us; the real payloads (`PlantSample`, {} bytes; \
-         `Command`, {} bytes) over every transport. Real-time setup: {}.\n\n",
+         `Command`, {} bytes) over every transport but modbus-tcp, which moves the device's \
+         registers (a read of all 23 input registers, a write of the 6 holding registers). \
+         Real-time setup: {}.\n\n",
         provenance_line(&report["provenance"]),
         report["samples_per_transport"],
         report["warmup_exchanges"],

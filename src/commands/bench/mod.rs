@@ -26,7 +26,7 @@ pub enum Which {
     Control(control::Args),
     /// Combine `bench control --shard I/N --json` outputs into one table.
     Merge(merge::Args),
-    /// Transport latency (iceoryx2, Unix socket, UDP) and plant tick lateness.
+    /// Transport latency (iceoryx2, Unix socket, UDP, Modbus TCP) and plant tick lateness.
     Latency(latency::Args),
     /// Solver ns per node-step and real-time factor, 1k to 50k nodes.
     Solver(solver::Args),

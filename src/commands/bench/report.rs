@@ -181,6 +181,7 @@ fn latency_reading(lat: &Value) -> String {
         "iceoryx2-event",
         "unix-socket",
         "udp-loopback",
+        "modbus-tcp",
     ];
     let medians: Vec<String> = names
         .iter()
@@ -195,7 +196,12 @@ fn latency_reading(lat: &Value) -> String {
          busy-poll's. At p99.9: {}. Busy-polling keeps both processes spinning on this \
          machine's 2 cores, so whenever anything else runs one of them is descheduled for a \
          scheduler slice, most likely where its tail comes from; the event-driven (WaitSet) and \
-         socket variants sleep between messages and pay a wake-up on every one instead.\n",
+         socket variants sleep between messages and pay a wake-up on every one instead. \
+         modbus-tcp is the Modbus device of `surfvib run --controller modbus` with a PLC that \
+         polls its input registers back to back: a sample is seen one poll (a TCP round trip \
+         through the server thread) after it is in the registers, and its command is the \
+         function-16 write reaching the device's registers; a real PLC's scan cycle adds to \
+         both.\n",
         medians.join(", "),
         rt("unix-socket", "p50") / rt("iceoryx2-busy", "p50"),
         p999.join(", ")

@@ -101,6 +101,16 @@ fn controller_proc(plan: &RunPlan) -> Option<Proc> {
     if let Some(x) = c.frequency_hz {
         a.extend(["--frequency-hz".into(), x.to_string().into()]);
     }
+    if let Some(m) = &c.modbus {
+        a.extend([
+            "--modbus-listen".into(),
+            m.listen.to_string().into(),
+            "--modbus-word-order".into(),
+            m.word_order.name().into(),
+            "--modbus-heartbeat-timeout-s".into(),
+            m.heartbeat_timeout_s.to_string().into(),
+        ]);
+    }
     Some(Proc {
         name: "controller",
         exe,

@@ -59,11 +59,26 @@ pub struct Args {
     /// scenario's duration_s, else 30.
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub duration: Option<f64>,
-    /// Control law (fixed, scan, adaptive), or `external` to start only the
+    /// Control law (fixed, scan, adaptive), `external` to start only the
     /// plant and let another iceoryx2 client (e.g. controller/python)
-    /// connect. Default: the scenario's controller, else adaptive.
-    #[arg(long, value_name = "LAW|external")]
+    /// connect, or `modbus`: a PLC over Modbus TCP is the controller (real
+    /// time; needs --modbus-listen; register map: `surfvib modbus-map`).
+    /// Default: the scenario's controller, else adaptive.
+    #[arg(long, value_name = "LAW|external|modbus")]
     pub controller: Option<String>,
+    /// With --controller modbus: the address the Modbus TCP device listens
+    /// on, e.g. 127.0.0.1:1502 (port 0: one the OS chooses; the log says
+    /// which).
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub modbus_listen: Option<std::net::SocketAddr>,
+    /// With --controller modbus: word order of the 32-bit float registers
+    /// (big: high word first, the default; little: low word first).
+    #[arg(long, value_enum)]
+    pub modbus_word_order: Option<WordOrderArg>,
+    /// With --controller modbus: a heartbeat register unchanged for this
+    /// long stops the commands, so the plant's watchdog trips, s (default 1).
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub modbus_heartbeat_timeout_s: Option<f64>,
     /// Amplitude of the fixed law, kN (default: the scenario's
     /// fixed_amplitude_kn, else 20).
     #[arg(long, value_name = "KN", allow_negative_numbers = true)]
@@ -118,6 +133,21 @@ pub enum WaitArg {
     Busy,
     Event,
     Listener,
+}
+
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WordOrderArg {
+    Big,
+    Little,
+}
+
+impl WordOrderArg {
+    pub(super) fn name(self) -> &'static str {
+        match self {
+            WordOrderArg::Big => "big",
+            WordOrderArg::Little => "little",
+        }
+    }
 }
 
 impl WaitArg {

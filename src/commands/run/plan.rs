@@ -3,6 +3,7 @@
 //! controller, the plant's own checks of its options, the run directory
 //! (claimed, the resolved config written into it) and the binaries.
 
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -12,10 +13,13 @@ use surfvib_shared::ipc::Instance;
 use surfvib_shared::scenario::{ControllerEvents, ControllerLaw, RunMode, Scenario};
 
 use super::run_dir::{claim_run_dir, write_config};
-use super::{Args, WaitArg, EVENT_LOCKSTEP_TIMEOUT_MS, EXTERNAL_WAIT_S, MAX_TICK_MS};
+use super::{Args, WaitArg, WordOrderArg, EVENT_LOCKSTEP_TIMEOUT_MS, EXTERNAL_WAIT_S, MAX_TICK_MS};
 use crate::error::CliError;
 use crate::input::{non_negative, positive, Loaded, Source};
 use crate::output::prepare_dir;
+
+/// `--controller modbus`: the controller process bridges to a PLC.
+const MODBUS: &str = "modbus";
 
 /// A checked run, ready to start.
 pub struct RunPlan {
@@ -52,6 +56,16 @@ pub struct ControllerChoice {
     /// The fixed law's amplitude (kN) and frequency (Hz), when given.
     pub amplitude_kn: Option<f64>,
     pub frequency_hz: Option<f64>,
+    /// The Modbus device's settings (`--controller modbus` only).
+    pub modbus: Option<ModbusChoice>,
+}
+
+/// `--controller modbus`: where the device listens and its rules.
+#[derive(Debug, Clone)]
+pub struct ModbusChoice {
+    pub listen: SocketAddr,
+    pub word_order: WordOrderArg,
+    pub heartbeat_timeout_s: f64,
 }
 
 impl ControllerChoice {
@@ -157,6 +171,7 @@ struct Flags {
     amplitude_kn: Option<f64>,
     frequency_hz: Option<f64>,
     wait: Option<WaitArg>,
+    modbus: Option<ModbusChoice>,
 }
 
 impl Flags {
@@ -175,10 +190,10 @@ impl Flags {
         let law = match args.controller.as_deref() {
             None => None,
             Some("external") => Some(None),
-            Some(l) if LAW_NAMES.contains(&l) => Some(Some(l.to_string())),
+            Some(l) if LAW_NAMES.contains(&l) || l == MODBUS => Some(Some(l.to_string())),
             Some(other) => {
                 return Err(CliError::usage(format!(
-                    "--controller {other:?} is not allowed: use one of {} or external",
+                    "--controller {other:?} is not allowed: use one of {}, external or modbus",
                     LAW_NAMES.join(", ")
                 )))
             }
@@ -191,6 +206,7 @@ impl Flags {
             .frequency
             .map(|f| positive("--frequency", f, "Hz"))
             .transpose()?;
+        let modbus = modbus_flags(args, law.as_ref())?;
         if period_ms < tick_ms {
             return Err(CliError::usage(format!(
                 "--period-ms {period_ms} must be at least --tick-ms {tick_ms} (one command per control period)"
@@ -204,8 +220,54 @@ impl Flags {
             amplitude_kn,
             frequency_hz,
             wait: args.wait,
+            modbus,
         })
     }
+}
+
+/// `--controller modbus` with its flags, or none of them without it.
+fn modbus_flags(
+    args: &Args,
+    law: Option<&Option<String>>,
+) -> Result<Option<ModbusChoice>, CliError> {
+    let chosen = law.is_some_and(|l| l.as_deref() == Some(MODBUS));
+    if !chosen {
+        let given = [
+            ("--modbus-listen", args.modbus_listen.is_some()),
+            ("--modbus-word-order", args.modbus_word_order.is_some()),
+            (
+                "--modbus-heartbeat-timeout-s",
+                args.modbus_heartbeat_timeout_s.is_some(),
+            ),
+        ];
+        if let Some((flag, _)) = given.iter().find(|(_, g)| *g) {
+            return Err(CliError::usage(format!(
+                "{flag} is for --controller modbus; add it, or drop {flag}"
+            )));
+        }
+        return Ok(None);
+    }
+    let Some(listen) = args.modbus_listen else {
+        return Err(CliError::usage(
+            "--controller modbus needs --modbus-listen ADDR:PORT (e.g. 127.0.0.1:1502)",
+        ));
+    };
+    let heartbeat_timeout_s = crate::input::duration(
+        "--modbus-heartbeat-timeout-s",
+        args.modbus_heartbeat_timeout_s.unwrap_or(1.0),
+    )?;
+    // The controller binds it later; a port in use is refused now, before
+    // anything starts, rather than as a controller that failed.
+    if let Err(e) = std::net::TcpListener::bind(listen) {
+        return Err(CliError::usage(format!(
+            "--modbus-listen {listen}: cannot listen there: {e}; choose another address or port"
+        )));
+    }
+    Ok(Some(ModbusChoice {
+        listen,
+        word_order: args.modbus_word_order.unwrap_or(WordOrderArg::Big),
+        heartbeat_timeout_s,
+    }))
 }
 
 /// The instance to run on: `--instance` unless another run lives on it (a
@@ -249,6 +311,12 @@ fn choose_controller(
             law.as_deref().unwrap_or("external")
         )));
     }
+    if flags.modbus.is_some() && lockstep {
+        return Err(CliError::usage(
+            "--controller modbus runs in real time only: a PLC does not know the plant waits for \
+             it; drop --lockstep (or use --real-time with a lockstep scenario)",
+        ));
+    }
     let fixed_scenario = scenario.filter(|_| fixed);
     Ok(ControllerChoice {
         law,
@@ -263,6 +331,7 @@ fn choose_controller(
         frequency_hz: flags
             .frequency_hz
             .or(fixed_scenario.and_then(|s| s.fixed_frequency_hz)),
+        modbus: flags.modbus.clone(),
     })
 }
 

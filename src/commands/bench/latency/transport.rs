@@ -1,4 +1,4 @@
-//! The four transports of the latency bench, each with both ends: the
+//! The five transports of the latency bench, each with both ends: the
 //! "plant" end in the bench process and the "controller" end in a peer
 //! process (the same executable, re-executed with hidden flags).
 //!
@@ -41,13 +41,17 @@ pub enum Transport {
     Unix,
     /// UDP over the loopback interface.
     Udp,
+    /// Modbus TCP on the loopback interface: the device's register bank
+    /// and server at the bench end, a busy-polling PLC at the peer.
+    Modbus,
 }
 
-pub const ALL: [Transport; 4] = [
+pub const ALL: [Transport; 5] = [
     Transport::IoxBusy,
     Transport::IoxEvent,
     Transport::Unix,
     Transport::Udp,
+    Transport::Modbus,
 ];
 
 impl Transport {
@@ -57,6 +61,7 @@ impl Transport {
             Transport::IoxEvent => "iceoryx2-event",
             Transport::Unix => "unix-socket",
             Transport::Udp => "udp-loopback",
+            Transport::Modbus => "modbus-tcp",
         }
     }
 
@@ -68,7 +73,18 @@ impl Transport {
             }
             Transport::Unix => "Unix domain stream socket, blocking reads",
             Transport::Udp => "UDP datagrams on 127.0.0.1, blocking reads",
+            Transport::Modbus => {
+                "Modbus TCP on 127.0.0.1: the device's registers; the PLC polls them \
+                 (function 4) back to back and writes setpoint and heartbeat (function 16)"
+            }
         }
+    }
+
+    /// Whether a message carries its send time to the far end. Modbus
+    /// registers do not: each end keeps its own times and the bench joins
+    /// them by exchange number.
+    pub fn carries_clocks(self) -> bool {
+        self != Transport::Modbus
     }
 
     pub fn from_name(s: &str) -> Option<Transport> {
@@ -430,6 +446,7 @@ enum ListenState {
     Iox(Box<Iox<PlantSample, Command>>, Instance),
     Unix(UnixListener, PathBuf),
     Udp(UdpSocket),
+    Modbus(super::modbus::Device),
 }
 
 impl Listening {
@@ -464,6 +481,10 @@ impl Listening {
                 let s = UdpSocket::bind("127.0.0.1:0").map_err(|e| format!("udp bind: {e}"))?;
                 let port = s.local_addr().map_err(|e| format!("udp: {e}"))?.port();
                 (port.to_string(), ListenState::Udp(s))
+            }
+            Transport::Modbus => {
+                let d = super::modbus::Device::open()?;
+                (d.port().to_string(), ListenState::Modbus(d))
             }
         };
         Ok(Listening {
@@ -522,6 +543,8 @@ impl Listening {
                 s.connect(peer).map_err(|e| format!("udp connect: {e}"))?;
                 Ok(f(&mut Udp(s)))
             }
+            // The peer's first poll waits for sample 0: no hello needed.
+            ListenState::Modbus(mut d) => Ok(f(&mut d)),
         }
     }
 }
@@ -559,6 +582,7 @@ pub fn connect<R>(
             s.send(b"hello").map_err(|e| format!("udp hello: {e}"))?;
             Ok(f(&mut Udp(s)))
         }
+        Transport::Modbus => Ok(f(&mut super::modbus::Plc::connect(address)?)),
     }
 }
 
