@@ -10,6 +10,7 @@
 
 mod bench_control;
 mod commands;
+mod digest;
 mod error;
 mod input;
 mod output;

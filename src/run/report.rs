@@ -231,6 +231,7 @@ fn gain(g: Option<f64>) -> String {
 fn timing_text(t: &RunTiming) -> String {
     let baseline = match t.baseline_s {
         None => "none".to_string(),
+        Some(b) if t.baseline_cached => format!("{b:.3} from the cache"),
         Some(b) if t.baseline_beside_run => {
             format!(
                 "{b:.2} beside the run, waited {:.2} after it",

@@ -283,14 +283,19 @@ fn bench_tick_reports_the_plant_the_process_loop_and_the_whole_command_against_t
     );
     // 1 s of 1 ms ticks, 2 solver steps each, 841 nodes.
     assert_eq!(w["node_steps"].as_f64(), Some(1000.0 * 2.0 * 841.0));
-    let speed = positive(&w["command_over_kernel_speed"], "command/kernel");
     let kernel = positive(&w["kernel_s"], "kernel_s");
-    let command = positive(&w["command_s"], "command_s");
-    assert!((kernel / command - speed).abs() < 1e-12);
-    let share = positive(&w["post_run_share"], "post-run share");
-    assert!(share < 1.0, "{share}");
-    let t = &w["median_run_timing"];
-    assert!(positive(&t["total_s"], "total_s") <= command, "{t}");
+    // A first run computes its baseline; a repeat reads it from the cache
+    // the bench's first repetition filled.
+    for (v, cached) in [(&w["first_run"], false), (&w["repeat"], true)] {
+        let speed = positive(&v["command_over_kernel_speed"], "command/kernel");
+        let command = positive(&v["command_s"], "command_s");
+        assert!((kernel / command - speed).abs() < 1e-12);
+        let share = positive(&v["post_run_share"], "post-run share");
+        assert!(share < 1.0, "{share}");
+        let t = &v["median_run_timing"];
+        assert!(positive(&t["total_s"], "total_s") <= command, "{t}");
+        assert_eq!(t["baseline_cached"].as_bool(), Some(cached), "{v}");
+    }
     assert!(r["provenance"]["command"]
         .as_str()
         .is_some_and(|c| c.contains("--command-reps 1")));

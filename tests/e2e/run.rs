@@ -1174,3 +1174,50 @@ fn a_real_time_controller_kill_with_restart_resumes_the_commands() {
     // The watchdog let go once commands came again (about 3.5..5.x s).
     assert!(r.watchdog_time_s < 4.0, "{r:#?}");
 }
+
+#[test]
+fn a_repeat_run_reads_its_baseline_from_the_cache_to_the_bit() {
+    let s = Scratch::new("baseline-cache");
+    let cache = s.path("cache");
+    let cache = cache.to_str().unwrap();
+    let run = |name: &str, cache: &str, extra: &[&str]| -> RunReport {
+        let out = s.path(name);
+        let mut args = vec![
+            "run",
+            "--lockstep",
+            "--duration",
+            "4",
+            "--controller",
+            "fixed",
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let printed = cli_env(args, &[("SURFVIB_CACHE_DIR", cache)]).success();
+        serde_json::from_str(&printed.stdout).expect("a run report")
+    };
+    let cached = |r: &RunReport| r.timing.as_ref().expect("timing").baseline_cached;
+    let first = run("first", cache, &[]);
+    assert!(!cached(&first), "an empty cache has no baseline");
+    let entries = std::fs::read_dir(cache)
+        .expect("the cache directory")
+        .count();
+    assert_eq!(entries, 1, "one entry stored");
+    let repeat = run("repeat", cache, &[]);
+    assert!(cached(&repeat), "the repeat reads the first run's baseline");
+    let off = run("off", "off", &[]);
+    assert!(!cached(&off));
+    let bits = |r: &RunReport| {
+        let b = r.baseline.as_ref().expect("a baseline");
+        [b.wob_mean_kn, b.wob_std_kn, b.rop_mean_m_per_h, b.rms_max_g].map(f64::to_bits)
+    };
+    assert_eq!(bits(&repeat), bits(&first));
+    assert_eq!(bits(&off), bits(&first), "computed again: the same bits");
+    assert_eq!(repeat.wob_gain_percent, first.wob_gain_percent);
+    // Another operating point is another key: computed, and stored beside.
+    let other = run("other", cache, &["--nominal-wob", "50"]);
+    assert!(!cached(&other));
+    assert_ne!(bits(&other), bits(&first));
+    assert_eq!(std::fs::read_dir(cache).unwrap().count(), 2);
+}

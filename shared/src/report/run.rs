@@ -164,6 +164,10 @@ pub struct RunTiming {
     /// The baseline ran beside the plant (lockstep runs whose length was
     /// known before they started) rather than after it.
     pub baseline_beside_run: bool,
+    /// The baseline was read from the cache of earlier runs' baselines
+    /// (same executable, config, survey, duration and settle), not computed.
+    #[serde(default)]
+    pub baseline_cached: bool,
     /// How long the launcher waited for the baseline after the processes
     /// ended, s.
     #[serde(deserialize_with = "super::f64_or_nan")]

@@ -466,7 +466,10 @@ fn load(
         name: scenario.name.clone(),
         duration_s: duration.unwrap_or(scenario.duration_s),
         noisy,
-        config_digest: format!("{:016x}", fnv1a(l.config.to_toml().as_bytes())),
+        config_digest: format!(
+            "{:016x}",
+            crate::digest::fnv1a(l.config.to_toml().as_bytes())
+        ),
         controller_events: scenario.events.iter().any(|e| {
             matches!(
                 e.action,
@@ -509,11 +512,4 @@ fn run_job(
         Some(x) if law == external::LAW => external::run(&spec, x),
         _ => harness::run(&spec),
     }
-}
-
-/// FNV-1a, 64 bit.
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
 }

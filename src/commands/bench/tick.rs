@@ -27,7 +27,9 @@
 //!    recording, the baseline, the plots, the report) timed from spawn to
 //!    exit, alternating with the kernel stepping the same model for the same
 //!    node-steps in this process: kernel / command (target at least 0.6),
-//!    and the post-run share of the median run's own timing (under 25%).
+//!    and the post-run share of the median run's own timing (under 25%);
+//!    both as a config's first run and as a repeat whose baseline comes
+//!    from the baseline cache (`surfvib run`'s, in a directory of its own).
 
 use std::time::Instant;
 
@@ -47,6 +49,7 @@ use surfvib_shared::{errln, out};
 use super::latency::{run_loop, TickCase};
 use super::{provenance, provenance_line};
 use crate::bench_control::harness::law_limits;
+use crate::commands::run::baseline_cache::ENV as BASELINE_CACHE_ENV;
 use crate::error::{CliError, CliResult};
 use crate::output::print_json;
 
@@ -249,7 +252,10 @@ fn kernel_and_plant(law: &str, duration_s: f64, reps: usize) -> Result<Side, Str
 
 /// Part 4: the whole `surfvib run --lockstep --duration D` command (a
 /// child process) against the kernel stepping the same model for the same
-/// node-steps, alternating; the JSON section.
+/// node-steps, alternating; twice per repetition: as a config's first run
+/// (the baseline cache off, so the baseline is computed beside the run)
+/// and as a repeat (the cache holds the baseline of the first); the JSON
+/// section.
 fn whole_command(duration_s: f64, reps: usize) -> Result<Value, String> {
     let loaded = setup::load(None, None).map_err(|e| e.to_string())?;
     let options = PlantOptions {
@@ -263,40 +269,50 @@ fn whole_command(duration_s: f64, reps: usize) -> Result<Value, String> {
     let node_steps = steps as f64 * plant.model.nodes() as f64;
     let exe = std::env::current_exe().map_err(|e| format!("cannot find this program: {e}"))?;
     let dir = std::env::temp_dir().join(format!("surfvib-bench-command-{}", std::process::id()));
-    let (mut kernel_s, mut command_s, mut timings) = (Vec::new(), Vec::new(), Vec::new());
+    let out = dir.join("run");
+    let cache = dir.join("baselines");
+    let mut kernel_s = Vec::new();
+    let (mut first, mut repeat) = (Vec::new(), Vec::new());
+    let run = |cache_dir: &std::path::Path| -> Result<(f64, Value), String> {
+        let _ = std::fs::remove_dir_all(&out);
+        let t = Instant::now();
+        let o = std::process::Command::new(&exe)
+            .args(["run", "--lockstep", "--json", "--duration"])
+            .arg(duration_s.to_string())
+            .arg("--out")
+            .arg(&out)
+            .env(BASELINE_CACHE_ENV, cache_dir)
+            .stdin(std::process::Stdio::null())
+            .output()
+            .map_err(|e| format!("cannot start {}: {e}", exe.display()))?;
+        let c = t.elapsed().as_secs_f64();
+        if !o.status.success() {
+            let err = String::from_utf8_lossy(&o.stderr);
+            return Err(format!(
+                "surfvib run --lockstep failed ({}): {}",
+                o.status,
+                err.lines().last().unwrap_or("")
+            ));
+        }
+        let report: Value = serde_json::from_slice(&o.stdout)
+            .map_err(|e| format!("surfvib run --json printed no run report: {e}"))?;
+        Ok((c, report["timing"].clone()))
+    };
     let mut done = || -> Result<(), String> {
-        // One repetition more than counted: the first warms caches and pages.
+        // One repetition more than counted: the first warms caches and
+        // pages, and fills the baseline cache the repeats read.
         for rep in 0..=reps {
             errln!("bench tick: whole command, repetition {rep}/{reps}");
             let mut kernel = plant.model.clone();
             let t = Instant::now();
             kernel.run_steps(steps);
             let k = t.elapsed().as_secs_f64();
-            let _ = std::fs::remove_dir_all(&dir);
-            let t = Instant::now();
-            let out = std::process::Command::new(&exe)
-                .args(["run", "--lockstep", "--json", "--duration"])
-                .arg(duration_s.to_string())
-                .arg("--out")
-                .arg(&dir)
-                .stdin(std::process::Stdio::null())
-                .output()
-                .map_err(|e| format!("cannot start {}: {e}", exe.display()))?;
-            let c = t.elapsed().as_secs_f64();
-            if !out.status.success() {
-                let err = String::from_utf8_lossy(&out.stderr);
-                return Err(format!(
-                    "surfvib run --lockstep failed ({}): {}",
-                    out.status,
-                    err.lines().last().unwrap_or("")
-                ));
-            }
-            let report: Value = serde_json::from_slice(&out.stdout)
-                .map_err(|e| format!("surfvib run --json printed no run report: {e}"))?;
+            let cold = run(std::path::Path::new("off"))?;
+            let warm = run(&cache)?;
             if rep > 0 {
                 kernel_s.push(k);
-                command_s.push(c);
-                timings.push((c, report["timing"].clone()));
+                first.push(cold);
+                repeat.push(warm);
             }
         }
         Ok(())
@@ -304,27 +320,33 @@ fn whole_command(duration_s: f64, reps: usize) -> Result<Value, String> {
     let result = done();
     let _ = std::fs::remove_dir_all(&dir);
     result?;
-    let command = median(command_s.clone());
     let kernel = median(kernel_s);
-    let timing = timings
-        .iter()
-        .find(|(c, _)| *c == command)
-        .map(|(_, t)| t.clone())
-        .unwrap_or(Value::Null);
-    let post_run_share = f(&timing["post_run_s"]) / f(&timing["total_s"]);
+    let variant = |runs: &[(f64, Value)], what: &str| {
+        let command = median(runs.iter().map(|r| r.0).collect());
+        let timing = runs
+            .iter()
+            .find(|(c, _)| *c == command)
+            .map(|(_, t)| t.clone())
+            .unwrap_or(Value::Null);
+        json!({
+            "what": what,
+            "command_s": command,
+            "command_ns_per_node_step": command * 1e9 / node_steps,
+            "command_over_kernel_speed": kernel / command,
+            "post_run_share": f(&timing["post_run_s"]) / f(&timing["total_s"]),
+            "median_run_timing": timing,
+        })
+    };
     Ok(json!({
         "command": format!("surfvib run --lockstep --duration {duration_s}"),
         "repetitions": reps,
         "node_steps": node_steps,
         "kernel_s": kernel,
-        "command_s": command,
         "kernel_ns_per_node_step": kernel * 1e9 / node_steps,
-        "command_ns_per_node_step": command * 1e9 / node_steps,
-        "command_over_kernel_speed": kernel / command,
         "target_command_over_kernel_speed": TARGET_COMMAND_OVER_KERNEL,
-        "post_run_share": post_run_share,
         "target_post_run_share": TARGET_POST_RUN_SHARE,
-        "median_run_timing": timing,
+        "first_run": variant(&first, "a config's first run: the baseline computed beside the run"),
+        "repeat": variant(&repeat, "a repeat of the same config: the baseline read from the cache"),
     }))
 }
 
@@ -536,31 +558,41 @@ fn text(r: &Value) -> String {
         ));
     }
     if let Some(w) = r.get("whole_command") {
-        let t = &w["median_run_timing"];
-        out.push_str(&format!(
-            "whole command `{}` (median of {}, alternating with its kernel): {:.3} s against the kernel's {:.3} s for {:.3e} node-steps ({:.2} against {:.2} ns per node-step): at {:.3} of the kernel's speed (target >= {})\n",
-            w["command"].as_str().unwrap_or("?"),
-            w["repetitions"],
-            f(&w["command_s"]),
-            f(&w["kernel_s"]),
-            f(&w["node_steps"]),
-            f(&w["command_ns_per_node_step"]),
-            f(&w["kernel_ns_per_node_step"]),
-            f(&w["command_over_kernel_speed"]),
-            w["target_command_over_kernel_speed"]
-        ));
-        out.push_str(&format!(
-            "  its own timing, s: start and stop {:.3}, plant run {:.3}, baseline {:.3} beside the run (waited {:.3} after it), plots {:.3}, post-run {:.3} of {:.3}: {:.1}% (target < {:.0}%)\n",
-            f(&t["start_stop_s"]),
-            f(&t["run_s"]),
-            f(&t["baseline_s"]),
-            f(&t["baseline_wait_s"]),
-            f(&t["plots_s"]),
-            f(&t["post_run_s"]),
-            f(&t["total_s"]),
-            100.0 * f(&w["post_run_share"]),
-            100.0 * TARGET_POST_RUN_SHARE
-        ));
+        for v in [&w["first_run"], &w["repeat"]] {
+            let t = &v["median_run_timing"];
+            let baseline = if t["baseline_cached"].as_bool() == Some(true) {
+                format!("baseline {:.3} from the cache", f(&t["baseline_s"]))
+            } else {
+                format!(
+                    "baseline {:.3} beside the run (waited {:.3} after it)",
+                    f(&t["baseline_s"]),
+                    f(&t["baseline_wait_s"])
+                )
+            };
+            out.push_str(&format!(
+                "whole command `{}`, {} (median of {}, alternating with its kernel): {:.3} s against the kernel's {:.3} s for {:.3e} node-steps ({:.2} against {:.2} ns per node-step): at {:.3} of the kernel's speed (target >= {})\n",
+                w["command"].as_str().unwrap_or("?"),
+                v["what"].as_str().unwrap_or("?"),
+                w["repetitions"],
+                f(&v["command_s"]),
+                f(&w["kernel_s"]),
+                f(&w["node_steps"]),
+                f(&v["command_ns_per_node_step"]),
+                f(&w["kernel_ns_per_node_step"]),
+                f(&v["command_over_kernel_speed"]),
+                w["target_command_over_kernel_speed"]
+            ));
+            out.push_str(&format!(
+                "  its own timing, s: start and stop {:.3}, plant run {:.3}, {baseline}, plots {:.3}, post-run {:.3} of {:.3}: {:.1}% (target < {:.0}%)\n",
+                f(&t["start_stop_s"]),
+                f(&t["run_s"]),
+                f(&t["plots_s"]),
+                f(&t["post_run_s"]),
+                f(&t["total_s"]),
+                100.0 * f(&v["post_run_share"]),
+                100.0 * TARGET_POST_RUN_SHARE
+            ));
+        }
     }
     out.push_str(&format!("{}\n", provenance_line(&r["provenance"])));
     out
@@ -599,22 +631,27 @@ pub fn markdown(r: &Value) -> String {
         ));
     }
     if let Some(w) = r.get("whole_command") {
-        let speed = f(&w["command_over_kernel_speed"]);
-        md.push_str(&format!(
-            "| the whole `{}` command (processes, recording, baseline, plots, report) at least {} of its kernel's speed, alternating | {:.3} s against {:.3} s: {speed:.3} | {} |\n",
-            w["command"].as_str().unwrap_or("?"),
-            TARGET_COMMAND_OVER_KERNEL,
-            f(&w["command_s"]),
-            f(&w["kernel_s"]),
-            if speed >= TARGET_COMMAND_OVER_KERNEL { "met" } else { "missed" }
-        ));
-        let share = f(&w["post_run_share"]);
-        md.push_str(&format!(
-            "| its post-run work under {:.0}% of its wall time (the median run's own timing) | {:.1}% | {} |\n",
-            100.0 * TARGET_POST_RUN_SHARE,
-            100.0 * share,
-            if share < TARGET_POST_RUN_SHARE { "met" } else { "missed" }
-        ));
+        for (v, label) in [
+            (&w["first_run"], "a config's first run"),
+            (&w["repeat"], "a repeat (baseline cached)"),
+        ] {
+            let speed = f(&v["command_over_kernel_speed"]);
+            md.push_str(&format!(
+                "| the whole `{}` command (processes, recording, baseline, plots, report), {label}, at least {} of its kernel's speed, alternating | {:.3} s against {:.3} s: {speed:.3} | {} |\n",
+                w["command"].as_str().unwrap_or("?"),
+                TARGET_COMMAND_OVER_KERNEL,
+                f(&v["command_s"]),
+                f(&w["kernel_s"]),
+                if speed >= TARGET_COMMAND_OVER_KERNEL { "met" } else { "missed" }
+            ));
+            let share = f(&v["post_run_share"]);
+            md.push_str(&format!(
+                "| its post-run work, {label}, under {:.0}% of its wall time (the median run's own timing) | {:.1}% | {} |\n",
+                100.0 * TARGET_POST_RUN_SHARE,
+                100.0 * share,
+                if share < TARGET_POST_RUN_SHARE { "met" } else { "missed" }
+            ));
+        }
     }
     md.push_str("\n```text\n");
     md.push_str(&text(r));

@@ -10,6 +10,9 @@
 //! the plant ran. Either way it is the same function on the same inputs, so
 //! the same numbers to the bit.
 //!
+//! Both read and fill the [`super::baseline_cache`]: a run whose inputs
+//! an earlier run had takes that run's numbers (the same bits) instead.
+//!
 //! Not in real time: there a run lasts its simulated time anyway, and a
 //! second busy thread on a small machine would take CPU from the tick
 //! thread or a busy-polling controller.
@@ -19,6 +22,7 @@ use std::time::Instant;
 
 use surfvib_shared::report::PlantReport;
 
+use super::baseline_cache as cache;
 use super::plan::{Expected, RunPlan};
 use crate::error::CliError;
 use crate::input::Loaded;
@@ -30,8 +34,11 @@ type Computed = Result<(Baseline, Vec<String>), CliError>;
 /// A baseline started with the run.
 pub struct Early {
     expected: Expected,
-    thread: JoinHandle<(Computed, f64)>,
+    thread: JoinHandle<Timed>,
 }
+
+/// A baseline, the time it took, s, and whether it came from the cache.
+type Timed = (Computed, f64, bool);
 
 /// The baseline the run report uses, and what it cost.
 pub struct Done {
@@ -43,6 +50,8 @@ pub struct Done {
     pub compute_s: Option<f64>,
     /// It was computed beside the run.
     pub beside_run: bool,
+    /// It was read from the cache, not computed.
+    pub cached: bool,
     /// Wall time the launcher waited for it after the processes ended, s.
     pub wait_s: f64,
 }
@@ -92,6 +101,7 @@ pub fn finish(
             applied: Vec::new(),
             compute_s: None,
             beside_run: false,
+            cached: false,
             wait_s: 0.0,
         });
     }
@@ -104,22 +114,33 @@ pub fn finish(
         .filter(|e| same(&e.expected))
         .and_then(|e| e.thread.join().ok());
     let beside_run = early.is_some();
-    let (computed, compute_s) = early.unwrap_or_else(|| timed(loaded, sim_time, settle));
+    let (computed, compute_s, cached) = early.unwrap_or_else(|| timed(loaded, sim_time, settle));
     let (baseline, applied) = computed?;
     Ok(Done {
         baseline: Some(baseline),
         applied,
         compute_s: Some(compute_s),
         beside_run,
+        cached,
         wait_s: wait.elapsed().as_secs_f64(),
     })
 }
 
-/// The baseline and its compute time, s.
-fn timed(loaded: &Loaded, duration: f64, settle: f64) -> (Computed, f64) {
+/// The baseline, from the cache or computed (and then stored), with the
+/// time that took.
+fn timed(loaded: &Loaded, duration: f64, settle: f64) -> Timed {
     let t = Instant::now();
+    let cache = cache::dir().zip(cache::Key::new(loaded, duration, settle));
+    if let Some(hit) = cache.as_ref().and_then(|(dir, key)| cache::read(dir, key)) {
+        return (Ok(hit), t.elapsed().as_secs_f64(), true);
+    }
     let r = report::baseline(loaded, duration, settle);
-    (r, t.elapsed().as_secs_f64())
+    if let (Ok((b, applied)), Some((dir, key))) = (&r, &cache) {
+        if let Err(e) = cache::write(dir, key, b, applied) {
+            tracing::debug!("baseline cache {}: not stored: {e}", dir.display());
+        }
+    }
+    (r, t.elapsed().as_secs_f64(), false)
 }
 
 /// The calling thread yields the CPU to the plant and the controller when

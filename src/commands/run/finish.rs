@@ -108,6 +108,7 @@ fn timing(
         run_s: plant.wall_time_s,
         baseline_s: base.compute_s,
         baseline_beside_run: base.beside_run,
+        baseline_cached: base.cached,
         baseline_wait_s: base.wait_s,
         plots_s,
         report_s,

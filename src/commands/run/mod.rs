@@ -17,6 +17,7 @@
 //!   recording's attachment, plots, stdout) and the exit code.
 
 mod baseline;
+pub(crate) mod baseline_cache;
 mod finish;
 mod launch;
 mod plan;
