@@ -130,6 +130,10 @@ pub fn jobs(s: &Settings) -> Vec<Job> {
     out
 }
 
+/// The variable a Kubernetes Indexed Job's manifest sets to its
+/// `completions`, for `--shard auto`.
+pub const COUNT_VAR: &str = "SURFVIB_SHARD_COUNT";
+
 /// `--shard I/N` (1 <= I <= N).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Shard {
@@ -141,7 +145,7 @@ impl Shard {
     /// Parses `I/N`; the error says what is allowed.
     pub fn parse(text: &str) -> Result<Shard, String> {
         let bad = || {
-            format!("--shard {text:?} is not allowed: use I/N with whole numbers 1 <= I <= N (e.g. 1/4)")
+            format!("--shard {text:?} is not allowed: use I/N with whole numbers 1 <= I <= N (e.g. 1/4), or auto (from a Slurm array or a Kubernetes Indexed Job)")
         };
         let (i, n) = text.split_once('/').ok_or_else(bad)?;
         let (index, count) = (
@@ -152,6 +156,80 @@ impl Shard {
             return Err(bad());
         }
         Ok(Shard { index, count })
+    }
+
+    /// `--shard auto`: the shard a batch scheduler gave this process, from
+    /// its environment (`var` looks a variable up):
+    ///
+    /// - a Slurm job array: `SLURM_ARRAY_TASK_ID` among `SLURM_ARRAY_TASK_MIN`
+    ///   to `SLURM_ARRAY_TASK_MAX` by `SLURM_ARRAY_TASK_STEP` (1 if unset),
+    ///   `SLURM_ARRAY_TASK_COUNT` tasks in all, so `--array=0-3` and
+    ///   `--array=1-4` both give shards 1/4 to 4/4; an array with gaps
+    ///   (`--array=1,3,8`) is refused, its tasks' order being unknown;
+    /// - a Kubernetes Indexed Job: `JOB_COMPLETION_INDEX` (0-based) and the
+    ///   count from [`COUNT_VAR`], which the manifest sets to its
+    ///   `completions` (Kubernetes does not export that itself).
+    ///
+    /// Neither or both set is an error that says what to give instead.
+    pub fn from_env(var: &dyn Fn(&str) -> Option<String>) -> Result<(Shard, String), String> {
+        let slurm = var("SLURM_ARRAY_TASK_ID");
+        let k8s = var("JOB_COMPLETION_INDEX");
+        match (slurm, k8s) {
+            (Some(_), Some(_)) => Err(
+                "--shard auto: both SLURM_ARRAY_TASK_ID and JOB_COMPLETION_INDEX are set, so the scheduler is ambiguous: give --shard I/N".into(),
+            ),
+            (None, None) => Err(format!(
+                "--shard auto: neither SLURM_ARRAY_TASK_ID (a Slurm job array, sbatch --array) nor JOB_COMPLETION_INDEX (a Kubernetes Indexed Job, with {COUNT_VAR}) is set: run it as an array task or give --shard I/N"
+            )),
+            (Some(_), None) => {
+                let num = |name: &str, default: Option<u64>| -> Result<u64, String> {
+                    match var(name) {
+                        Some(v) => v.trim().parse::<u64>().map_err(|_| {
+                            format!("--shard auto: {name}={v:?} is not a whole number")
+                        }),
+                        None => default.ok_or_else(|| {
+                            format!("--shard auto: SLURM_ARRAY_TASK_ID is set but {name} is not (Slurm sets both for a job array)")
+                        }),
+                    }
+                };
+                let id_n = num("SLURM_ARRAY_TASK_ID", None)?;
+                let count = num("SLURM_ARRAY_TASK_COUNT", None)?;
+                let min = num("SLURM_ARRAY_TASK_MIN", None)?;
+                let max = num("SLURM_ARRAY_TASK_MAX", Some(min))?;
+                let step = num("SLURM_ARRAY_TASK_STEP", Some(1))?.max(1);
+                let contiguous = max >= min && (max - min) / step + 1 == count && (max - min) % step == 0;
+                if !contiguous {
+                    return Err(format!(
+                        "--shard auto: the Slurm array {min}-{max}:{step} does not hold {count} evenly spaced tasks (an array with gaps, e.g. --array=1,3,8?): use --array=0-{} or give --shard I/N",
+                        count.saturating_sub(1)
+                    ));
+                }
+                if id_n < min || id_n > max || (id_n - min) % step != 0 {
+                    return Err(format!(
+                        "--shard auto: SLURM_ARRAY_TASK_ID={id_n} is not a task of the array {min}-{max}:{step}"
+                    ));
+                }
+                let shard = Shard { index: (id_n - min) / step + 1, count };
+                Ok((shard, format!("SLURM_ARRAY_TASK_ID={id_n} of the array {min}-{max}:{step}")))
+            }
+            (None, Some(index)) => {
+                let i: u64 = index.trim().parse().map_err(|_| {
+                    format!("--shard auto: JOB_COMPLETION_INDEX={index:?} is not a whole number")
+                })?;
+                let count = var(COUNT_VAR).ok_or_else(|| {
+                    format!("--shard auto: JOB_COMPLETION_INDEX is set but {COUNT_VAR} is not: set it to the Indexed Job's completions (docs/cluster.md)")
+                })?;
+                let n: u64 = count.trim().parse().ok().filter(|n| *n > 0).ok_or_else(|| {
+                    format!("--shard auto: {COUNT_VAR}={count:?} is not allowed: a whole number >= 1 (the Indexed Job's completions)")
+                })?;
+                if i >= n {
+                    return Err(format!(
+                        "--shard auto: JOB_COMPLETION_INDEX={i} is not below {COUNT_VAR}={n} (the index is 0-based)"
+                    ));
+                }
+                Ok((Shard { index: i + 1, count: n }, format!("JOB_COMPLETION_INDEX={i} of {COUNT_VAR}={n}")))
+            }
+        }
     }
 
     /// The positions of the jobs (of `total`) this shard runs.
@@ -367,6 +445,97 @@ pub fn case_words(case: &Case) -> String {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+
+    /// `Shard::from_env` over the variables `vars` only.
+    fn from(vars: &[(&str, &str)]) -> Result<(Shard, String), String> {
+        let owned: Vec<(String, String)> = vars
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect();
+        Shard::from_env(&|name| {
+            owned
+                .iter()
+                .find(|(k, _)| k == name)
+                .map(|(_, v)| v.clone())
+        })
+    }
+
+    fn slurm(id: &str, min: &str, max: &str, count: &str) -> Vec<(&'static str, String)> {
+        vec![
+            ("SLURM_ARRAY_TASK_ID", id.into()),
+            ("SLURM_ARRAY_TASK_MIN", min.into()),
+            ("SLURM_ARRAY_TASK_MAX", max.into()),
+            ("SLURM_ARRAY_TASK_COUNT", count.into()),
+        ]
+    }
+
+    fn shard_of(vars: &[(&'static str, String)]) -> Result<Shard, String> {
+        let v: Vec<(&str, &str)> = vars.iter().map(|(k, v)| (*k, v.as_str())).collect();
+        from(&v).map(|(s, _)| s)
+    }
+
+    #[test]
+    fn a_slurm_array_task_is_its_place_in_the_array_1_based() {
+        let sh = |index, count| Ok(Shard { index, count });
+        // --array=0-3 and --array=1-4 are the same four shards.
+        for (id, want) in [("0", 1), ("1", 2), ("3", 4)] {
+            assert_eq!(shard_of(&slurm(id, "0", "3", "4")), sh(want, 4));
+        }
+        for (id, want) in [("1", 1), ("4", 4)] {
+            assert_eq!(shard_of(&slurm(id, "1", "4", "4")), sh(want, 4));
+        }
+        // --array=10-16:3 is tasks 10, 13, 16.
+        let mut stepped = slurm("13", "10", "16", "3");
+        stepped.push(("SLURM_ARRAY_TASK_STEP", "3".into()));
+        assert_eq!(shard_of(&stepped), sh(2, 3));
+        // A single task array.
+        assert_eq!(shard_of(&slurm("7", "7", "7", "1")), sh(1, 1));
+        let (_, source) = from(&[
+            ("SLURM_ARRAY_TASK_ID", "2"),
+            ("SLURM_ARRAY_TASK_MIN", "0"),
+            ("SLURM_ARRAY_TASK_MAX", "3"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ])
+        .unwrap();
+        assert_eq!(source, "SLURM_ARRAY_TASK_ID=2 of the array 0-3:1");
+    }
+
+    #[test]
+    fn a_slurm_array_with_gaps_or_a_stray_id_is_refused() {
+        // --array=1,3,8: min 1, max 8, 3 tasks, not evenly spaced.
+        let e = shard_of(&slurm("3", "1", "8", "3")).unwrap_err();
+        assert!(e.contains("gaps") && e.contains("--array=0-2"), "{e}");
+        let e = shard_of(&slurm("9", "0", "3", "4")).unwrap_err();
+        assert!(e.contains("SLURM_ARRAY_TASK_ID=9 is not a task"), "{e}");
+        let e = shard_of(&slurm("x", "0", "3", "4")).unwrap_err();
+        assert!(
+            e.contains("SLURM_ARRAY_TASK_ID=\"x\" is not a whole number"),
+            "{e}"
+        );
+        let e = from(&[("SLURM_ARRAY_TASK_ID", "1")]).unwrap_err();
+        assert!(e.contains("SLURM_ARRAY_TASK_COUNT is not"), "{e}");
+    }
+
+    #[test]
+    fn a_kubernetes_completion_index_is_0_based_with_an_explicit_count() {
+        let k8s = |i: &str, n: &str| from(&[("JOB_COMPLETION_INDEX", i), (COUNT_VAR, n)]);
+        assert_eq!(k8s("0", "4").unwrap().0, Shard { index: 1, count: 4 });
+        assert_eq!(k8s("3", "4").unwrap().0, Shard { index: 4, count: 4 });
+        assert!(k8s("4", "4").unwrap_err().contains("0-based"));
+        assert!(k8s("0", "0").unwrap_err().contains(">= 1"));
+        let e = from(&[("JOB_COMPLETION_INDEX", "0")]).unwrap_err();
+        assert!(e.contains(COUNT_VAR) && e.contains("completions"), "{e}");
+    }
+
+    #[test]
+    fn no_scheduler_or_two_of_them_is_refused_naming_the_variables() {
+        let e = from(&[]).unwrap_err();
+        for name in ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX", "--shard I/N"] {
+            assert!(e.contains(name), "{e}");
+        }
+        let e = from(&[("SLURM_ARRAY_TASK_ID", "0"), ("JOB_COMPLETION_INDEX", "0")]).unwrap_err();
+        assert!(e.contains("both"), "{e}");
+    }
 
     /// Scenario a, and b with seeded noise; laws fixed and adaptive; a grid
     /// of 10 and 20 kN at 5 Hz.

@@ -257,8 +257,46 @@ fn merge_of_two_shards_equals_the_unsharded_run() {
     for i in ["1", "2"] {
         let shard = surfvib(&with(&["--shard", &format!("{i}/2"), "--json"]));
         assert_eq!(shard.code, Some(0), "{}", shard.stderr);
-        fs::write(s.path(&format!("s{i}.json")), shard.stdout).unwrap();
+        fs::write(s.path(&format!("s{i}.json")), &shard.stdout).unwrap();
+        // The same shard as a scheduler gives it: task i-1 of a Slurm array
+        // 0-1, completion index i-1 of a Kubernetes Indexed Job of 2.
+        let task = (i.parse::<u64>().unwrap() - 1).to_string();
+        let slurm = [
+            ("SLURM_ARRAY_TASK_ID", task.as_str()),
+            ("SLURM_ARRAY_TASK_MIN", "0"),
+            ("SLURM_ARRAY_TASK_MAX", "1"),
+            ("SLURM_ARRAY_TASK_COUNT", "2"),
+        ];
+        let k8s = [
+            ("JOB_COMPLETION_INDEX", task.as_str()),
+            ("SURFVIB_SHARD_COUNT", "2"),
+        ];
+        let given: Value = serde_json::from_str(&shard.stdout).unwrap();
+        for env in [&slurm[..], &k8s[..]] {
+            let auto = surfvib_env(&with(&["--shard", "auto", "--json"]), env);
+            assert_eq!(auto.code, Some(0), "{env:?}: {}", auto.stderr);
+            assert!(
+                auto.stderr.contains(&format!("shard {i}/2")),
+                "{}",
+                auto.stderr
+            );
+            let auto: Value = serde_json::from_str(&auto.stdout).unwrap();
+            for key in ["shard", "settings", "runs"] {
+                assert_eq!(auto[key], given[key], "{env:?}: {key} differs");
+            }
+        }
     }
+    // No scheduler: refused, saying what to give.
+    let none = surfvib_env(
+        &with(&["--shard", "auto"]),
+        &[("SLURM_ARRAY_TASK_ID", ""), ("JOB_COMPLETION_INDEX", "")],
+    );
+    assert_eq!(none.code, Some(2), "{}", none.stderr);
+    assert!(
+        none.stderr.contains("neither SLURM_ARRAY_TASK_ID") && none.stderr.contains("--shard I/N"),
+        "{}",
+        none.stderr
+    );
     let md = s.path("control.md");
     let merged = ok_json(&[
         "bench",

@@ -92,8 +92,11 @@ pub struct Args {
     )]
     pub period_ms: f64,
     /// Run only slice I of N of the jobs (1 <= I <= N); combine the JSON
-    /// outputs with `surfvib bench merge`.
-    #[arg(long, value_name = "I/N")]
+    /// outputs with `surfvib bench merge`. `auto`: the slice of this task
+    /// of a Slurm job array (SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_COUNT)
+    /// or a Kubernetes Indexed Job (JOB_COMPLETION_INDEX, 0-based, with
+    /// SURFVIB_SHARD_COUNT set to its completions); docs/cluster.md.
+    #[arg(long, value_name = "I/N|auto")]
     pub shard: Option<String>,
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N", default_value_t = 0)]
@@ -111,12 +114,21 @@ pub struct Args {
 
 pub fn run(args: Args) -> CliResult {
     let started = Instant::now();
-    let shard = args
-        .shard
-        .as_deref()
-        .map(Shard::parse)
-        .transpose()
-        .map_err(CliError::usage)?;
+    let shard = match args.shard.as_deref() {
+        None => None,
+        Some("auto") => {
+            let (shard, source) =
+                Shard::from_env(&|name| std::env::var(name).ok().filter(|v| !v.is_empty()))
+                    .map_err(CliError::usage)?;
+            errln!(
+                "surfvib bench control: --shard auto: shard {}/{} ({source})",
+                shard.index,
+                shard.count
+            );
+            Some(shard)
+        }
+        Some(text) => Some(Shard::parse(text).map_err(CliError::usage)?),
+    };
     let mut laws = args.laws.clone();
     for l in &laws {
         if l == external::LAW && args.external.is_none() {
