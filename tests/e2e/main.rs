@@ -15,6 +15,7 @@ mod cli;
 mod damaged_recordings;
 mod faults;
 mod fmu;
+mod live;
 mod modbus;
 mod plots;
 mod python_controller;

@@ -40,13 +40,7 @@ fn start_run(scratch: &Scratch, out: &Path, extra: &[&str]) -> (Watched, u16) {
         .arg(out)
         .args(extra);
     let mut run = Watched::spawn(&mut cmd);
-    let line = run.wait_for("modbus: listening on 127.0.0.1:", Duration::from_secs(60));
-    let port = line
-        .split("listening on 127.0.0.1:")
-        .nth(1)
-        .and_then(|rest| rest.split(|c: char| !c.is_ascii_digit()).next())
-        .and_then(|p| p.parse().ok())
-        .unwrap_or_else(|| panic!("no port in {line:?}"));
+    let port = run.wait_for_port("modbus: listening on 127.0.0.1:", Duration::from_secs(60));
     (run, port)
 }
 

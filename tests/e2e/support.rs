@@ -371,6 +371,17 @@ impl Watched {
         );
     }
 
+    /// Waits for a stderr line with `prefix` followed by a port number
+    /// (`listening on 127.0.0.1:` then `40123`); returns the port.
+    pub fn wait_for_port(&mut self, prefix: &str, timeout: Duration) -> u16 {
+        let line = self.wait_for(prefix, timeout);
+        line.split(prefix)
+            .nth(1)
+            .and_then(|rest| rest.split(|c: char| !c.is_ascii_digit()).next())
+            .and_then(|p| p.parse().ok())
+            .unwrap_or_else(|| panic!("no port after {prefix:?} in {line:?}"))
+    }
+
     /// Waits for the exit (killing the process after `timeout`) and
     /// returns the status with all of stderr.
     pub fn finish(mut self, timeout: Duration) -> (ExitStatus, String) {

@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use surfvib_shared::errln;
 
 use clap::Parser;
-use surfvib_plant::recording::RunMeta;
+use surfvib_plant::recording::{LiveServer, RunMeta};
 use surfvib_plant::replay::{RecordedSettings, PLANT_SETTINGS_KEY};
 use surfvib_plant::rt::tick_loop;
 use surfvib_plant::rt::{os, recorder, report};
@@ -93,10 +93,31 @@ fn main() -> ExitCode {
         Ok(o) => o,
         Err(e) => return usage(e),
     };
-    let (mut sink, mut recorder) = match recorder::start_with_options(
+    let live = match args.live {
+        None => None,
+        Some(_) if !(args.live_rate_hz.is_finite() && args.live_rate_hz >= 0.0) => {
+            return usage(format!(
+                "--live-rate-hz {}: not allowed: a rate >= 0 (0: every sample)",
+                args.live_rate_hz
+            ))
+        }
+        Some(addr) => match LiveServer::start(addr, args.live_rate_hz) {
+            Ok(l) => {
+                errln!(
+                    "surfvib-plant: live: ws://{} (Foxglove WebSocket; samples at most {} per second)",
+                    l.addr(),
+                    if args.live_rate_hz > 0.0 { args.live_rate_hz.to_string() } else { "every one".into() }
+                );
+                Some(l)
+            }
+            Err(e) => return usage(format!("--live {addr}: {e}")),
+        },
+    };
+    let (mut sink, mut recorder) = match recorder::start_with_live(
         args.out.as_deref(),
         &run_meta(&args, &loaded, &p),
         options,
+        live,
     ) {
         Ok(r) => r,
         Err(e) => return usage(format!("--out: cannot create the recording: {e}")),

@@ -65,12 +65,17 @@ mod cdr;
 mod channels;
 mod event;
 mod export;
+mod live;
 mod reader;
 mod writer;
 
 pub use append::{append_attachment, AppendError, COPY_PIECE};
 pub use event::{Event, EventDeriver, EventKind};
 pub use export::{export_csv, export_recording_csv, ExportError};
+pub use live::{
+    LiveCounts, LiveServer, BACKLOG as LIVE_BACKLOG,
+    DEFAULT_MAX_RATE_HZ as LIVE_DEFAULT_MAX_RATE_HZ,
+};
 pub use reader::{
     read_recording, scan_recording, ReadError, RecordedAttachment, RecordedMessage, Recording,
 };

@@ -48,7 +48,9 @@ use crossbeam_channel::{bounded, Receiver, Sender, TryRecvError, TrySendError};
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample, PROTOCOL_VERSION};
 
 pub use crate::recording::{Event, EventKind};
-use crate::recording::{EventDeriver, McapRecorder, RunMeta, WriteError, FILE_NAME};
+use crate::recording::{
+    EventDeriver, LiveCounts, LiveServer, McapRecorder, RunMeta, WriteError, FILE_NAME,
+};
 
 /// Queue capacity: several seconds of 1 kHz records, so a slow disk is
 /// absorbed without drops.
@@ -153,6 +155,8 @@ pub struct RecorderReport {
     pub error: Option<String>,
     /// The recording (`recording.mcap`), if one was written.
     pub files: Vec<PathBuf>,
+    /// What the live view sent, if one ran.
+    pub live: Option<LiveCounts>,
 }
 
 /// Starts the recorder thread writing `dir/recording.mcap` (or only
@@ -164,7 +168,8 @@ pub fn start(dir: Option<&Path>) -> std::io::Result<(RecordSink, JoinHandle<Reco
         version: env!("CARGO_PKG_VERSION").to_string(),
         ..RunMeta::default()
     };
-    let (sink, parts) = spawn(dir, &meta, Options::default()).map_err(std::io::Error::other)?;
+    let (sink, parts) =
+        spawn(dir, &meta, Options::default(), None).map_err(std::io::Error::other)?;
     // Dropping the closing sender: the thread closes the file right after
     // draining.
     Ok((sink, parts.handle))
@@ -187,7 +192,18 @@ pub fn start_with_options(
     meta: &RunMeta,
     options: Options,
 ) -> Result<(RecordSink, Recorder), WriteError> {
-    let (sink, parts) = spawn(dir, meta, options)?;
+    start_with_live(dir, meta, options, None)
+}
+
+/// [`start_with_options`] that also offers every record to a live view
+/// (on the I/O thread: the tick loop never sees it).
+pub fn start_with_live(
+    dir: Option<&Path>,
+    meta: &RunMeta,
+    options: Options,
+    live: Option<LiveServer>,
+) -> Result<(RecordSink, Recorder), WriteError> {
+    let (sink, parts) = spawn(dir, meta, options, live)?;
     Ok((
         sink,
         Recorder {
@@ -209,6 +225,7 @@ fn spawn(
     dir: Option<&Path>,
     meta: &RunMeta,
     options: Options,
+    live: Option<LiveServer>,
 ) -> Result<(RecordSink, Parts), WriteError> {
     let (tx, rx) = bounded(options.queue_capacity.max(1));
     let out = match dir {
@@ -220,7 +237,7 @@ fn spawn(
     let handle = std::thread::Builder::new()
         .name("surfvib-recorder".into())
         .stack_size(super::os::THREAD_STACK_BYTES)
-        .spawn(move || drain(rx, out, drained_tx, closing_rx, options))
+        .spawn(move || drain(rx, out, live, drained_tx, closing_rx, options))
         .map_err(|source| WriteError::Create {
             path: PathBuf::from("(recorder thread)"),
             source,
@@ -296,6 +313,7 @@ impl Drop for Recorder {
 fn drain(
     rx: Receiver<Record>,
     mut out: Option<McapRecorder>,
+    mut live: Option<LiveServer>,
     drained_tx: Sender<RecorderReport>,
     closing_rx: Receiver<Option<String>>,
     options: Options,
@@ -355,6 +373,10 @@ fn drain(
             Record::Event(_) => report.events += 1,
         }
         report.events += derived.len() as u64;
+        if let Some(l) = live.as_mut() {
+            l.publish(&r);
+            derived.iter().for_each(|e| l.publish(&Record::Event(*e)));
+        }
         if let Some(w) = out.as_mut() {
             if !options.write_delay.is_zero() {
                 std::thread::sleep(options.write_delay);
@@ -367,6 +389,20 @@ fn drain(
                 out = None;
             }
         }
+    }
+    // The run is over: the viewers are let go before the report waits.
+    if let Some(l) = live {
+        let c = l.counts;
+        report.live = Some(c);
+        l.stop();
+        errln!(
+            "surfvib-plant: live: offered {} samples, {} commands, {} ground truths, {} events to the viewers ({} samples and ground truths left out by the rate bound)",
+            c.sent[0],
+            c.sent[1],
+            c.sent[2],
+            c.sent[3],
+            c.decimated
+        );
     }
     let _ = drained_tx.send(report.clone());
     // Wait for the plant report (or for the owner to give up on it).

@@ -26,6 +26,14 @@ pub struct PlantArgs {
     /// Write plant-report.json, latency .hgrm files and the recording here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Serve the run live over the Foxglove WebSocket protocol here
+    /// (port 0: one the OS picks; the log says which).
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub live: Option<std::net::SocketAddr>,
+    /// Most samples (and ground-truth messages) per wall second the live
+    /// view sends (0: every one).
+    #[arg(long, value_name = "HZ", default_value_t = crate::recording::LIVE_DEFAULT_MAX_RATE_HZ, allow_negative_numbers = true)]
+    pub live_rate_hz: f64,
     #[command(flatten)]
     pub options: PlantOptions,
 }
@@ -170,6 +178,15 @@ impl PlantArgs {
                 out.extend([flag.into(), p.clone().into_os_string()]);
             }
         }
+        if let Some(a) = self.live {
+            out.extend(["--live".into(), a.to_string().into()]);
+            if self.live_rate_hz != crate::recording::LIVE_DEFAULT_MAX_RATE_HZ {
+                out.extend([
+                    "--live-rate-hz".into(),
+                    self.live_rate_hz.to_string().into(),
+                ]);
+            }
+        }
         out.extend(self.options.to_args());
         out
     }
@@ -205,6 +222,8 @@ mod tests {
             config: Some("runs/x/config.toml".into()),
             survey: Some("runs/x/survey.csv".into()),
             out: Some("runs/x".into()),
+            live: Some("127.0.0.1:0".parse().unwrap()),
+            live_rate_hz: 12.5,
             options: PlantOptions {
                 duration: 12.345678901234567,
                 tick_ms: 0.5,
@@ -231,6 +250,8 @@ mod tests {
             config: None,
             survey: None,
             out: None,
+            live: None,
+            live_rate_hz: crate::recording::LIVE_DEFAULT_MAX_RATE_HZ,
             options: PlantOptions::default(),
         };
         assert_eq!(parse(&only_instance.to_args()), only_instance);

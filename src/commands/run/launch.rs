@@ -62,6 +62,12 @@ fn plant_proc(plan: &RunPlan) -> Proc {
         config: Some(plan.config_path.clone()),
         survey: plan.survey_path.clone(),
         out: Some(plan.out.clone()),
+        live: plan.live.map(|l| l.listen),
+        live_rate_hz: plan
+            .live
+            .map_or(surfvib_plant::recording::LIVE_DEFAULT_MAX_RATE_HZ, |l| {
+                l.rate_hz
+            }),
         options: plan.plant.clone(),
     };
     Proc {

@@ -67,6 +67,16 @@ pub struct Args {
     /// Default: the scenario's controller, else adaptive.
     #[arg(long, value_name = "LAW|external|modbus")]
     pub controller: Option<String>,
+    /// Serve the run live while it runs: the recording's channels over the
+    /// Foxglove WebSocket protocol (open ws://ADDR in Foxglove); default
+    /// address 127.0.0.1:8765 (port 0: one the OS picks; the log says
+    /// which). docs/live.md.
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
+    pub live: Option<std::net::SocketAddr>,
+    /// With --live: most samples (and ground-truth messages) per wall
+    /// second sent to viewers (default 50; 0: every one).
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    pub live_rate_hz: Option<f64>,
     /// With --controller modbus: the address the Modbus TCP device listens
     /// on, e.g. 127.0.0.1:1502 (port 0: one the OS chooses; the log says
     /// which).

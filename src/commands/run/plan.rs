@@ -46,6 +46,8 @@ pub struct RunPlan {
     pub json: bool,
     /// The plant's numbers for a run of full length.
     pub expected: Expected,
+    /// `--live`: the plant serves the run to viewers.
+    pub live: Option<LiveChoice>,
 }
 
 /// The controller of the run.
@@ -82,6 +84,7 @@ pub fn plan(args: &Args) -> Result<RunPlan, CliError> {
     // limits, so this also covers the plant and the controller.
     surfvib_shared::limits::check_run_limits("surfvib run").map_err(CliError::failed)?;
     let flags = Flags::check(args)?;
+    let live = live_choice(args)?;
     let instance = claim_instance(args.instance.as_deref())?;
     let source = Source {
         config: args.scenario.clone(),
@@ -130,6 +133,7 @@ pub fn plan(args: &Args) -> Result<RunPlan, CliError> {
         controller_exe,
         json: args.json,
         expected,
+        live,
     })
 }
 
@@ -256,18 +260,52 @@ fn modbus_flags(
         "--modbus-heartbeat-timeout-s",
         args.modbus_heartbeat_timeout_s.unwrap_or(1.0),
     )?;
-    // The controller binds it later; a port in use is refused now, before
-    // anything starts, rather than as a controller that failed.
-    if let Err(e) = std::net::TcpListener::bind(listen) {
-        return Err(CliError::usage(format!(
-            "--modbus-listen {listen}: cannot listen there: {e}; choose another address or port"
-        )));
-    }
+    can_listen("--modbus-listen", listen)?;
     Ok(Some(ModbusChoice {
         listen,
         word_order: args.modbus_word_order.unwrap_or(WordOrderArg::Big),
         heartbeat_timeout_s,
     }))
+}
+
+/// A process of the run binds `addr` later; a port in use is refused now,
+/// before anything starts, rather than as a process that failed.
+fn can_listen(flag: &str, addr: std::net::SocketAddr) -> Result<(), CliError> {
+    std::net::TcpListener::bind(addr).map(drop).map_err(|e| {
+        CliError::usage(format!(
+            "{flag} {addr}: cannot listen there: {e}; choose another address or port"
+        ))
+    })
+}
+
+/// `--live [ADDR]` and `--live-rate-hz`: where the plant serves the live
+/// view and how many samples per second it sends.
+fn live_choice(args: &Args) -> Result<Option<LiveChoice>, CliError> {
+    let Some(listen) = args.live else {
+        if args.live_rate_hz.is_some() {
+            return Err(CliError::usage(
+                "--live-rate-hz is for --live; add --live [ADDR], or drop --live-rate-hz",
+            ));
+        }
+        return Ok(None);
+    };
+    let rate_hz = args
+        .live_rate_hz
+        .unwrap_or(surfvib_plant::recording::LIVE_DEFAULT_MAX_RATE_HZ);
+    if !(rate_hz.is_finite() && rate_hz >= 0.0) {
+        return Err(CliError::usage(format!(
+            "--live-rate-hz {rate_hz}: not allowed: samples per second >= 0 (0: every one)"
+        )));
+    }
+    can_listen("--live", listen)?;
+    Ok(Some(LiveChoice { listen, rate_hz }))
+}
+
+/// Where the live view listens and its sample rate bound.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiveChoice {
+    pub listen: std::net::SocketAddr,
+    pub rate_hz: f64,
 }
 
 /// The instance to run on: `--instance` unless another run lives on it (a
