@@ -242,3 +242,57 @@ fn live_flags_are_checked_before_anything_starts() {
         .usage_error(&[&format!("--live {addr}"), "cannot listen"]);
     assert!(!Path::new(out).exists(), "a refused run wrote {out}");
 }
+
+#[test]
+fn the_dashboard_page_plots_the_run_in_headless_chromium() {
+    let scratch = Scratch::new("live-dashboard");
+    let out = scratch.path("run");
+    let (run, port) = start_run(&scratch, &out, &["--real-time", "--duration", "10"]);
+    let shot = scratch.path("dashboard.png");
+    let page = Command::new(python())
+        .current_dir(ROOT)
+        .arg("scripts/dashboard_check.py")
+        .args(["--url", &format!("http://127.0.0.1:{port}/"), "--out"])
+        .arg(&shot)
+        .output()
+        .expect("start the dashboard check");
+    let printed = String::from_utf8_lossy(&page.stdout).into_owned();
+    let (r, log) = finish(run, &out);
+    assert!(
+        page.status.success(),
+        "the dashboard check failed (it needs chromium: apt-get install chromium): {}\n{printed}\n{log}",
+        String::from_utf8_lossy(&page.stderr)
+    );
+    assert_eq!(r.dropped_records, 0);
+    let v: Value = serde_json::from_str(&printed).expect("the check's JSON");
+    let (a, b) = (&v["first"]["state"], &v["second"]["state"]);
+    assert_eq!(a["connected"], true, "{v}");
+    assert_eq!(a["channels"].as_array().map(Vec::len), Some(4), "{v}");
+    // The plots move with the run: more samples, later simulated time.
+    assert!(u(a, "samples") > 0, "{v}");
+    assert!(u(b, "samples") > u(a, "samples"), "{v}");
+    assert!(f(b, "last_sim_time_s") > f(a, "last_sim_time_s"), "{v}");
+    // The page's last hook-load point is the recorded sample's, in kN.
+    let last = &v["second"]["last"]["hook"]["last"];
+    let (t, kn) = (last[0].as_f64().unwrap(), last[1].as_f64().unwrap());
+    let rec = read_recording(&out.join("recording.mcap")).expect("the recording");
+    let s = rec
+        .messages
+        .iter()
+        .find_map(|m| match m.record {
+            Record::Sample(s) if s.sim_time_s == t => Some(s),
+            _ => None,
+        })
+        .unwrap_or_else(|| panic!("no recorded sample at {t} s"));
+    assert!(
+        (kn * 1e3 - s.hook_load_n).abs() <= 1e-9 * s.hook_load_n.abs(),
+        "page {kn} kN, recorded {} N",
+        s.hook_load_n
+    );
+    let png = std::fs::read(&shot).expect("the screenshot");
+    assert!(
+        png.starts_with(b"\x89PNG") && png.len() > 10_000,
+        "{} bytes",
+        png.len()
+    );
+}

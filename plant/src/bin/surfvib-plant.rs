@@ -104,7 +104,7 @@ fn main() -> ExitCode {
         Some(addr) => match LiveServer::start(addr, args.live_rate_hz) {
             Ok(l) => {
                 errln!(
-                    "surfvib-plant: live: ws://{} (Foxglove WebSocket; samples at most {} per second)",
+                    "surfvib-plant: live: ws://{0} (Foxglove WebSocket; samples at most {1} per second); dashboard http://{0}/",
                     l.addr(),
                     if args.live_rate_hz > 0.0 { args.live_rate_hz.to_string() } else { "every one".into() }
                 );

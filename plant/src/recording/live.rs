@@ -1,6 +1,8 @@
 //! The live view: the recording's four channels served over the Foxglove
 //! WebSocket protocol (the `foxglove` crate's server, subprotocol
-//! `foxglove.sdk.v1`) while the run runs.
+//! `foxglove.sdk.v1`) while the run runs, behind a front door
+//! ([`super::live_front`]) that also serves the dashboard page and the
+//! Foxglove layout on the same address.
 //!
 //! Same topics, same fields and the same log times (simulated time, ns) as
 //! `recording.mcap`; the payloads are JSON with the JSON Schemas of the same
@@ -33,6 +35,7 @@ use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
 
 use super::channels::ChannelMessage;
 use super::event::Event;
+use super::live_front::Front;
 use super::sim_ns;
 use crate::rt::recorder::Record;
 
@@ -55,6 +58,7 @@ pub struct LiveCounts {
 /// A running live server.
 pub struct LiveServer {
     server: Option<WebSocketServerHandle>,
+    front: Option<Front>,
     /// The channels' context: the server and the channels hold it weakly.
     _context: Arc<Context>,
     addr: SocketAddr,
@@ -94,14 +98,19 @@ impl LiveServer {
             channel::<GroundTruth>(&ctx)?,
             channel::<Event>(&ctx)?,
         ];
+        // The user's address is the front door's (the page and the
+        // layout over HTTP, WebSocket upgrades passed on to this server).
         let server = WebSocketServer::new()
             .name(format!("surfvib {}", env!("CARGO_PKG_VERSION")))
             .context(&ctx)
-            .bind(listen.ip().to_string(), listen.port())
+            .bind("127.0.0.1", 0)
             .message_backlog_size(BACKLOG)
             .start_blocking()
-            .map_err(|e| format!("cannot listen on {listen}: {e}"))?;
-        let addr = SocketAddr::new(listen.ip(), server.port());
+            .map_err(|e| format!("the WebSocket server: {e}"))?;
+        let backend = SocketAddr::from(([127, 0, 0, 1], server.port()));
+        let front =
+            Front::start(listen, backend).map_err(|e| format!("cannot listen there: {e}"))?;
+        let addr = front.addr;
         let min_gap_ns = if max_rate_hz > 0.0 {
             (1e9 / max_rate_hz) as u64
         } else {
@@ -109,6 +118,7 @@ impl LiveServer {
         };
         Ok(LiveServer {
             server: Some(server),
+            front: Some(front),
             _context: ctx,
             addr,
             channels,
@@ -167,8 +177,83 @@ impl LiveServer {
 
     /// Disconnects the viewers and stops listening.
     pub fn stop(mut self) {
+        if let Some(f) = self.front.take() {
+            f.stop();
+        }
         if let Some(s) = self.server.take() {
             s.stop().wait_blocking();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::Value;
+    use surfvib_shared::grade::LOWER_G;
+    use surfvib_shared::units::STANDARD_GRAVITY;
+
+    use crate::recording::live_front::{dashboard, LAYOUT};
+
+    fn fields<T: ChannelMessage>() -> (&'static str, Vec<&'static str>) {
+        (T::TOPIC, T::FIELDS.iter().map(|f| f.name).collect())
+    }
+
+    /// Every plot of the shipped Foxglove layout names a field the live
+    /// view and the recording carry, and the RMS plot's title states the
+    /// grade table's bands.
+    #[test]
+    fn the_foxglove_layout_plots_fields_that_exist() {
+        let layout: Value = serde_json::from_str(LAYOUT).expect("the layout is JSON");
+        let channels = [
+            fields::<PlantSample>(),
+            fields::<Command>(),
+            fields::<GroundTruth>(),
+            fields::<Event>(),
+        ];
+        let panels = layout["configById"].as_object().expect("configById");
+        let mut paths = 0;
+        for (id, panel) in panels {
+            for p in panel["paths"].as_array().expect("paths") {
+                let v = p["value"].as_str().expect("a path value");
+                let (topic, field) = v.split_once('.').expect("/topic.field");
+                let (_, names) = channels
+                    .iter()
+                    .find(|(t, _)| *t == topic)
+                    .unwrap_or_else(|| panic!("{id}: no channel {topic}"));
+                assert!(names.contains(&field), "{id}: {topic} has no field {field}");
+                paths += 1;
+            }
+        }
+        assert!(paths >= 10, "{paths} paths");
+        // Every panel the layout tree shows is configured, and vice versa.
+        let tree = layout["layout"].to_string();
+        for id in panels.keys() {
+            assert!(tree.contains(&format!("\"{id}\"")), "{id} not placed");
+        }
+        let lower: Vec<String> = LOWER_G[1..].iter().map(|g| format!("{g}")).collect();
+        let ms: Vec<String> = LOWER_G[1..]
+            .iter()
+            .map(|g| format!("{:.1}", g * STANDARD_GRAVITY))
+            .collect();
+        let title = panels["Plot!rms"]["title"].as_str().unwrap();
+        let want = format!(
+            "grades 1-7 start at {} g = {} m/s2",
+            lower.join(", "),
+            ms.join(", ")
+        );
+        assert!(title.contains(&want), "{title:?} should say {want:?}");
+    }
+
+    /// The page's grade bands are the grade table's.
+    #[test]
+    fn the_dashboard_carries_the_grade_table() {
+        let page = dashboard();
+        assert!(!page.contains("__"), "a placeholder left in the page");
+        assert!(
+            page.contains("const GRADES_G = [0, 0.5, 1, 2, 3, 5, 8, 15];"),
+            "grades"
+        );
+        assert_eq!(LOWER_G, [0.0, 0.5, 1.0, 2.0, 3.0, 5.0, 8.0, 15.0]);
     }
 }

@@ -66,6 +66,7 @@ mod channels;
 mod event;
 mod export;
 mod live;
+mod live_front;
 mod reader;
 mod writer;
 

@@ -68,7 +68,8 @@ pub struct Args {
     #[arg(long, value_name = "LAW|external|modbus")]
     pub controller: Option<String>,
     /// Serve the run live while it runs: the recording's channels over the
-    /// Foxglove WebSocket protocol (open ws://ADDR in Foxglove); default
+    /// Foxglove WebSocket protocol (open ws://ADDR in Foxglove) and a
+    /// dashboard page for any browser at http://ADDR/; default
     /// address 127.0.0.1:8765 (port 0: one the OS picks; the log says
     /// which). docs/live.md.
     #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
