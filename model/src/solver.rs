@@ -1016,6 +1016,19 @@ pub enum Simd {
 }
 
 impl Simd {
+    /// Every copy the CPU runs, widest first (the first is [`Simd::detect`]).
+    pub fn available() -> Vec<Simd> {
+        let best = Simd::detect();
+        [Simd::Avx512, Simd::Avx2, Simd::Baseline]
+            .into_iter()
+            .filter(|&s| match best {
+                Simd::Avx512 => true,
+                Simd::Avx2 => s != Simd::Avx512,
+                Simd::Baseline => s == Simd::Baseline,
+            })
+            .collect()
+    }
+
     /// The best the CPU offers.
     pub fn detect() -> Simd {
         #[cfg(target_arch = "x86_64")]

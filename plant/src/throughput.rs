@@ -143,33 +143,63 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// Times one case: a warm-up, then `work.reps` repetitions; medians.
 pub fn measure(case: &Case, work: Work, simd: Simd) -> Result<Measurement, String> {
-    let (mut model, paper_dt_unstable) = build(case)?;
-    model.set_simd(simd);
-    let n = model.nodes();
+    let mut m = measure_side_by_side(case, work, &[simd])?;
+    Ok(m.remove(0))
+}
+
+/// Times one case on several compiled copies of the node loop, side by
+/// side: a model per copy, all warmed up, then each repetition runs every
+/// copy in turn, so a slow spell of a shared machine falls on all of them
+/// alike. One measurement per copy, in the order given. A copy the CPU
+/// cannot run is measured as the best one it can ([`Model::set_simd`]);
+/// ask for [`Simd::available`] ones.
+pub fn measure_side_by_side(
+    case: &Case,
+    work: Work,
+    simds: &[Simd],
+) -> Result<Vec<Measurement>, String> {
+    let mut models = Vec::with_capacity(simds.len());
+    for &simd in simds {
+        let (mut model, paper_dt_unstable) = build(case)?;
+        model.set_simd(simd);
+        models.push((model, paper_dt_unstable, Vec::new()));
+    }
+    let Some((first, ..)) = models.first() else {
+        return Err("no copy of the node loop to time".into());
+    };
+    let n = first.nodes();
     let steps = (work.node_steps_per_rep / n as f64).ceil().max(10.0) as u64;
-    model.run_steps(steps / 4 + 1); // warm caches and branch predictors
-    let reps = work.reps.max(1);
-    let times: Vec<f64> = (0..reps)
-        .map(|_| {
+    for (model, ..) in &mut models {
+        model.run_steps(steps / 4 + 1); // warm caches and branch predictors
+    }
+    for _ in 0..work.reps.max(1) {
+        for (model, _, times) in &mut models {
             let t = Instant::now();
             model.run_steps(steps);
-            t.elapsed().as_secs_f64().max(1e-12)
+            times.push(t.elapsed().as_secs_f64().max(1e-12));
+        }
+    }
+    Ok(models
+        .into_iter()
+        .zip(simds)
+        .map(|((model, paper_dt_unstable, times), &simd)| {
+            let repetitions = times.len();
+            let wall = median(times);
+            Measurement {
+                case: *case,
+                nodes: n,
+                dx_m: model.grid().h,
+                dt_s: model.dt(),
+                stability_limit_s: model.stability_limit(),
+                paper_dt_unstable,
+                ns_per_node_step: wall * 1e9 / (steps as f64 * n as f64),
+                realtime_factor: steps as f64 * model.dt() / wall,
+                repetitions,
+                steps,
+                simd,
+            }
         })
-        .collect();
-    let wall = median(times);
-    Ok(Measurement {
-        case: *case,
-        nodes: n,
-        dx_m: model.grid().h,
-        dt_s: model.dt(),
-        stability_limit_s: model.stability_limit(),
-        paper_dt_unstable,
-        ns_per_node_step: wall * 1e9 / (steps as f64 * n as f64),
-        realtime_factor: steps as f64 * model.dt() / wall,
-        repetitions: reps,
-        steps,
-        simd,
-    })
+        .collect())
 }
 
 /// Grid sizes of the standard table.
@@ -230,6 +260,27 @@ mod tests {
         assert_eq!(m.dt_s, PAPER_DT);
         assert!(!m.paper_dt_unstable);
         assert!(m.ns_per_node_step > 0.0 && m.realtime_factor > 0.0);
+    }
+
+    #[test]
+    fn copies_side_by_side_run_the_same_work() {
+        let case = Case {
+            friction: FrictionModel::Elastoplastic,
+            nodes: 500,
+            step: Step::Default,
+        };
+        let all = Simd::available();
+        let m = measure_side_by_side(&case, TINY, &all).unwrap();
+        assert_eq!(m.len(), all.len());
+        for (x, simd) in m.iter().zip(&all) {
+            assert_eq!(x.simd, *simd);
+            assert_eq!(
+                (x.steps, x.nodes, x.dt_s),
+                (m[0].steps, m[0].nodes, m[0].dt_s)
+            );
+            assert!(x.ns_per_node_step > 0.0);
+        }
+        assert!(measure_side_by_side(&case, TINY, &[]).is_err());
     }
 
     #[test]

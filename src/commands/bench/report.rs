@@ -325,7 +325,7 @@ pub fn run(args: Args) -> CliResult {
     sections.push(super::tick::markdown(&tick));
 
     // Solver throughput.
-    let mut solver_args = strings(&["bench", "solver", "--json", "--baseline"]);
+    let mut solver_args = strings(&["bench", "solver", "--json", "--baseline", "--all-simd"]);
     if quick {
         solver_args.push("--quick".into());
     }

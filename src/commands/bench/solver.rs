@@ -3,8 +3,11 @@
 //! (where the grid allows it) and at the default dt. The measurement is
 //! `surfvib_plant::throughput`, shared with `cargo bench -p surfvib-plant`.
 //! With `--baseline` each case also runs on the baseline copy of the node
-//! loop (SSE2, two lanes) right after the detected one, so the gain of the
-//! wider vectors is read off one run on one machine.
+//! loop (SSE2, two lanes) side by side with the detected one, so the gain
+//! of the wider vectors is read off one run on one machine; `--all-simd`
+//! runs every copy the CPU has, so on an AVX-512 machine the AVX2 copy's
+//! time against the AVX-512 one's is measured on the same core at the same
+//! clock (issue 13's "AVX2 no more than 2.5x AVX-512" is that ratio).
 
 use serde_json::{json, Value};
 use surfvib_plant::model::solver::Simd;
@@ -36,7 +39,16 @@ pub struct Args {
     /// loop, right after the detected one, and show both and their ratio.
     #[arg(long)]
     pub baseline: bool,
+    /// Time every case on every compiled copy of the node loop the CPU
+    /// runs (AVX-512, AVX2, baseline SSE2), side by side, and show each
+    /// copy's time and AVX2's over AVX-512's.
+    #[arg(long)]
+    pub all_simd: bool,
 }
+
+/// Most AVX2 time per node-step over AVX-512's, same core and clock, for
+/// the default friction law (issue 13).
+pub const AVX2_OVER_AVX512_TARGET: f64 = 2.5;
 
 /// Smallest and largest grid accepted (the paper's well is 4200 m long).
 const NODES_RANGE: (usize, usize) = (10, 1_000_000);
@@ -84,6 +96,16 @@ pub fn run(args: Args) -> CliResult {
     if args.baseline {
         command.push_str(" --baseline");
     }
+    if args.all_simd {
+        command.push_str(" --all-simd");
+    }
+    let copies = if args.all_simd {
+        Simd::available()
+    } else if args.baseline && simd != Simd::Baseline {
+        vec![simd, Simd::Baseline]
+    } else {
+        vec![simd]
+    };
     let cases: Vec<_> = throughput::standard_cases(&nodes)
         .into_iter()
         .filter(|c| wanted.is_empty() || wanted.contains(&c.friction))
@@ -98,13 +120,7 @@ pub fn run(args: Args) -> CliResult {
             throughput::friction_name(case.friction),
             case.step.name()
         );
-        let detected = throughput::measure(case, work, simd).map_err(CliError::failed)?;
-        let baseline = if args.baseline {
-            Some(throughput::measure(case, work, Simd::Baseline).map_err(CliError::failed)?)
-        } else {
-            None
-        };
-        rows.push((detected, baseline));
+        rows.push(throughput::measure_side_by_side(case, work, &copies).map_err(CliError::failed)?);
     }
     let report = report(&command, &rows, work, simd);
     if args.json {
@@ -121,17 +137,15 @@ fn join(v: &[usize]) -> String {
     v.iter().map(usize::to_string).collect::<Vec<_>>().join(",")
 }
 
-/// The JSON report: provenance, settings and one row per case (with the
-/// baseline copy's time and the ratio when it was measured).
-pub fn report(
-    command: &str,
-    rows: &[(Measurement, Option<Measurement>)],
-    work: Work,
-    simd: Simd,
-) -> Value {
+/// The JSON report: provenance, settings and one row per case: the
+/// detected copy's numbers, plus the other copies' times and ratios when
+/// they were measured (`rows[i][0]` is the detected copy).
+pub fn report(command: &str, rows: &[Vec<Measurement>], work: Work, simd: Simd) -> Value {
     let rows: Vec<Value> = rows
         .iter()
-        .map(|(m, baseline)| {
+        .filter_map(|copies| {
+            let m = copies.first()?;
+            let of = |s: Simd| copies.iter().find(|c| c.simd == s);
             let mut row = json!({
                 "friction": throughput::friction_name(m.case.friction),
                 "dt_requested": m.case.step.name(),
@@ -145,11 +159,17 @@ pub fn report(
                 "steps_per_repetition": m.steps,
                 "note": m.dt_note(),
             });
-            if let Some(b) = baseline {
+            if let Some(b) = of(Simd::Baseline).filter(|_| m.simd != Simd::Baseline) {
                 row["baseline_ns_per_node_step"] = json!(b.ns_per_node_step);
                 row["speedup_over_baseline"] = json!(b.ns_per_node_step / m.ns_per_node_step);
             }
-            row
+            if let (Some(a2), Some(a5)) = (of(Simd::Avx2), of(Simd::Avx512)) {
+                if m.simd == Simd::Avx512 {
+                    row["avx2_ns_per_node_step"] = json!(a2.ns_per_node_step);
+                    row["avx2_over_avx512"] = json!(a2.ns_per_node_step / a5.ns_per_node_step);
+                }
+            }
+            Some(row)
         })
         .collect();
     json!({
@@ -178,9 +198,37 @@ fn rtf(x: f64) -> String {
     }
 }
 
+/// Optional column pairs: (JSON key, its ratio's key, text heads,
+/// markdown heads). A pair is shown when any case has it.
+const EXTRA: [(&str, &str, [&str; 2], [&str; 2]); 2] = [
+    (
+        "baseline_ns_per_node_step",
+        "speedup_over_baseline",
+        ["baseline ns", "x faster"],
+        ["baseline ns per node-step", "x faster than baseline"],
+    ),
+    (
+        "avx2_ns_per_node_step",
+        "avx2_over_avx512",
+        ["AVX2 ns", "AVX2/512"],
+        ["AVX2 ns per node-step", "AVX2 / AVX-512 time"],
+    ),
+];
+
+/// The optional column pairs this report carries.
+fn extras(report: &Value) -> Vec<usize> {
+    (0..EXTRA.len())
+        .filter(|&i| {
+            report["cases"]
+                .as_array()
+                .is_some_and(|c| c.iter().any(|r| r.get(EXTRA[i].0).is_some()))
+        })
+        .collect()
+}
+
 /// The cells of one table row: friction, nodes, dt asked, dt, ns, x real
-/// time, note, then the baseline's ns and the ratio if measured.
-fn cells(r: &Value) -> Vec<String> {
+/// time, note, then each optional pair shown.
+fn cells(r: &Value, extras: &[usize]) -> Vec<String> {
     let mut c = vec![
         r["friction"].as_str().unwrap_or("?").to_string(),
         r["nodes"].to_string(),
@@ -190,23 +238,75 @@ fn cells(r: &Value) -> Vec<String> {
         rtf(f(&r["realtime_factor"])),
         r["note"].as_str().unwrap_or("").to_string(),
     ];
-    if r.get("baseline_ns_per_node_step").is_some() {
-        c.push(format!("{:.2}", f(&r["baseline_ns_per_node_step"])));
-        c.push(format!("{:.2}", f(&r["speedup_over_baseline"])));
+    for &i in extras {
+        let (ns, ratio, ..) = EXTRA[i];
+        for key in [ns, ratio] {
+            c.push(r.get(key).map_or("-".into(), |v| format!("{:.2}", f(v))));
+        }
     }
     c
 }
 
-fn cases(report: &Value) -> impl Iterator<Item = Vec<String>> + '_ {
-    report["cases"].as_array().into_iter().flatten().map(cells)
+fn cases<'a>(report: &'a Value, extras: &'a [usize]) -> impl Iterator<Item = Vec<String>> + 'a {
+    report["cases"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(move |r| cells(r, extras))
 }
 
-/// Whether the report carries the baseline columns.
-fn has_baseline(report: &Value) -> bool {
-    report["cases"].as_array().is_some_and(|c| {
-        c.iter()
-            .any(|r| r.get("baseline_ns_per_node_step").is_some())
-    })
+/// What the copies side by side say for the default friction law: the
+/// AVX2-over-AVX-512 target where both ran, else, on a CPU without
+/// AVX-512, that it is not measurable there and how AVX2 scales over the
+/// 2-lane baseline instead. `None` without the other copies.
+fn avx2_target(report: &Value) -> Option<String> {
+    let default = throughput::friction_name(
+        surfvib_shared::config::Config::paper_default()
+            .friction
+            .model,
+    );
+    let cases = report["cases"].as_array()?;
+    let ratios = |key: &str| -> Vec<(String, f64)> {
+        cases
+            .iter()
+            .filter(|r| r["friction"] == default)
+            .filter_map(|r| {
+                let x = r.get(key)?.as_f64()?;
+                let at = format!(
+                    "{} nodes {} dt",
+                    r["nodes"],
+                    r["dt_requested"].as_str().unwrap_or("?")
+                );
+                Some((at, x))
+            })
+            .collect()
+    };
+    let list = |v: &[(String, f64)]| {
+        v.iter()
+            .map(|(at, x)| format!("{at} {x:.2}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let avx2 = ratios("avx2_over_avx512");
+    if !avx2.is_empty() {
+        let worst = avx2.iter().map(|(_, x)| *x).fold(f64::NAN, f64::max);
+        return Some(format!(
+            "AVX2 against AVX-512 on the same core and clock, the default friction law ({default}): time per node-step {} (target <= {AVX2_OVER_AVX512_TARGET}; 8 lanes against 4, so 2 where the arithmetic is the limit, less where memory is): {}",
+            list(&avx2),
+            if worst <= AVX2_OVER_AVX512_TARGET { "met" } else { "missed" }
+        ));
+    }
+    let all_simd = report["provenance"]["command"]
+        .as_str()
+        .is_some_and(|c| c.contains("--all-simd"));
+    let over_baseline = ratios("speedup_over_baseline");
+    if all_simd && report["simd"] == "Avx2" && !over_baseline.is_empty() {
+        return Some(format!(
+            "This CPU has no AVX-512, so AVX2 against AVX-512 at the same clock (target <= {AVX2_OVER_AVX512_TARGET}) is not measurable here; run `surfvib bench solver --all-simd` on one that has it. How the kernel scales with lanes here, the default friction law ({default}): AVX2 (4 lanes) is faster than the baseline SSE2 copy (2 lanes) by {}",
+            list(&over_baseline)
+        ));
+    }
+    None
 }
 
 /// The text table printed by default.
@@ -217,15 +317,11 @@ fn text(report: &Value) -> String {
         report["repetitions"],
         report["simd"].as_str().unwrap_or("?")
     );
-    let baseline = has_baseline(report);
+    let extras = extras(report);
     let line = |c: &[String]| {
-        let extra = if baseline {
-            format!("{:>12} {:>9}  ", c[7], c[8])
-        } else {
-            String::new()
-        };
+        let extra: String = c[7..].iter().map(|x| format!("{x:>12} ")).collect();
         format!(
-            "{:<13} {:>7} {:>8} {:>11} {:>14} {:>12}  {extra}{}\n",
+            "{:<13} {:>7} {:>8} {:>11} {:>14} {:>12}  {extra} {}\n",
             c[0], c[1], c[2], c[3], c[4], c[5], c[6]
         )
     };
@@ -238,14 +334,17 @@ fn text(report: &Value) -> String {
         "x real time",
         "note",
     ];
-    if baseline {
-        head.extend(["baseline ns", "x faster"]);
+    for &i in &extras {
+        head.extend(EXTRA[i].2);
     }
     out.push_str(&line(
         &head.iter().map(|h| h.to_string()).collect::<Vec<_>>(),
     ));
-    for c in cases(report) {
+    for c in cases(report, &extras) {
         out.push_str(&line(&c));
+    }
+    if let Some(t) = avx2_target(report) {
+        out.push_str(&format!("{t}\n"));
     }
     out.push_str(&format!("{}\n", provenance_line(&report["provenance"])));
     out
@@ -263,20 +362,110 @@ pub fn markdown(report: &Value) -> String {
         report["repetitions"],
         report["simd"].as_str().unwrap_or("?")
     );
-    if has_baseline(report) {
-        out.push_str(
-            "| friction | nodes | dt asked | dt (s) | ns per node-step | x real time | note \
-             | baseline ns per node-step | x faster than baseline |\n",
-        );
-        out.push_str("|---|---:|---|---:|---:|---:|---|---:|---:|\n");
-    } else {
-        out.push_str(
-            "| friction | nodes | dt asked | dt (s) | ns per node-step | x real time | note |\n",
-        );
-        out.push_str("|---|---:|---|---:|---:|---:|---|\n");
+    let extras = extras(report);
+    let mut head = vec![
+        "friction",
+        "nodes",
+        "dt asked",
+        "dt (s)",
+        "ns per node-step",
+        "x real time",
+        "note",
+    ];
+    let mut rule = String::from("|---|---:|---|---:|---:|---:|---|");
+    for &i in &extras {
+        head.extend(EXTRA[i].3);
+        rule.push_str("---:|---:|");
     }
-    for c in cases(report) {
+    out.push_str(&format!("| {} |\n{rule}\n", head.join(" | ")));
+    for c in cases(report, &extras) {
         out.push_str(&format!("| {} |\n", c.join(" | ")));
     }
+    if let Some(t) = avx2_target(report) {
+        out.push_str(&format!("\n{t}.\n"));
+    }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use surfvib_plant::throughput::{Case, Step};
+    use surfvib_shared::config::FrictionModel;
+
+    fn m(simd: Simd, ns: f64) -> Measurement {
+        Measurement {
+            case: Case {
+                friction: FrictionModel::Elastoplastic,
+                nodes: 1000,
+                step: Step::Default,
+            },
+            nodes: 1000,
+            dx_m: 4.2,
+            dt_s: 5e-4,
+            stability_limit_s: 8e-4,
+            paper_dt_unstable: false,
+            ns_per_node_step: ns,
+            realtime_factor: 1.0,
+            repetitions: 1,
+            steps: 10,
+            simd,
+        }
+    }
+
+    #[test]
+    fn the_avx2_ratio_is_judged_against_its_target() {
+        let rows = [vec![
+            m(Simd::Avx512, 1.0),
+            m(Simd::Avx2, 1.6),
+            m(Simd::Baseline, 3.0),
+        ]];
+        let r = report(
+            "surfvib bench solver --all-simd",
+            &rows,
+            Work::QUICK,
+            Simd::Avx512,
+        );
+        let case = &r["cases"][0];
+        assert_eq!(f(&case["avx2_over_avx512"]), 1.6);
+        assert_eq!(f(&case["speedup_over_baseline"]), 3.0);
+        let md = markdown(&r);
+        assert!(
+            md.contains("| AVX2 ns per node-step | AVX2 / AVX-512 time |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("1000 nodes default dt 1.60 (target <= 2.5"),
+            "{md}"
+        );
+        assert!(md.contains("): met."), "{md}");
+        let slow = [vec![m(Simd::Avx512, 1.0), m(Simd::Avx2, 2.6)]];
+        let r = report(
+            "surfvib bench solver --all-simd",
+            &slow,
+            Work::QUICK,
+            Simd::Avx512,
+        );
+        assert!(text(&r).contains("): missed"), "{}", text(&r));
+    }
+
+    #[test]
+    fn without_avx512_the_ratio_is_said_to_be_unmeasurable() {
+        let rows = [vec![m(Simd::Avx2, 2.0), m(Simd::Baseline, 3.0)]];
+        let r = report(
+            "surfvib bench solver --all-simd",
+            &rows,
+            Work::QUICK,
+            Simd::Avx2,
+        );
+        assert!(r["cases"][0].get("avx2_over_avx512").is_none());
+        let t = text(&r);
+        assert!(t.contains("not measurable here"), "{t}");
+        assert!(t.contains("1000 nodes default dt 1.50"), "{t}");
+        // Only the detected copy: no ratio, no sentence.
+        let one = [vec![m(Simd::Avx2, 2.0)]];
+        let r = report("surfvib bench solver", &one, Work::QUICK, Simd::Avx2);
+        assert!(avx2_target(&r).is_none());
+        assert!(!markdown(&r).contains("baseline ns"));
+    }
 }
