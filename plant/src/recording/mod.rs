@@ -78,7 +78,8 @@ pub use live::{
     DEFAULT_MAX_RATE_HZ as LIVE_DEFAULT_MAX_RATE_HZ,
 };
 pub use reader::{
-    read_recording, scan_recording, ReadError, RecordedAttachment, RecordedMessage, Recording,
+    read_recording, scan_recording, Follower, ReadError, RecordedAttachment, RecordedMessage,
+    Recording,
 };
 pub use writer::{McapRecorder, RunMeta, WriteError};
 

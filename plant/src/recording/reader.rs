@@ -347,48 +347,83 @@ pub fn scan_recording(
     path: &Path,
     mut on_message: impl FnMut(RecordedMessage) -> Result<(), String>,
 ) -> Result<Recording, ReadError> {
-    let io = |source| ReadError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    let file = File::open(path).map_err(io)?;
-    let size = file.metadata().map_err(io)?.len();
-    let mut magic = [0u8; 8];
-    if size < 8 || file.read_exact_at(&mut magic, 0).is_err() || magic[..] != *mcap::MAGIC {
-        return Err(ReadError::NotMcap {
+    let mut s = Scan::open(path)?;
+    s.run(&mut on_message, false).map_err(|e| s.stop(e))?;
+    Ok(s.finish())
+}
+
+/// Reads a recording while the plant still writes it, so that what
+/// [`scan_recording`] would do after the run is mostly done during it:
+/// [`Follower::advance`] hands over the messages of every chunk written
+/// since its last call, [`Follower::finish`] the rest once the writer is
+/// done, and returns the same [`Recording`] with the same messages in the
+/// same order as [`scan_recording`] of the finished file.
+///
+/// While following, only what is certainly final is taken: a whole chunk
+/// whose lengths, CRC and records check out, and the records outside
+/// chunks before it. The writer's provisional end (Data End, Footer), a
+/// record that runs past the end of the file so far, and anything that
+/// does not check out (a chunk being written over the provisional end may
+/// be read half old, half new) wait for the next call; damage is judged by
+/// [`Follower::finish`] alone, as [`scan_recording`] judges it.
+pub struct Follower {
+    path: PathBuf,
+    scan: Option<Scan>,
+    /// Where the next call goes on from (the first byte not yet taken).
+    pos: u64,
+}
+
+impl Follower {
+    /// Follows `path` (it need not exist yet).
+    pub fn new(path: &Path) -> Follower {
+        Follower {
             path: path.to_path_buf(),
-        });
+            scan: None,
+            pos: 8,
+        }
     }
-    let mut s = Scan {
-        file: &file,
-        size,
-        path,
-        rec: Recording::default(),
-        channels: BTreeMap::new(),
-        footer: None,
-        chunks: 0,
-        last_log_ns: None,
-        open_damage: None,
-        after_damage: false,
-    };
-    s.run(&mut on_message).map_err(|e| match e {
-        Stop::Io(e) => io(e),
-        Stop::Read(e) => e,
-    })?;
-    let mut rec = s.rec;
-    if rec.incomplete.is_none() {
-        rec.incomplete = match s.footer {
-            None => Some("the file ends without a footer".into()),
-            Some(f) if f.summary_start == 0 => Some(
-                "the file has no summary: the run did not close it (killed?); \
-                 it holds everything up to its last chunk"
-                    .into(),
-            ),
-            Some(_) => None,
+
+    /// Hands over the messages of the chunks that became final since the
+    /// last call. Not an error: the file not there yet, or not yet an MCAP
+    /// file's first bytes.
+    pub fn advance(
+        &mut self,
+        mut on_message: impl FnMut(RecordedMessage) -> Result<(), String>,
+    ) -> Result<(), ReadError> {
+        let s = match &mut self.scan {
+            Some(s) => s,
+            None => match Scan::open(&self.path) {
+                Ok(s) => self.scan.insert(s),
+                Err(ReadError::NotMcap { .. }) => return Ok(()),
+                Err(ReadError::Io { source, .. })
+                    if source.kind() == std::io::ErrorKind::NotFound =>
+                {
+                    return Ok(())
+                }
+                Err(e) => return Err(e),
+            },
         };
+        s.size = s.file.metadata().map_err(|e| s.stop(Stop::Io(e)))?.len();
+        s.pos = self.pos;
+        let r = s.run(&mut on_message, true);
+        self.pos = s.pos;
+        r.map_err(|e| s.stop(e))
     }
-    rec.complete = rec.incomplete.is_none();
-    Ok(rec)
+
+    /// Reads the rest of the finished file as [`scan_recording`] would.
+    pub fn finish(
+        mut self,
+        mut on_message: impl FnMut(RecordedMessage) -> Result<(), String>,
+    ) -> Result<Recording, ReadError> {
+        let mut s = match self.scan.take() {
+            Some(s) => s,
+            None => Scan::open(&self.path)?,
+        };
+        s.size = s.file.metadata().map_err(|e| s.stop(Stop::Io(e)))?.len();
+        s.pos = self.pos;
+        s.run(&mut on_message, false).map_err(|e| s.stop(e))?;
+        Ok(s.finish())
+    }
 }
 
 enum Stop {
@@ -402,10 +437,12 @@ impl From<std::io::Error> for Stop {
     }
 }
 
-struct Scan<'a> {
-    file: &'a File,
+struct Scan {
+    file: File,
     size: u64,
-    path: &'a Path,
+    path: PathBuf,
+    /// The next record's offset.
+    pos: u64,
     rec: Recording,
     channels: BTreeMap<u16, (Topic, String)>,
     footer: Option<mcap::records::Footer>,
@@ -430,7 +467,64 @@ fn u32_at(b: &[u8], at: usize) -> Option<u32> {
         .map(|x| u32::from_le_bytes(x.try_into().unwrap()))
 }
 
-impl Scan<'_> {
+impl Scan {
+    /// Opens `path` (checking the magic) for a scan from its first record.
+    fn open(path: &Path) -> Result<Scan, ReadError> {
+        let io = |source| ReadError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let file = File::open(path).map_err(io)?;
+        let size = file.metadata().map_err(io)?.len();
+        let mut magic = [0u8; 8];
+        if size < 8 || file.read_exact_at(&mut magic, 0).is_err() || magic[..] != *mcap::MAGIC {
+            return Err(ReadError::NotMcap {
+                path: path.to_path_buf(),
+            });
+        }
+        Ok(Scan {
+            file,
+            size,
+            path: path.to_path_buf(),
+            pos: 8,
+            rec: Recording::default(),
+            channels: BTreeMap::new(),
+            footer: None,
+            chunks: 0,
+            last_log_ns: None,
+            open_damage: None,
+            after_damage: false,
+        })
+    }
+
+    fn stop(&self, e: Stop) -> ReadError {
+        match e {
+            Stop::Io(source) => ReadError::Io {
+                path: self.path.clone(),
+                source,
+            },
+            Stop::Read(e) => e,
+        }
+    }
+
+    /// The recording read, with what its end says is missing.
+    fn finish(self) -> Recording {
+        let mut rec = self.rec;
+        if rec.incomplete.is_none() {
+            rec.incomplete = match self.footer {
+                None => Some("the file ends without a footer".into()),
+                Some(f) if f.summary_start == 0 => Some(
+                    "the file has no summary: the run did not close it (killed?); \
+                     it holds everything up to its last chunk"
+                        .into(),
+                ),
+                Some(_) => None,
+            };
+        }
+        rec.complete = rec.incomplete.is_none();
+        rec
+    }
+
     fn read_at(&self, offset: u64, len: u64) -> std::io::Result<Vec<u8>> {
         // Callers checked offset + len <= size.
         let mut buf = vec![0u8; len as usize];
@@ -488,16 +582,24 @@ impl Scan<'_> {
         self.after_damage = true;
     }
 
+    /// Reads records from `self.pos` on, leaving `self.pos` after the last
+    /// one taken. `follow`: the file is still being written; stop, without
+    /// judging it, at the first record that is not certainly final (see
+    /// [`Follower`]).
     fn run(
         &mut self,
         on_message: &mut impl FnMut(RecordedMessage) -> Result<(), String>,
+        follow: bool,
     ) -> Result<(), Stop> {
-        let mut pos = 8u64;
         loop {
-            if pos == self.size {
+            let pos = self.pos;
+            if pos >= self.size {
                 return Ok(());
             }
             if self.size - pos < 9 {
+                if follow {
+                    return Ok(());
+                }
                 let mut b = [0u8; 1];
                 self.file.read_exact_at(&mut b, pos)?;
                 let chunk_no = (b[0] == op::CHUNK).then(|| {
@@ -512,11 +614,17 @@ impl Scan<'_> {
             let opcode = head[0];
             let len = u64::from_le_bytes(head[1..].try_into().unwrap());
             let room = self.size - pos - 9;
+            let known = (op::HEADER..=op::DATA_END).contains(&opcode);
+            // The writer's provisional end is written over by its next
+            // flush; anything that does not check out yet may be a record
+            // still being written.
+            if follow && (!known || len > room || opcode == op::DATA_END || opcode == op::FOOTER) {
+                return Ok(());
+            }
             let chunk_no = (opcode == op::CHUNK).then(|| self.chunks + 1);
             if opcode == op::CHUNK {
                 self.chunks += 1;
             }
-            let known = (op::HEADER..=op::DATA_END).contains(&opcode);
             if !known || len > room {
                 let reason = if !known {
                     format!("unknown opcode {opcode:#04x}")
@@ -534,7 +642,7 @@ impl Scan<'_> {
                 match next {
                     Some(next) => {
                         self.damage(pos, next - pos, chunk_no, reason);
-                        pos = next;
+                        self.pos = next;
                         continue;
                     }
                     None if known && len <= self.size => {
@@ -551,12 +659,23 @@ impl Scan<'_> {
                     }
                 }
             }
-            let body = self.read_at(pos + 9, len)?;
             let end = pos + 9 + len;
+            // A record outside a chunk has no CRC: while following, taken
+            // only once the next record's header is there too, so it is not
+            // the one the writer's next flush may be writing.
+            if follow && opcode != op::CHUNK && end + 9 > self.size {
+                return Ok(());
+            }
+            let body = self.read_at(pos + 9, len)?;
             if opcode == op::CHUNK {
                 let n = self.chunks;
                 match self.chunk(&body, on_message) {
                     Ok(()) => self.after_damage = false,
+                    Err(ChunkError::Damaged(..)) if follow => {
+                        // Perhaps read while being written: again later.
+                        self.chunks -= 1;
+                        return Ok(());
+                    }
                     Err(ChunkError::Damaged(reason, times)) => {
                         self.damage_in(pos, end - pos, Some(n), times, reason)
                     }
@@ -578,6 +697,7 @@ impl Scan<'_> {
                             return Ok(());
                         }
                     }
+                    Err(_) if follow => return Ok(()),
                     Err(e) => self.damage(
                         pos,
                         end - pos,
@@ -586,7 +706,7 @@ impl Scan<'_> {
                     ),
                 }
             }
-            pos = end;
+            self.pos = end;
         }
     }
 

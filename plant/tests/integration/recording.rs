@@ -329,6 +329,104 @@ fn a_file_cut_anywhere_yields_every_whole_chunk() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A follower reading the file while the recorder writes it (chunk by
+/// chunk, each followed by a provisional end that the next flush writes
+/// over) hands over, across its calls and its finish, exactly the messages
+/// and the recording a scan of the finished file gives.
+#[test]
+fn a_follower_reads_a_recording_being_written_as_a_scan_of_the_finished_file() {
+    let dir = temp_dir("follow");
+    let path = dir.join(FILE_NAME);
+    let records = synthetic(20_000);
+    let mut follower = recording::Follower::new(&path);
+    let mut during = Vec::new();
+    // Before the file exists: nothing, no error.
+    follower
+        .advance(|m| {
+            during.push(m);
+            Ok(())
+        })
+        .unwrap();
+    assert!(during.is_empty());
+    let writing = std::sync::atomic::AtomicBool::new(true);
+    let mut calls = 0u64;
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            let mut w = McapRecorder::create(&path, &meta()).unwrap();
+            for (i, r) in records.iter().enumerate() {
+                w.write(r).unwrap();
+                if i % 5000 == 0 {
+                    std::thread::yield_now();
+                }
+            }
+            w.finish(Some(b"{\"report\": 1}".as_slice())).unwrap();
+            writing.store(false, std::sync::atomic::Ordering::SeqCst);
+        });
+        while writing.load(std::sync::atomic::Ordering::SeqCst) {
+            follower
+                .advance(|m| {
+                    during.push(m);
+                    Ok(())
+                })
+                .unwrap();
+            calls += 1;
+        }
+    });
+    let taken_while_writing = during.len();
+    let mut all = during;
+    let followed = follower
+        .finish(|m| {
+            all.push(m);
+            Ok(())
+        })
+        .unwrap();
+    let mut scanned = read_recording(&path).unwrap();
+    assert!(
+        followed.complete && scanned.complete,
+        "{:?}",
+        followed.incomplete
+    );
+    assert!(followed.damaged.is_empty(), "{:?}", followed.damaged);
+    assert_eq!(all.len(), scanned.messages.len());
+    assert_eq!(format!("{all:?}"), format!("{:?}", scanned.messages));
+    scanned.messages.clear();
+    assert_eq!(format!("{followed:?}"), format!("{scanned:?}"));
+    assert!(calls > 1, "{calls} calls");
+    eprintln!(
+        "follower: {calls} calls while writing, {taken_while_writing} of {} messages taken then",
+        all.len()
+    );
+
+    // Following a file that stays open (a killed run): whole chunks only,
+    // never a record twice, then the same end as a scan.
+    let open = dir.join("open.mcap");
+    let mut w = McapRecorder::create(&open, &meta()).unwrap();
+    for r in &records[..2500] {
+        w.write(r).unwrap();
+    }
+    let mut f = recording::Follower::new(&open);
+    let mut got = Vec::new();
+    for _ in 0..3 {
+        f.advance(|m| {
+            got.push(m);
+            Ok(())
+        })
+        .unwrap();
+    }
+    let scan = read_recording(&open).unwrap();
+    assert_eq!(format!("{got:?}"), format!("{:?}", scan.messages));
+    let rest = f
+        .finish(|m| {
+            got.push(m);
+            Ok(())
+        })
+        .unwrap();
+    assert_eq!(got.len(), scan.messages.len());
+    assert_eq!(rest.incomplete, scan.incomplete);
+    drop(w);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn export_writes_one_csv_per_channel() {
     let dir = temp_dir("export");

@@ -146,7 +146,7 @@ fn timed(loaded: &Loaded, duration: f64, settle: f64) -> Timed {
 /// The calling thread yields the CPU to the plant and the controller when
 /// they want it (nice 19; Linux sets it per thread). Its numbers do not
 /// depend on it, only when they are ready.
-fn lower_priority() {
+pub(super) fn lower_priority() {
     // SAFETY: gettid has no preconditions; setpriority only reads its
     // arguments. A refusal leaves the priority as it was, which is harmless.
     unsafe {

@@ -12,8 +12,8 @@ use surfvib_shared::report::run::RunTiming;
 use surfvib_shared::report::{ControllerReport, PlantReport, RunReport};
 use surfvib_shared::{errln, out, outln};
 
-use super::baseline;
 use super::plan::RunPlan;
+use super::{baseline, plot_series};
 use crate::error::{CliError, CliResult};
 use crate::input::Loaded;
 use crate::output::{print_json, write_text};
@@ -36,6 +36,7 @@ pub fn finish(
     outcome: Outcome,
     clock: Clock,
     early: Option<baseline::Early>,
+    following: Option<plot_series::Following>,
 ) -> CliResult {
     let reports = Instant::now();
     let plant = match plant_report(&plan.out, &outcome) {
@@ -50,9 +51,15 @@ pub fn finish(
     // and before the baseline is joined: a baseline still running beside the
     // run then finishes on the other core while they are drawn.
     let drawn = Instant::now();
-    let plots = (recording.exists() && !outcome.interrupted && !after::stop_asked())
-        .then(|| run_plots(&plan.out, &recording, &plan.loaded))
-        .flatten();
+    let wanted = recording.exists() && !outcome.interrupted && !after::stop_asked();
+    let plots = if wanted {
+        run_plots(&plan.out, &recording, &plan.loaded, following)
+    } else {
+        if let Some(f) = following {
+            f.stop();
+        }
+        None
+    };
     let plots_s = plots.is_some().then(|| drawn.elapsed().as_secs_f64());
     let base = baseline::finish(early, &plan.loaded, &plant)?;
     let built = Instant::now();
@@ -261,20 +268,29 @@ fn with_recorder_warnings(mut warnings: Vec<String>, plant: &PlantReport) -> Vec
     warnings
 }
 
-/// The run's pictures into `OUT/plots/`, from the recording. A picture is
-/// a by-product: a failure is a warning, never a failed run.
-fn run_plots(out: &Path, recording: &Path, loaded: &Loaded) -> Option<PathBuf> {
+/// The run's pictures into `OUT/plots/`, from the recording (most of it
+/// read during the run by `following`, in lockstep). A picture is a
+/// by-product: a failure is a warning, never a failed run.
+fn run_plots(
+    out: &Path,
+    recording: &Path,
+    loaded: &Loaded,
+    following: Option<plot_series::Following>,
+) -> Option<PathBuf> {
     let dir = out.join("plots");
     let result = surfvib_shared::private_fs::create_dir_all(&dir)
         .map_err(|e| e.to_string())
-        .and_then(|()| {
-            let mut series = plot::sources::RunSeries::default();
-            scan_recording(recording, |m| {
-                series.push(&m);
-                Ok(())
-            })
-            .map(|_| series)
-            .map_err(|e| e.to_string())
+        .and_then(|()| match following {
+            Some(f) => f.finish(),
+            None => {
+                let mut series = plot::sources::RunSeries::default();
+                scan_recording(recording, |m| {
+                    series.push(&m);
+                    Ok(())
+                })
+                .map(|_| series)
+                .map_err(|e| e.to_string())
+            }
         })
         .and_then(|series| {
             let spec = loaded.spec().ok();

@@ -15,12 +15,17 @@
 //! - [`launch`]: starts the processes and supervises them to the end;
 //! - [`finish`]: their reports, the baseline, the run report (files, the
 //!   recording's attachment, plots, stdout) and the exit code.
+//!
+//! Beside a lockstep run, two threads do post-run work early: the
+//! [`baseline`] and the plots' series ([`plot_series`], read from the
+//! recording as the plant writes it).
 
 mod baseline;
 pub(crate) mod baseline_cache;
 mod finish;
 mod launch;
 mod plan;
+mod plot_series;
 mod run_dir;
 
 use std::path::PathBuf;
@@ -176,10 +181,11 @@ pub fn run(args: Args) -> CliResult {
     let plan = plan::plan(&args)?;
     let planned = std::time::Instant::now();
     let early = baseline::start(&plan);
+    let following = plot_series::start(&plan, &plan.out.join(surfvib_plant::recording::FILE_NAME));
     let outcome = launch::launch(&plan);
     let clock = finish::Clock {
         planned,
         processes_ended: std::time::Instant::now(),
     };
-    finish::finish(&plan, outcome, clock, early)
+    finish::finish(&plan, outcome, clock, early, following)
 }
