@@ -276,6 +276,14 @@ fn bench_tick_reports_the_plant_the_process_loop_and_the_whole_command_against_t
         &r["process_loop"]["real_time_over_lockstep_compute_p50"],
         "real time/lockstep",
     );
+    positive(
+        &r["process_loop"]["real_time_spinning_over_lockstep_compute_p50"],
+        "real time spinning/lockstep",
+    );
+    assert_eq!(
+        r["process_loop"]["real_time_spinning"]["ticks"],
+        r["process_loop"]["real_time"]["ticks"]
+    );
     let w = &r["whole_command"];
     assert_eq!(
         w["command"].as_str(),

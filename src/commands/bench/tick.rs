@@ -442,6 +442,15 @@ pub fn run(args: Args) -> CliResult {
         let lock = run_loop(case, loop_duration, true).map_err(CliError::failed)?;
         errln!("bench tick: process loop, real time ({loop_duration} s)");
         let rt = run_loop(case, loop_duration, false).map_err(CliError::failed)?;
+        // The same with the tick thread spinning the whole period instead
+        // of sleeping (`--spin-us` of a tick): what a core kept out of idle
+        // does to the tick compute; where the gap to lockstep comes from.
+        let spinning = TickCase {
+            spin_guard_s: 1.0 / case.rate_hz,
+            ..case
+        };
+        errln!("bench tick: process loop, real time, never sleeping ({loop_duration} s)");
+        let rt_spin = run_loop(spinning, loop_duration, false).map_err(CliError::failed)?;
         let p50 = |r: &super::latency::TickRun| r.compute.quantile_ns(0.5) as f64;
         let loop_json = |r: &super::latency::TickRun| {
             let whole: f64 = LOOP_STAGES
@@ -460,6 +469,8 @@ pub fn run(args: Args) -> CliResult {
             "lockstep": loop_json(&lock),
             "real_time": loop_json(&rt),
             "real_time_over_lockstep_compute_p50": p50(&rt) / p50(&lock).max(1.0),
+            "real_time_spinning": loop_json(&rt_spin),
+            "real_time_spinning_over_lockstep_compute_p50": p50(&rt_spin) / p50(&lock).max(1.0),
             "target_real_time_over_lockstep": TARGET_REALTIME_OVER_LOCKSTEP,
         });
     }
@@ -540,8 +551,12 @@ fn text(r: &Value) -> String {
         for (key, title) in [
             ("lockstep", "process loop, lockstep (no controller)"),
             ("real_time", "process loop, real time 1 kHz (no controller)"),
+            (
+                "real_time_spinning",
+                "process loop, real time 1 kHz, spinning the whole period (no controller)",
+            ),
         ] {
-            let x = &l[key];
+            let Some(x) = l.get(key) else { continue };
             out.push_str(&format!(
                 "{title}: {} ticks, tick compute p50 {:.2} us, p99 {:.2} us, {} overruns\n",
                 x["ticks"],
@@ -552,9 +567,10 @@ fn text(r: &Value) -> String {
             out.push_str(&stage_table(&x["stages"], "of staged time"));
         }
         out.push_str(&format!(
-            "  real time / lockstep tick compute p50: {:.2} (target <= {})\n",
+            "  real time / lockstep tick compute p50: {:.2} (target <= {}); spinning the whole period: {:.2}\n",
             f(&l["real_time_over_lockstep_compute_p50"]),
-            l["target_real_time_over_lockstep"]
+            l["target_real_time_over_lockstep"],
+            f(&l["real_time_spinning_over_lockstep_compute_p50"])
         ));
     }
     if let Some(w) = r.get("whole_command") {
@@ -629,6 +645,15 @@ pub fn markdown(r: &Value) -> String {
             f(&l["lockstep"]["tick_compute_us"]["p50_us"]),
             if ratio <= TARGET_REALTIME_OVER_LOCKSTEP { "met" } else { "missed" }
         ));
+        if let Some(spin) = l.get("real_time_spinning") {
+            let ratio = f(&l["real_time_spinning_over_lockstep_compute_p50"]);
+            md.push_str(&format!(
+                "| the same, the tick thread spinning the whole period (`--spin-us 1000`, a core never idle) | {:.2} us against {:.2} us: {ratio:.2} | {} |\n",
+                f(&spin["tick_compute_us"]["p50_us"]),
+                f(&l["lockstep"]["tick_compute_us"]["p50_us"]),
+                if ratio <= TARGET_REALTIME_OVER_LOCKSTEP { "met" } else { "missed" }
+            ));
+        }
     }
     if let Some(w) = r.get("whole_command") {
         for (v, label) in [
