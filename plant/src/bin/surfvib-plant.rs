@@ -140,7 +140,11 @@ fn main() -> ExitCode {
         .name("surfvib-rt".into())
         .stack_size(os::THREAD_STACK_BYTES)
         .spawn(move || {
-            let setup = os::request(true, fifo, cpu);
+            // Locked memory is for the real-time tick (no page fault in a
+            // tick); in lockstep it only costs the start-up the faulting-in
+            // of every mapped page (6 ms of the 0.04 s start and stop of a
+            // 60 s run here, medians of 8 alternating runs).
+            let setup = os::request(!lockstep, fifo, cpu);
             for line in &setup.lines {
                 errln!("surfvib-plant: {line}");
             }
