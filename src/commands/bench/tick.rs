@@ -334,6 +334,10 @@ fn whole_command(duration_s: f64, reps: usize) -> Result<Value, String> {
             "command_ns_per_node_step": command * 1e9 / node_steps,
             "command_over_kernel_speed": kernel / command,
             "post_run_share": f(&timing["post_run_s"]) / f(&timing["total_s"]),
+            // What the run's own timing cannot hold: the launcher's start
+            // before its clock, the run report attached to the recording
+            // (after the report is written), the exit.
+            "outside_timing_s": command - f(&timing["total_s"]),
             "median_run_timing": timing,
         })
     };
@@ -599,14 +603,15 @@ fn text(r: &Value) -> String {
                 w["target_command_over_kernel_speed"]
             ));
             out.push_str(&format!(
-                "  its own timing, s: start and stop {:.3}, plant run {:.3}, {baseline}, plots {:.3}, post-run {:.3} of {:.3}: {:.1}% (target < {:.0}%)\n",
+                "  its own timing, s: start and stop {:.3}, plant run {:.3}, {baseline}, plots {:.3}, post-run {:.3} of {:.3}: {:.1}% (target < {:.0}%); outside it (launcher start, the report attached to the recording, exit) {:.3}\n",
                 f(&t["start_stop_s"]),
                 f(&t["run_s"]),
                 f(&t["plots_s"]),
                 f(&t["post_run_s"]),
                 f(&t["total_s"]),
                 100.0 * f(&v["post_run_share"]),
-                100.0 * TARGET_POST_RUN_SHARE
+                100.0 * TARGET_POST_RUN_SHARE,
+                f(&v["outside_timing_s"])
             ));
         }
     }
@@ -670,11 +675,16 @@ pub fn markdown(r: &Value) -> String {
                 if speed >= TARGET_COMMAND_OVER_KERNEL { "met" } else { "missed" }
             ));
             let share = f(&v["post_run_share"]);
+            // Counting all that is outside the run's own timing as post-run
+            // work (most of it is the report's attachment): the strict share.
+            let t = &v["median_run_timing"];
+            let strict = (f(&t["post_run_s"]) + f(&v["outside_timing_s"])) / f(&v["command_s"]);
             md.push_str(&format!(
-                "| its post-run work, {label}, under {:.0}% of its wall time (the median run's own timing) | {:.1}% | {} |\n",
+                "| its post-run work, {label}, under {:.0}% of its wall time (the median run's own timing; with what is outside it, the report's attachment, launcher start and exit, as post-run work) | {:.1}% ({:.1}%) | {} |\n",
                 100.0 * TARGET_POST_RUN_SHARE,
                 100.0 * share,
-                if share < TARGET_POST_RUN_SHARE { "met" } else { "missed" }
+                100.0 * strict,
+                if share.max(strict) < TARGET_POST_RUN_SHARE { "met" } else { "missed" }
             ));
         }
     }
