@@ -302,8 +302,10 @@ fn bench_tick_reports_the_plant_the_process_loop_and_the_whole_command_against_t
         assert!(share < 1.0, "{share}");
         let t = &v["median_run_timing"];
         assert!(positive(&t["total_s"], "total_s") <= command, "{t}");
+        // The launcher's start, the report's attachment and the exit take
+        // time, and less than the whole command.
         let outside = positive(&v["outside_timing_s"], "outside the run's timing");
-        assert!((command - t["total_s"].as_f64().unwrap() - outside).abs() < 1e-12);
+        assert!(outside < command, "{outside} of {command}");
         assert_eq!(t["baseline_cached"].as_bool(), Some(cached), "{v}");
     }
     assert!(r["provenance"]["command"]

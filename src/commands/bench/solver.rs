@@ -36,7 +36,7 @@ pub struct Args {
     #[arg(long, value_delimiter = ',')]
     pub friction: Vec<String>,
     /// Also time every case on the baseline (SSE2, 2-lane) copy of the node
-    /// loop, right after the detected one, and show both and their ratio.
+    /// loop, side by side with the detected one, and show both and their ratio.
     #[arg(long)]
     pub baseline: bool,
     /// Time every case on every compiled copy of the node loop the CPU
@@ -296,11 +296,10 @@ fn avx2_target(report: &Value) -> Option<String> {
             if worst <= AVX2_OVER_AVX512_TARGET { "met" } else { "missed" }
         ));
     }
-    let all_simd = report["provenance"]["command"]
-        .as_str()
-        .is_some_and(|c| c.contains("--all-simd"));
+    // Without AVX-512 the copies `--all-simd` runs are AVX2 and the
+    // baseline, as with `--baseline`: the same measurement, the same words.
     let over_baseline = ratios("speedup_over_baseline");
-    if all_simd && report["simd"] == "Avx2" && !over_baseline.is_empty() {
+    if report["simd"] == "Avx2" && !over_baseline.is_empty() {
         return Some(format!(
             "This CPU has no AVX-512, so AVX2 against AVX-512 at the same clock (target <= {AVX2_OVER_AVX512_TARGET}) is not measurable here; run `surfvib bench solver --all-simd` on one that has it. How the kernel scales with lanes here, the default friction law ({default}): AVX2 (4 lanes) is faster than the baseline SSE2 copy (2 lanes) by {}",
             list(&over_baseline)
@@ -413,6 +412,10 @@ mod tests {
         }
     }
 
+    fn all_simd(rows: &[Vec<Measurement>], simd: Simd) -> Value {
+        report("surfvib bench solver --all-simd", rows, Work::QUICK, simd)
+    }
+
     #[test]
     fn the_avx2_ratio_is_judged_against_its_target() {
         let rows = [vec![
@@ -420,12 +423,7 @@ mod tests {
             m(Simd::Avx2, 1.6),
             m(Simd::Baseline, 3.0),
         ]];
-        let r = report(
-            "surfvib bench solver --all-simd",
-            &rows,
-            Work::QUICK,
-            Simd::Avx512,
-        );
+        let r = all_simd(&rows, Simd::Avx512);
         let case = &r["cases"][0];
         assert_eq!(f(&case["avx2_over_avx512"]), 1.6);
         assert_eq!(f(&case["speedup_over_baseline"]), 3.0);
@@ -440,24 +438,14 @@ mod tests {
         );
         assert!(md.contains("): met."), "{md}");
         let slow = [vec![m(Simd::Avx512, 1.0), m(Simd::Avx2, 2.6)]];
-        let r = report(
-            "surfvib bench solver --all-simd",
-            &slow,
-            Work::QUICK,
-            Simd::Avx512,
-        );
+        let r = all_simd(&slow, Simd::Avx512);
         assert!(text(&r).contains("): missed"), "{}", text(&r));
     }
 
     #[test]
     fn without_avx512_the_ratio_is_said_to_be_unmeasurable() {
         let rows = [vec![m(Simd::Avx2, 2.0), m(Simd::Baseline, 3.0)]];
-        let r = report(
-            "surfvib bench solver --all-simd",
-            &rows,
-            Work::QUICK,
-            Simd::Avx2,
-        );
+        let r = all_simd(&rows, Simd::Avx2);
         assert!(r["cases"][0].get("avx2_over_avx512").is_none());
         let t = text(&r);
         assert!(t.contains("not measurable here"), "{t}");

@@ -7,7 +7,6 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use surfvib_plant::recording::scan_recording;
 use surfvib_shared::report::run::RunTiming;
 use surfvib_shared::report::{ControllerReport, PlantReport, RunReport};
 use surfvib_shared::{errln, out, outln};
@@ -280,18 +279,7 @@ fn run_plots(
     let dir = out.join("plots");
     let result = surfvib_shared::private_fs::create_dir_all(&dir)
         .map_err(|e| e.to_string())
-        .and_then(|()| match following {
-            Some(f) => f.finish(),
-            None => {
-                let mut series = plot::sources::RunSeries::default();
-                scan_recording(recording, |m| {
-                    series.push(&m);
-                    Ok(())
-                })
-                .map(|_| series)
-                .map_err(|e| e.to_string())
-            }
-        })
+        .and_then(|()| plot_series::series(recording, following))
         .and_then(|series| {
             let spec = loaded.spec().ok();
             plot::sources::recording_pictures(&dir, &series, spec.as_ref())

@@ -181,7 +181,7 @@ pub fn run(args: Args) -> CliResult {
     let plan = plan::plan(&args)?;
     let planned = std::time::Instant::now();
     let early = baseline::start(&plan);
-    let following = plot_series::start(&plan, &plan.out.join(surfvib_plant::recording::FILE_NAME));
+    let following = plot_series::start(&plan);
     let outcome = launch::launch(&plan);
     let clock = finish::Clock {
         planned,

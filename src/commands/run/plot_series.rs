@@ -38,9 +38,31 @@ pub struct Following {
     thread: JoinHandle<Result<(Follower, RunSeries), ReadError>>,
 }
 
-/// Starts following `recording` (`None`: a real-time run).
-pub fn start(plan: &RunPlan, recording: &Path) -> Option<Following> {
-    plan.plant.lockstep.then(|| follow(recording)).flatten()
+/// Starts following the plan's recording (`None`: a real-time run).
+pub fn start(plan: &RunPlan) -> Option<Following> {
+    if !plan.plant.lockstep {
+        return None;
+    }
+    follow(&plan.out.join(surfvib_plant::recording::FILE_NAME))
+}
+
+/// The series of the finished `recording`: the rest of what `following`
+/// read during the run, or, without one, the whole file now (a
+/// [`Follower`] that never advanced reads it as `scan_recording` does).
+pub fn series(recording: &Path, following: Option<Following>) -> Result<RunSeries, String> {
+    match following {
+        Some(f) => f.finish(),
+        None => {
+            let mut series = RunSeries::default();
+            Follower::new(recording)
+                .finish(|m| {
+                    series.push(&m);
+                    Ok(())
+                })
+                .map_err(|e| e.to_string())?;
+            Ok(series)
+        }
+    }
 }
 
 /// Follows `recording` on a thread of its own until [`Following::finish`].
@@ -93,7 +115,7 @@ impl Following {
     /// The series of the whole recording, once the plant has closed it: the
     /// rest read now, as [`surfvib_plant::recording::scan_recording`]
     /// would.
-    pub fn finish(self) -> Result<RunSeries, String> {
+    fn finish(self) -> Result<RunSeries, String> {
         self.done.store(true, Ordering::Release);
         let (follower, mut series) = self
             .thread
@@ -175,6 +197,8 @@ mod tests {
         let new = scanned(&path);
         assert_ne!(new, old);
         assert_eq!(followed, new);
+        // No run followed (real time): the whole file read at the end.
+        assert_eq!(format!("{:?}", series(&path, None).unwrap()), new);
         // Stopped without pictures: nothing left running.
         follow(&path).unwrap().stop();
         let _ = std::fs::remove_dir_all(&dir);
