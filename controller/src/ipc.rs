@@ -178,7 +178,9 @@ impl Ports {
                     missing,
                 });
             }
-            std::thread::sleep(Duration::from_millis(10));
+            // Short: the launcher starts the controller with the plant, so
+            // this is on the run's start-up path.
+            std::thread::sleep(Duration::from_millis(2));
         }
     }
 

@@ -1,9 +1,11 @@
 //! Supervision of the plant and controller processes on a single-threaded
 //! tokio runtime.
 //!
-//! The order of a run: start the plant; when it says it is ready (its
-//! services exist), start the controller and the status monitor; then wait
-//! for both to exit. The plant ends the run (its last sample tells the
+//! The order of a run: start the plant and the controller together (the
+//! controller waits for the plant's services, up to [`READY_TIMEOUT`], so
+//! its own start-up overlaps the plant's instead of following it: ~20 ms of
+//! a 60 s lockstep run here); when the plant says it is ready (its services
+//! exist), start the status monitor; then wait for both to exit. The plant ends the run (its last sample tells the
 //! controller to stop too). Every line a child writes goes through `tracing`
 //! with the child's name as prefix.
 //!
@@ -410,6 +412,18 @@ impl<'p> Supervisor<'p> {
             }
         };
         let (status_tx, status_rx) = watch::channel::<Option<Status>>(None);
+        let controller = match plan.controller.as_ref().map(Running::start) {
+            None => None,
+            Some(Ok(r)) => Some(r),
+            Some(Err(e)) => {
+                out.problems.push(e);
+                if let Some(p) = &plant {
+                    p.signal(libc::SIGINT);
+                }
+                None
+            }
+        };
+        let stopping = !out.problems.is_empty();
         Ok(Supervisor {
             plan,
             out,
@@ -420,7 +434,7 @@ impl<'p> Supervisor<'p> {
             plant,
             plant_ready: false,
             plant_ready_rx,
-            controller: None,
+            controller,
             monitor: None,
             status_tx: Some(status_tx),
             status_rx,
@@ -428,7 +442,7 @@ impl<'p> Supervisor<'p> {
             ready_deadline: Some(Instant::now() + READY_TIMEOUT),
             kill_at: None,
             controller_deadline: None,
-            stopping: false,
+            stopping,
             events: EventState::new(&plan.controller_events),
             stopped_by_other: None,
         })
@@ -465,21 +479,11 @@ impl<'p> Supervisor<'p> {
         self.finish().await
     }
 
-    /// The plant's services exist: start the controller and the monitor.
+    /// The plant's services exist: start the monitor.
     fn plant_became_ready(&mut self) {
         self.plant_ready = true;
         self.ready_deadline = None;
         self.plant_ready_rx = None;
-        if let Some(c) = &self.plan.controller {
-            match Running::start(c) {
-                Ok(r) => self.controller = Some(r),
-                Err(e) => {
-                    self.out.problems.push(e);
-                    self.stopping = true;
-                    self.stop_all();
-                }
-            }
-        }
         if self.status_line.enabled() || !self.plan.controller_events.is_empty() {
             if let Some(tx) = self.status_tx.take() {
                 let poll = if self.plan.controller_events.is_empty() {
@@ -555,6 +559,16 @@ impl<'p> Supervisor<'p> {
             // the plant runs on to its end.
             tracing::warn!("[controller] {why}: the plant holds its safe state and runs on");
             self.stopped_by_other = Some(why);
+        } else if !self.plant_ready
+            && self
+                .controller
+                .as_ref()
+                .is_some_and(|c| c.asked_to_stop.get())
+        {
+            // Started beside a plant that failed before it was ready: the
+            // plant's failure is the run's; the controller only gave up
+            // waiting for its services when asked to.
+            tracing::debug!("[controller] stopped before the plant was ready: {st:?}");
         } else if let Some(st) = st {
             let plant_done = self
                 .plant

@@ -17,6 +17,55 @@ pub fn now_ns() -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+/// A free-running cycle counter (x86-64: the TSC, read without ordering;
+/// elsewhere CLOCK_MONOTONIC ns). Only for splitting a span whose length
+/// a pair of [`Stamp`]s gives in ns: a stage boundary read this way costs
+/// ~13 ns here against ~40-65 ns for `clock_gettime` (whose vDSO reads the
+/// TSC with the serialising `rdtscp`, waiting for the solver's loads
+/// in flight), and a tick has a dozen boundaries.
+#[inline]
+pub fn cycles() -> u64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: rdtsc has no preconditions on x86-64.
+        unsafe { core::arch::x86_64::_rdtsc() }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        now_ns()
+    }
+}
+
+/// CLOCK_MONOTONIC and the cycle counter read together: two stamps turn
+/// the cycles counted between them into ns, whatever the counter's rate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Stamp {
+    pub ns: u64,
+    pub cycles: u64,
+}
+
+impl Stamp {
+    #[inline]
+    pub fn now() -> Stamp {
+        Stamp {
+            ns: now_ns(),
+            cycles: cycles(),
+        }
+    }
+
+    /// ns per cycle from `self` to `later` (0 when the counter did not
+    /// move, so a split of nothing is nothing).
+    #[inline]
+    pub fn ns_per_cycle(&self, later: &Stamp) -> f64 {
+        let c = later.cycles.saturating_sub(self.cycles);
+        if c == 0 {
+            0.0
+        } else {
+            later.ns.saturating_sub(self.ns) as f64 / c as f64
+        }
+    }
+}
+
 /// Sleeps until the absolute CLOCK_MONOTONIC time `deadline_ns`; with a spin
 /// guard, sleeps until `deadline - guard` and spins the rest. Returns the
 /// wake-up time.
@@ -74,5 +123,18 @@ mod tests {
         // A deadline in the past returns at once.
         let past = sleep_until(a, 0);
         assert!(past >= a);
+    }
+
+    #[test]
+    fn two_stamps_turn_cycles_into_ns() {
+        let a = Stamp::now();
+        let deadline = a.ns + 2_000_000;
+        sleep_until(deadline, 0);
+        let b = Stamp::now();
+        assert!(b.cycles > a.cycles, "{a:?} {b:?}");
+        let k = a.ns_per_cycle(&b);
+        let ns = (b.cycles - a.cycles) as f64 * k;
+        assert!((ns - (b.ns - a.ns) as f64).abs() < 1.0, "{ns} {a:?} {b:?}");
+        assert_eq!(a.ns_per_cycle(&a), 0.0);
     }
 }

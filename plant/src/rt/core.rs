@@ -25,9 +25,10 @@ use surfvib_shared::units::{kn_to_n, STANDARD_GRAVITY};
 use surfvib_shared::wire::{self, Command, GroundTruth, PlantSample, PROTOCOL_VERSION};
 
 use super::actuator::{Actuator, Rejection};
+use super::clock::Stamp;
 use super::metrics::Running;
 use super::saturation::SaturationEvents;
-use super::stages::{Laps, Stage, TickTimes};
+use super::stages::{Laps, Stage, TickTimes, CORE};
 use super::surface::RunningRms;
 use super::watchdog::Watchdog;
 use crate::model::solver::Divergence;
@@ -657,7 +658,8 @@ impl PlantCore {
     /// 0, the initial state), sensors and telemetry. Returns the sample (its
     /// `send_time_ns` is left 0 for the caller) and the ground truth.
     pub fn tick(&mut self, k: u64, last: bool) -> (PlantSample, GroundTruth) {
-        let mut laps = Laps::start();
+        let start = Stamp::now();
+        let mut laps = Laps::from(&start);
         let sim_time_s = k as f64 * self.tick_s;
         self.fire_events(sim_time_s);
         let last = last || self.timeline.ended();
@@ -813,7 +815,7 @@ impl PlantCore {
             // finite tick.
             self.last_tick = k;
             let out = (finite_sample(sample), finite_truth(truth));
-            self.times.set(Stage::Truth, laps.lap());
+            self.close_times(laps, &start);
             return out;
         }
         if k > 0 {
@@ -825,8 +827,17 @@ impl PlantCore {
             self.stats.rop.add(out.rop);
         }
         self.last_tick = k;
-        self.times.set(Stage::Truth, laps.lap());
+        self.close_times(laps, &start);
         (sample, truth)
+    }
+
+    /// Ends the tick's last stage (truth) and turns its stages' cycles
+    /// into ns over the tick's span.
+    #[inline]
+    fn close_times(&mut self, mut laps: Laps, start: &Stamp) {
+        let end = Stamp::now();
+        self.times.set(Stage::Truth, laps.lap_to(end.cycles));
+        self.times.cycles_to_ns(&CORE, start, &end);
     }
 
     /// The last tick's time per stage of the core (the process loop's

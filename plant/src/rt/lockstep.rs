@@ -26,9 +26,10 @@
 use surfvib_shared::scenario::{ControllerAction, ControllerEvents};
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
 
+use super::clock::now_ns;
 use super::core::PlantCore;
 use super::metrics::Latency;
-use super::stages::{Laps, Stage, StageHistograms};
+use super::stages::{Stage, StageHistograms};
 use crate::setup::{PlantSetup, SetupError};
 
 /// What answers the plant's samples.
@@ -125,7 +126,7 @@ impl Lockstep {
                 return Ok(());
             }
             if k % self.control_ticks == 0 {
-                let mut laps = Laps::start();
+                let from = now_ns();
                 let t = sample.sim_time_s;
                 if hung_until.is_some_and(|u| t >= u) {
                     hung_until = None;
@@ -157,7 +158,8 @@ impl Lockstep {
                         core.command(&c);
                     }
                 }
-                self.stages.record(Stage::Wait, laps.lap());
+                self.stages
+                    .record(Stage::Wait, now_ns().saturating_sub(from));
             }
             k += 1;
         }

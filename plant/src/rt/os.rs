@@ -95,6 +95,19 @@ pub fn request(lock_memory: bool, fifo: Option<i32>, cpu: Option<usize>) -> RtSe
     s
 }
 
+/// The calling thread under SCHED_BATCH: never preempts a running thread
+/// when it wakes (the recorder's polls landing on the tick thread's core
+/// took the tick a slice each time in lockstep, where the tick thread is
+/// a normal thread), still gets its fair share. Unprivileged; a refusal
+/// leaves the thread as it was.
+pub fn batch_priority() {
+    // SAFETY: a zeroed sched_param is valid (SCHED_BATCH needs priority 0).
+    unsafe {
+        let param: libc::sched_param = std::mem::zeroed();
+        libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_BATCH, &param);
+    }
+}
+
 fn last_error() -> std::io::Error {
     std::io::Error::last_os_error()
 }

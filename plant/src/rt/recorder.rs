@@ -237,7 +237,10 @@ fn spawn(
     let handle = std::thread::Builder::new()
         .name("surfvib-recorder".into())
         .stack_size(super::os::THREAD_STACK_BYTES)
-        .spawn(move || drain(rx, out, live, drained_tx, closing_rx, options))
+        .spawn(move || {
+            super::os::batch_priority();
+            drain(rx, out, live, drained_tx, closing_rx, options)
+        })
         .map_err(|source| WriteError::Create {
             path: PathBuf::from("(recorder thread)"),
             source,

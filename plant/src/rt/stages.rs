@@ -1,7 +1,9 @@
-//! Where a tick's time goes: one clock read per stage boundary (a vDSO
-//! `clock_gettime`, tens of ns against a tick's microseconds), so it stays
-//! on in every run, and a fixed-size histogram per stage (recording never
-//! allocates).
+//! Where a tick's time goes: one cycle-counter read per stage boundary
+//! ([`cycles`], ~13 ns against a tick's microseconds), so it stays on in
+//! every run, turned into ns by the two [`Stamp`]s (CLOCK_MONOTONIC) that
+//! bracket the span, so a tick's stages add up to its measured time; and a
+//! fixed-size histogram per stage (recording never allocates). A clock
+//! read per boundary cost a lockstep tick ~0.5 us, a tenth of it, here.
 //!
 //! The core's stages ([`Stage::Events`] .. [`Stage::Truth`]) are timed by
 //! [`super::core::PlantCore::tick`]; the process loop adds its own
@@ -10,7 +12,7 @@
 
 use surfvib_shared::report::plant::{StageTime, TickStages};
 
-use super::clock::now_ns;
+use super::clock::{cycles, Stamp};
 use super::metrics::Latency;
 
 /// One stage of a tick.
@@ -64,6 +66,10 @@ pub const CORE: [Stage; 5] = [
     Stage::Truth,
 ];
 
+/// The stages the process loop ([`super::tick_loop`]) times around the
+/// core's, every tick (the lockstep wait is timed at boundaries only).
+pub const LOOP: [Stage; 3] = [Stage::Commands, Stage::Publish, Stage::Record];
+
 impl Stage {
     /// The stage's name in reports and bench output.
     pub fn name(self) -> &'static str {
@@ -81,35 +87,37 @@ impl Stage {
     }
 }
 
-/// A lap timer: each lap is one clock read.
+/// A lap timer in cycles: each lap is one [`cycles`] read.
 #[derive(Debug, Clone, Copy)]
 pub struct Laps {
     last: u64,
 }
 
 impl Laps {
+    /// Laps from the stamp that starts the span.
     #[inline]
-    pub fn start() -> Laps {
-        Laps { last: now_ns() }
+    pub fn from(start: &Stamp) -> Laps {
+        Laps { last: start.cycles }
     }
 
-    /// The clock at the start or the last lap, ns.
-    #[inline]
-    pub fn at(&self) -> u64 {
-        self.last
-    }
-
-    /// ns since the start or the previous lap.
+    /// Cycles since the start or the previous lap.
     #[inline]
     pub fn lap(&mut self) -> u64 {
-        let now = now_ns();
+        self.lap_to(cycles())
+    }
+
+    /// Cycles from the start or the previous lap to `now` (the span's end
+    /// stamp's cycles: the last lap ends where the span does).
+    #[inline]
+    pub fn lap_to(&mut self, now: u64) -> u64 {
         let d = now.saturating_sub(self.last);
         self.last = now;
         d
     }
 }
 
-/// One tick's time per stage, ns (0: not run in that tick).
+/// One tick's time per stage, ns (0: not run in that tick); cycles while
+/// the tick runs, until [`TickTimes::cycles_to_ns`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct TickTimes(pub [u64; COUNT]);
 
@@ -122,6 +130,17 @@ impl TickTimes {
     #[inline]
     pub fn get(&self, s: Stage) -> u64 {
         self.0[s as usize]
+    }
+
+    /// The stages in `stages`, counted in cycles between `start` and `end`,
+    /// in ns.
+    #[inline]
+    pub fn cycles_to_ns(&mut self, stages: &[Stage], start: &Stamp, end: &Stamp) {
+        let k = start.ns_per_cycle(end);
+        for &s in stages {
+            let c = self.get(s);
+            self.set(s, (c as f64 * k).round() as u64);
+        }
     }
 
     /// Sum of the core's stages, ns.
@@ -230,6 +249,36 @@ mod tests {
         let none = h.time(Stage::Wait);
         assert_eq!((none.count, none.p50_us, none.total_s), (0, 0.0, 0.0));
         assert_eq!(h.summary().solver, t);
+    }
+
+    #[test]
+    fn stages_counted_in_cycles_share_the_span_in_ns() {
+        let start = Stamp {
+            ns: 1_000,
+            cycles: 10_000,
+        };
+        let end = Stamp {
+            ns: 4_000,
+            cycles: 16_000,
+        };
+        let mut t = TickTimes::default();
+        t.set(Stage::Solver, 4_000);
+        t.set(Stage::Rms, 1_500);
+        t.set(Stage::Truth, 500);
+        t.set(Stage::Publish, 7);
+        t.cycles_to_ns(&CORE, &start, &end);
+        assert_eq!(
+            (t.get(Stage::Solver), t.get(Stage::Rms), t.get(Stage::Truth)),
+            (2_000, 750, 250)
+        );
+        assert_eq!(t.core_ns(), 3_000);
+        // Stages not named stay as they were.
+        assert_eq!(t.get(Stage::Publish), 7);
+        // A counter that did not move splits nothing.
+        let mut z = TickTimes::default();
+        z.set(Stage::Solver, 5);
+        z.cycles_to_ns(&CORE, &start, &start);
+        assert_eq!(z.get(Stage::Solver), 0);
     }
 
     #[test]

@@ -35,11 +35,12 @@ use surfvib_shared::wire::{
 };
 
 use super::actuator::Actuator;
+use super::clock::Stamp;
 use super::clock::{nap, now_ns, sleep_until};
 use super::core::{CommandOutcome, CoreSettings, PlantCore, Refusal, Rejections};
 use super::metrics::{Latency, Running};
 use super::recorder::{Record, RecordSink};
-use super::stages::{Laps, Stage, StageHistograms};
+use super::stages::{self, Laps, Stage, StageHistograms, TickTimes};
 use super::watchdog::Outages;
 use crate::model::telemetry::TelemetryChannel;
 use crate::model::vibrator::{VibratorSaturation, VibratorSpec};
@@ -351,12 +352,17 @@ pub fn run(
                 plant.report.slipped_ticks += behind;
             }
         }
-        let t0 = now_ns();
-        plant.tick(k, &ports, last);
+        let start = Stamp::now();
+        let mut times = plant.tick(k, &ports, last, &start);
         let ended = plant.core.ended() || plant.core.diverged().is_some();
         let last = last || ended;
-        let t1 = now_ns();
-        plant.report.tick_compute.record(t1 - t0);
+        let end = Stamp::now();
+        let t1 = end.ns;
+        plant.report.tick_compute.record(t1 - start.ns);
+        times.cycles_to_ns(&stages::LOOP, &start, &end);
+        for s in stages::LOOP {
+            plant.report.stages.record(s, times.get(s));
+        }
         if !settings.lockstep && t1 > deadline + settings.tick_ns {
             plant.report.overruns += 1;
             let late_s = (t1 - deadline) as f64 * 1e-9;
@@ -370,7 +376,7 @@ pub fn run(
             break;
         }
         if settings.lockstep && k % settings.control_ticks == 0 {
-            let mut wait = Laps::start();
+            let wait_from = now_ns();
             if plant.waiting {
                 plant.await_answer(k, &ports, stop);
             } else {
@@ -382,7 +388,7 @@ pub fn run(
                     plant.event(k, EventKind::LockstepResumed, seq as f64);
                 }
             }
-            let waited = wait.lap();
+            let waited = now_ns().saturating_sub(wait_from);
             plant.report.stages.record(Stage::Wait, waited);
         }
         k += 1;
@@ -578,15 +584,19 @@ impl Plant<'_> {
         }));
     }
 
-    /// One tick: commands, the core, publishing and the recorder hand-off,
-    /// each stage timed (publishing and recording interleave to keep the
-    /// recording's order: events, then sample and truth).
-    fn tick(&mut self, k: u64, ports: &Ports, last: bool) {
-        let mut laps = Laps::start();
+    /// One tick from `start`: commands, the core, publishing and the
+    /// recorder hand-off (publishing and recording interleave to keep the
+    /// recording's order: events, then sample and truth). The core's stages
+    /// go to the report here, in ns; the loop's own stages are returned in
+    /// cycles, up to the caller's end stamp, which turns them into ns.
+    fn tick(&mut self, k: u64, ports: &Ports, last: bool, start: &Stamp) -> TickTimes {
+        let mut times = TickTimes::default();
+        let mut laps = Laps::from(start);
         self.drain_commands(ports, k, None);
-        let commands = laps.lap();
+        times.set(Stage::Commands, laps.lap());
         let (mut sample, truth): (PlantSample, GroundTruth) = self.core.tick(k, last);
-        laps = Laps::start();
+        self.report.stages.record_core(self.core.times());
+        laps.lap(); // the core's own time, timed by the core
         self.publish_settings(k, ports);
         let mut publish = laps.lap();
         for i in 0..self.core.fired().len() {
@@ -597,8 +607,10 @@ impl Plant<'_> {
             let (kind, value) = self.core.saturation_events()[i];
             self.event(k, kind, value);
         }
+        // A real clock reading: the controller measures the sample's
+        // one-way latency against it.
+        sample.send_time_ns = now_ns();
         let mut record = laps.lap();
-        sample.send_time_ns = laps.at();
         let _ = ports.samples.send_copy(sample);
         // In lockstep only a control boundary's sample (and the last) is
         // answered, and a waiting controller reads every sample queued up to
@@ -613,10 +625,8 @@ impl Plant<'_> {
         self.sink.push(Record::Sample(sample));
         self.sink.push(Record::Truth(truth));
         record += laps.lap();
-        let stages = &mut self.report.stages;
-        stages.record_core(self.core.times());
-        stages.record(Stage::Commands, commands);
-        stages.record(Stage::Publish, publish);
-        stages.record(Stage::Record, record);
+        times.set(Stage::Publish, publish);
+        times.set(Stage::Record, record);
+        times
     }
 }

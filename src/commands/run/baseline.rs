@@ -144,13 +144,22 @@ fn timed(loaded: &Loaded, duration: f64, settle: f64) -> Timed {
 }
 
 /// The calling thread yields the CPU to the plant and the controller when
-/// they want it (nice 19; Linux sets it per thread). Its numbers do not
+/// they want it: SCHED_IDLE, so the scheduler counts a core running only
+/// this thread as idle and wakes the controller and the recorder there,
+/// not on the tick thread's core (nice 19 alone did not: with both cores
+/// busy a woken controller landed beside the tick thread, and a config's
+/// first lockstep run was ~20% slower than a repeat). Nice 19 where
+/// SCHED_IDLE is refused. Linux sets both per thread. Its numbers do not
 /// depend on it, only when they are ready.
 pub(super) fn lower_priority() {
-    // SAFETY: gettid has no preconditions; setpriority only reads its
-    // arguments. A refusal leaves the priority as it was, which is harmless.
+    // SAFETY: a zeroed sched_param is valid (SCHED_IDLE needs priority 0);
+    // gettid has no preconditions; setpriority only reads its arguments.
+    // A refusal leaves the policy or priority as it was, which is harmless.
     unsafe {
-        let tid = libc::gettid();
-        libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, 19);
+        let param: libc::sched_param = std::mem::zeroed();
+        if libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_IDLE, &param) != 0 {
+            let tid = libc::gettid();
+            libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, 19);
+        }
     }
 }

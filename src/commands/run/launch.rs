@@ -94,6 +94,12 @@ fn controller_proc(plan: &RunPlan) -> Option<Proc> {
         c.wait.name().into(),
         "--out".into(),
         plan.out.clone().into(),
+        // Started with the plant, it waits for the plant's services as
+        // long as the launcher waits for the plant to be ready.
+        "--startup-timeout-s".into(),
+        (crate::run::supervise::READY_TIMEOUT.as_secs_f64() + 10.0)
+            .to_string()
+            .into(),
     ];
     // In real time the plant pins its tick thread to the last CPU; a
     // busy-polling controller there would wait behind every tick.
