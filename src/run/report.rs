@@ -172,21 +172,33 @@ pub fn build(
 /// in the order first applied. The other kinds (telemetry, faults,
 /// actuator, commands, controller) do not change the physics without
 /// vibration and are left out.
+/// The run's source without its vibration: the baseline's model is built
+/// from this (and from nothing else but [`scenario_events`]).
+pub fn still(loaded: &Loaded) -> Loaded {
+    let mut config = loaded.config.clone();
+    config.operation.amplitude_kn = 0.0;
+    config.operation.displacement_amplitude_m = 0.0;
+    loaded.with_config(config)
+}
+
+/// The scenario's events, in order; the baseline's timeline acts on the
+/// physical ones only ([`Physical`]).
+pub fn scenario_events(loaded: &Loaded) -> Vec<surfvib_shared::scenario::Event> {
+    loaded
+        .config
+        .scenario
+        .as_ref()
+        .map(|s| s.events.clone())
+        .unwrap_or_default()
+}
+
 pub fn baseline(
     loaded: &Loaded,
     duration: f64,
     settle: f64,
 ) -> Result<(Baseline, Vec<String>), CliError> {
-    let mut config = loaded.config.clone();
-    config.operation.amplitude_kn = 0.0;
-    config.operation.displacement_amplitude_m = 0.0;
-    let events = config
-        .scenario
-        .as_ref()
-        .map(|s| s.events.clone())
-        .unwrap_or_default();
-    let still = loaded.with_config(config);
-    let (_, mut model) = still.model()?;
+    let events = scenario_events(loaded);
+    let (_, mut model) = still(loaded).model()?;
     let mut timeline = Timeline::physical(&events);
     let opts = RunOptions {
         duration,

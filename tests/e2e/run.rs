@@ -1215,6 +1215,14 @@ fn a_repeat_run_reads_its_baseline_from_the_cache_to_the_bit() {
     assert_eq!(bits(&repeat), bits(&first));
     assert_eq!(bits(&off), bits(&first), "computed again: the same bits");
     assert_eq!(repeat.wob_gain_percent, first.wob_gain_percent);
+    // Another vibration is the same baseline (it has none): read from the
+    // cache, and the same bits as one computed for that run from scratch.
+    let louder = run("louder", cache, &["--amplitude", "35"]);
+    assert!(cached(&louder), "the amplitude is not the baseline's input");
+    let louder_off = run("louder-off", "off", &["--amplitude", "35"]);
+    assert!(!cached(&louder_off));
+    assert_eq!(bits(&louder), bits(&louder_off));
+    assert_eq!(std::fs::read_dir(cache).unwrap().count(), 1);
     // Another operating point is another key: computed, and stored beside.
     let other = run("other", cache, &["--nominal-wob", "50"]);
     assert!(!cached(&other));

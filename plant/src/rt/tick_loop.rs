@@ -144,6 +144,11 @@ struct Ports {
     /// history ([`SETTINGS_HISTORY`]) for controllers that connect later.
     settings: Publisher<ipc::Service, PlantSettings, ()>,
     command_publishers: Box<dyn Fn() -> usize>,
+    /// Subscribers of the ground truth (the launcher's monitor, a user's
+    /// tool). The service keeps no history, so a truth sent to nobody
+    /// reaches nobody, now or later: with none it is not sent (a loan, copy
+    /// and release of ~0.15 us a tick otherwise).
+    truth_subscribers: Box<dyn Fn() -> usize>,
 }
 
 /// Settings messages the settings service keeps for late subscribers: the
@@ -249,6 +254,7 @@ fn open_ports(node: &Node<ipc::Service>, instance: &Instance) -> Result<Ports, L
             .create()
             .map_err(ipc("ground-truth publisher"))?,
         command_publishers: Box::new(move || commands.dynamic_config().number_of_publishers()),
+        truth_subscribers: Box::new(move || truth.dynamic_config().number_of_subscribers()),
     };
     Ok(ports)
 }
@@ -620,7 +626,9 @@ impl Plant<'_> {
         if !self.s.lockstep || k % self.s.control_ticks == 0 || sample.flags & FLAG_FINAL != 0 {
             let _ = ports.events.notify();
         }
-        let _ = ports.truth.send_copy(truth);
+        if (ports.truth_subscribers)() > 0 {
+            let _ = ports.truth.send_copy(truth);
+        }
         publish += laps.lap();
         self.sink.push(Record::Sample(sample));
         self.sink.push(Record::Truth(truth));

@@ -8,8 +8,15 @@
 //! want).
 //!
 //! The key holds the executable's identity (path, size, modification time,
-//! inode: any rebuild is a new key), the config as TOML, the survey's text
-//! and the bits of the duration and settle time. An entry is
+//! inode: any rebuild is a new key), the baseline's own inputs and the bits
+//! of the duration and settle time. Its own inputs: the model spec of the
+//! config without vibration ([`report::still`]: the whole SI input of the
+//! model, the well path included) and the scenario's physical events, each
+//! as Rust's `Debug` text (an f64 prints as the shortest text that reads
+//! back to the same bits, so two different inputs never share a text). So
+//! runs that differ only in what the baseline does not see (the controller
+//! law, the vibration amplitude, a controller event, the outputs) share
+//! one entry: a sweep of laws or amplitudes computes its baseline once. An entry is
 //! `DIR/<FNV-1a of the key>.json` with the whole key inside, compared on
 //! read (a hash collision is a miss), and the numbers as f64 bits (JSON
 //! text would not give every f64 back). DIR is `$SURFVIB_CACHE_DIR`, else
@@ -25,7 +32,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::digest::fnv1a;
 use crate::input::Loaded;
-use crate::run::report::Baseline;
+use crate::run::report::{self, Baseline};
+use surfvib_plant::model::timeline::Physical;
 
 /// The environment variable that moves (or, set to `off`, disables) it.
 pub const ENV: &str = "SURFVIB_CACHE_DIR";
@@ -48,13 +56,19 @@ pub fn dir() -> Option<PathBuf> {
 pub struct Key(String);
 
 impl Key {
-    /// `None` when this executable cannot be identified (no caching then).
+    /// `None` when this executable cannot be identified or the config
+    /// gives no model (no caching then; the run reports the error).
     pub fn new(loaded: &Loaded, duration_s: f64, settle_s: f64) -> Option<Key> {
         let exe = std::env::current_exe().ok()?;
         let m = std::fs::metadata(&exe).ok()?;
+        let spec = report::still(loaded).spec().ok()?;
+        let physical: Vec<_> = report::scenario_events(loaded)
+            .into_iter()
+            .filter(|e| Physical::of(&e.action).is_some())
+            .collect();
         Some(Key(format!(
-            "surfvib baseline v1\nexe {} {} {}.{:09} {} {}\nduration {:016x} settle {:016x}\n\
-             survey {}\nconfig\n{}",
+            "surfvib baseline v2\nexe {} {} {}.{:09} {} {}\nduration {:016x} settle {:016x}\n\
+             physical events {physical:?}\nmodel spec {spec:?}",
             exe.display(),
             m.len(),
             m.mtime(),
@@ -63,8 +77,6 @@ impl Key {
             m.ino(),
             duration_s.to_bits(),
             settle_s.to_bits(),
-            loaded.survey_csv.as_deref().unwrap_or("none"),
-            loaded.config.to_toml(),
         )))
     }
 
@@ -162,6 +174,10 @@ mod tests {
         let mut other = loaded.clone();
         other.config.operation.nominal_wob_kn += 1.0;
         assert!(read(&dir, &Key::new(&other, 60.0, 2.0).unwrap()).is_none());
+        // What the baseline does not see is not in the key: the vibration.
+        let mut louder = loaded.clone();
+        louder.config.operation.amplitude_kn += 5.0;
+        assert_eq!(Key::new(&louder, 60.0, 2.0).unwrap(), key);
         // An entry whose key differs (a hash collision) is a miss.
         let forged = Key(String::from("another key"));
         std::fs::copy(key.file(&dir), forged.file(&dir)).unwrap();
