@@ -334,14 +334,18 @@ fn drain(
     let mut deriver = EventDeriver::new();
     let mut derived = Vec::with_capacity(4);
     let mut said_version = false;
-    let mut idle_since = Instant::now();
+    // Since when the queue has been found empty (`None` while records
+    // come): read at the first empty poll, not per record (a clock read
+    // per record was a tenth of this thread's time in a lockstep run).
+    let mut idle_since: Option<Instant> = None;
     // Ends when the tick loop drops its sender.
     loop {
         let r = match rx.try_recv() {
             Ok(r) => r,
             Err(TryRecvError::Empty) => {
-                if idle_since.elapsed() >= IDLE_FLUSH {
-                    idle_since = Instant::now();
+                let since = *idle_since.get_or_insert_with(Instant::now);
+                if since.elapsed() >= IDLE_FLUSH {
+                    idle_since = Some(Instant::now());
                     if let Some(Err(e)) = out.as_mut().map(McapRecorder::flush) {
                         failed(&mut report, format!("recording stopped: {e}"));
                         out = None;
@@ -352,7 +356,7 @@ fn drain(
             }
             Err(TryRecvError::Disconnected) => break,
         };
-        idle_since = Instant::now();
+        idle_since = None;
         derived.clear();
         match &r {
             Record::Sample(s) => {
