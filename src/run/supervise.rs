@@ -321,14 +321,18 @@ async fn wait_opt(r: &mut Option<Running>) -> std::io::Result<ExitStatus> {
 
 /// Resolves when a child's ready line arrives; pending forever otherwise.
 async fn ready_opt(rx: &mut Option<oneshot::Receiver<()>>) {
-    match rx {
-        Some(rx) => {
-            if rx.await.is_err() {
-                // The pipe closed without the marker: the exit branch reports it.
-                std::future::pending::<()>().await;
-            }
-        }
-        None => std::future::pending().await,
+    let Some(r) = rx.as_mut() else {
+        return std::future::pending().await;
+    };
+    let got = r.await;
+    // A completed receiver must never be polled again (tokio panics): the
+    // loop goes on after a pipe that closed without the marker (a plant
+    // that failed at start, with the controller started beside it still
+    // running) and builds this future anew.
+    *rx = None;
+    if got.is_err() {
+        // The pipe closed without the marker: the exit branch reports it.
+        std::future::pending::<()>().await;
     }
 }
 
@@ -831,5 +835,34 @@ fn reap(
             r.status = Some(ExitStatus::from_raw(1 << 8));
             None
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_ready_channel_closed_without_the_marker_is_never_polled_again() {
+        // The plant's pipe closed before its ready line (it failed at
+        // start) while the controller started beside it still runs: the
+        // loop builds the ready future again on every turn.
+        let (tx, rx) = oneshot::channel::<()>();
+        drop(tx);
+        let mut rx = Some(rx);
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_time()
+            .build()
+            .unwrap();
+        for _ in 0..3 {
+            rt.block_on(async {
+                tokio::select! {
+                    biased;
+                    () = ready_opt(&mut rx) => panic!("no ready line came"),
+                    () = tokio::time::sleep(Duration::from_millis(1)) => {}
+                }
+            });
+        }
+        assert!(rx.is_none(), "the completed receiver is dropped");
     }
 }
