@@ -150,6 +150,10 @@ pub struct RunResult {
     /// (times and peaks after the settle time); `None` for an ideal force
     /// source.
     pub vibrator: Option<(VibratorSpec, VibratorSaturation)>,
+    /// Largest running RMS acceleration along the string over the whole
+    /// run, the settle time included, m/s^2: what the plant's report calls
+    /// its RMS max (the profile's peaks start at the settle time).
+    pub rms_string_max: f64,
 }
 
 /// Steps between two checks that the state is finite (one pass over the
@@ -276,11 +280,23 @@ fn run_stepping(
         model.reset_vibrator_saturation();
     }
     let mut diverged = None;
+    let mut rms_string_max = 0.0f64;
+    let mut rms_seen = model.sensors().updates();
     for k in 1..=total_steps {
         if !before_step(model) {
             break;
         }
         model.step();
+        // The running RMS changes only when a block closes.
+        let s = model.sensors();
+        if s.updates() != rms_seen {
+            rms_seen = s.updates();
+            rms_string_max = s
+                .window_rms()
+                .iter()
+                .copied()
+                .fold(rms_string_max, f64::max);
+        }
         if k % FINITE_CHECK_STEPS == 0 && !model.state_is_finite() {
             diverged = model.divergence();
             break;
@@ -316,6 +332,7 @@ fn run_stepping(
         steps: model.steps() - start_step,
         diverged,
         vibrator: model.vibrator_spec().zip(model.vibrator_saturation()),
+        rms_string_max,
     }
 }
 

@@ -213,18 +213,15 @@ pub fn baseline(
             applied.push(kind.to_string());
         }
     }
-    let rms_peak = r
-        .profile
-        .rms_window_peak
-        .iter()
-        .copied()
-        .fold(0.0, f64::max);
     Ok((
         Baseline {
             wob_mean_kn: n_to_kn(r.stats.wob_mean),
             wob_std_kn: n_to_kn(r.stats.wob_std),
             rop_mean_m_per_h: m_per_s_to_m_per_h(r.stats.rop_mean),
-            rms_max_g: m_per_s2_to_g(rms_peak),
+            // Over the whole run, as the run's own RMS max is: a still
+            // string's largest is its start-up transient, which the
+            // profile's peaks (from the settle time on) leave out.
+            rms_max_g: m_per_s2_to_g(r.rms_string_max),
         },
         applied,
     ))

@@ -1229,3 +1229,35 @@ fn a_repeat_run_reads_its_baseline_from_the_cache_to_the_bit() {
     assert_ne!(bits(&other), bits(&first));
     assert_eq!(std::fs::read_dir(cache).unwrap().count(), 2);
 }
+
+#[test]
+fn a_run_without_vibration_has_the_rms_max_of_its_baseline() {
+    // The run's RMS max and its baseline's are the same quantity (whole
+    // run, start-up included): a run that does not vibrate is its own
+    // baseline, to the bit.
+    let s = Scratch::new("still-run");
+    let out = s.path("run");
+    let printed = cli_env(
+        [
+            "run",
+            "--lockstep",
+            "--duration",
+            "4",
+            "--controller",
+            "fixed",
+            "--amplitude",
+            "0",
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &[("SURFVIB_CACHE_DIR", "off")],
+    )
+    .success();
+    let r: RunReport = serde_json::from_str(&printed.stdout).expect("a run report");
+    let b = r.baseline.as_ref().expect("a baseline");
+    assert!(r.rms_max_g > 0.0, "{r:#?}");
+    assert_eq!(r.rms_max_g.to_bits(), b.rms_max_g.to_bits(), "{r:#?}");
+    // (The WOB means differ in their last digits: the plant averages each
+    // tick, the baseline each solver step.)
+}

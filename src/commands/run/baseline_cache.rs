@@ -67,7 +67,7 @@ impl Key {
             .filter(|e| Physical::of(&e.action).is_some())
             .collect();
         Some(Key(format!(
-            "surfvib baseline v2\nexe {} {} {}.{:09} {} {}\nduration {:016x} settle {:016x}\n\
+            "surfvib baseline v3\nexe {} {} {}.{:09} {} {}\nduration {:016x} settle {:016x}\n\
              physical events {physical:?}\nmodel spec {spec:?}",
             exe.display(),
             m.len(),
