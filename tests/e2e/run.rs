@@ -1175,28 +1175,32 @@ fn a_real_time_controller_kill_with_restart_resumes_the_commands() {
     assert!(r.watchdog_time_s < 4.0, "{r:#?}");
 }
 
+/// The report of a 4 s lockstep run of the fixed law into `s/name`, with
+/// the baseline cache at `cache` (`off`: none) and `extra` arguments.
+fn fixed_run(s: &Scratch, name: &str, cache: &str, extra: &[&str]) -> RunReport {
+    let out = s.path(name);
+    let mut args = vec![
+        "run",
+        "--lockstep",
+        "--duration",
+        "4",
+        "--controller",
+        "fixed",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let printed = cli_env(args, &[("SURFVIB_CACHE_DIR", cache)]).success();
+    serde_json::from_str(&printed.stdout).expect("a run report")
+}
+
 #[test]
 fn a_repeat_run_reads_its_baseline_from_the_cache_to_the_bit() {
     let s = Scratch::new("baseline-cache");
     let cache = s.path("cache");
     let cache = cache.to_str().unwrap();
-    let run = |name: &str, cache: &str, extra: &[&str]| -> RunReport {
-        let out = s.path(name);
-        let mut args = vec![
-            "run",
-            "--lockstep",
-            "--duration",
-            "4",
-            "--controller",
-            "fixed",
-            "--json",
-            "--out",
-            out.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        let printed = cli_env(args, &[("SURFVIB_CACHE_DIR", cache)]).success();
-        serde_json::from_str(&printed.stdout).expect("a run report")
-    };
+    let run = |name: &str, cache: &str, extra: &[&str]| fixed_run(&s, name, cache, extra);
     let cached = |r: &RunReport| r.timing.as_ref().expect("timing").baseline_cached;
     let first = run("first", cache, &[]);
     assert!(!cached(&first), "an empty cache has no baseline");
@@ -1236,25 +1240,7 @@ fn a_run_without_vibration_has_the_rms_max_of_its_baseline() {
     // run, start-up included): a run that does not vibrate is its own
     // baseline, to the bit.
     let s = Scratch::new("still-run");
-    let out = s.path("run");
-    let printed = cli_env(
-        [
-            "run",
-            "--lockstep",
-            "--duration",
-            "4",
-            "--controller",
-            "fixed",
-            "--amplitude",
-            "0",
-            "--json",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        &[("SURFVIB_CACHE_DIR", "off")],
-    )
-    .success();
-    let r: RunReport = serde_json::from_str(&printed.stdout).expect("a run report");
+    let r = fixed_run(&s, "run", "off", &["--amplitude", "0"]);
     let b = r.baseline.as_ref().expect("a baseline");
     assert!(r.rms_max_g > 0.0, "{r:#?}");
     assert_eq!(r.rms_max_g.to_bits(), b.rms_max_g.to_bits(), "{r:#?}");
