@@ -306,6 +306,14 @@ fn bench_tick_reports_the_plant_the_process_loop_and_the_whole_command_against_t
         // time, and less than the whole command.
         let outside = positive(&v["outside_timing_s"], "outside the run's timing");
         assert!(outside < command, "{outside} of {command}");
+        // The three processes' CPU time fits in the cores over the
+        // command's wall time (one repetition: the same run's figures).
+        let cpu = positive(&v["cpu_s"], "the processes' CPU time");
+        let cores = v["cores"].as_f64().expect("cores");
+        assert!(
+            cpu <= cores * command + 0.01,
+            "{cpu} s of CPU in {command} s on {cores} cores"
+        );
         assert_eq!(t["baseline_cached"].as_bool(), Some(cached), "{v}");
     }
     assert!(r["provenance"]["command"]

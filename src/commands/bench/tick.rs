@@ -273,8 +273,9 @@ fn whole_command(duration_s: f64, reps: usize) -> Result<Value, String> {
     let cache = dir.join("baselines");
     let mut kernel_s = Vec::new();
     let (mut first, mut repeat) = (Vec::new(), Vec::new());
-    let run = |cache_dir: &std::path::Path| -> Result<(f64, Value), String> {
+    let run = |cache_dir: &std::path::Path| -> Result<(f64, Value, f64), String> {
         let _ = std::fs::remove_dir_all(&out);
+        let cpu = children_cpu_s();
         let t = Instant::now();
         let o = std::process::Command::new(&exe)
             .args(["run", "--lockstep", "--json", "--duration"])
@@ -286,6 +287,7 @@ fn whole_command(duration_s: f64, reps: usize) -> Result<Value, String> {
             .output()
             .map_err(|e| format!("cannot start {}: {e}", exe.display()))?;
         let c = t.elapsed().as_secs_f64();
+        let cpu = children_cpu_s() - cpu;
         if !o.status.success() {
             let err = String::from_utf8_lossy(&o.stderr);
             return Err(format!(
@@ -296,7 +298,7 @@ fn whole_command(duration_s: f64, reps: usize) -> Result<Value, String> {
         }
         let report: Value = serde_json::from_slice(&o.stdout)
             .map_err(|e| format!("surfvib run --json printed no run report: {e}"))?;
-        Ok((c, report["timing"].clone()))
+        Ok((c, report["timing"].clone(), cpu))
     };
     let mut done = || -> Result<(), String> {
         // One repetition more than counted: the first warms caches and
@@ -321,14 +323,21 @@ fn whole_command(duration_s: f64, reps: usize) -> Result<Value, String> {
     let _ = std::fs::remove_dir_all(&dir);
     result?;
     let kernel = median(kernel_s);
-    let variant = |runs: &[(f64, Value)], what: &str| {
+    let cores = surfvib_plant::rt::os::cpus();
+    let variant = |runs: &[(f64, Value, f64)], what: &str| {
         let command = median(runs.iter().map(|r| r.0).collect());
         let timing = runs
             .iter()
-            .find(|(c, _)| *c == command)
-            .map(|(_, t)| t.clone())
+            .find(|(c, _, _)| *c == command)
+            .map(|(_, t, _)| t.clone())
             .unwrap_or(Value::Null);
+        let cpu = median(runs.iter().map(|r| r.2).collect());
         json!({
+            // The three processes' user + system time: on `cores` cores
+            // the command cannot take less wall time than cpu / cores.
+            "cpu_s": cpu,
+            "cores": cores,
+            "cpu_bound_over_kernel_speed": kernel / (cpu / cores as f64),
             "what": what,
             "command_s": command,
             "command_ns_per_node_step": command * 1e9 / node_steps,
@@ -352,6 +361,19 @@ fn whole_command(duration_s: f64, reps: usize) -> Result<Value, String> {
         "first_run": variant(&first, "a config's first run: the baseline computed beside the run"),
         "repeat": variant(&repeat, "a repeat of the same config: the baseline read from the cache"),
     }))
+}
+
+/// User + system time of the waited-for children so far (and of theirs:
+/// the launcher waits for the plant and the controller), s.
+fn children_cpu_s() -> f64 {
+    // SAFETY: getrusage writes into the zeroed struct we own.
+    let u = unsafe {
+        let mut u: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_CHILDREN, &mut u);
+        u
+    };
+    let s = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    s(u.ru_utime) + s(u.ru_stime)
 }
 
 /// A stage summary as JSON, with its share of `whole_s`.
@@ -612,6 +634,13 @@ fn text(r: &Value) -> String {
                 100.0 * f(&v["post_run_share"]),
                 100.0 * TARGET_POST_RUN_SHARE,
                 f(&v["outside_timing_s"])
+            ));
+            out.push_str(&format!(
+                "  the three processes' CPU time (user + system, median) {:.3} s: on {} cores no less than {:.3} s of wall time, so at most {:.3} of the kernel's speed\n",
+                f(&v["cpu_s"]),
+                v["cores"],
+                f(&v["cpu_s"]) / f(&v["cores"]).max(1.0),
+                f(&v["cpu_bound_over_kernel_speed"])
             ));
         }
     }
