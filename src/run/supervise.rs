@@ -2,11 +2,13 @@
 //! tokio runtime.
 //!
 //! The order of a run: start the plant and the controller together (the
-//! controller waits for the plant's services, up to [`READY_TIMEOUT`], so
-//! its own start-up overlaps the plant's instead of following it: ~20 ms of
-//! a 60 s lockstep run here); when the plant says it is ready (its services
-//! exist), start the status monitor; then wait for both to exit. The plant ends the run (its last sample tells the
-//! controller to stop too). Every line a child writes goes through `tracing`
+//! controller waits for the plant's services a little longer than the
+//! launcher waits for the plant, [`READY_TIMEOUT`], so its own start-up,
+//! process and iceoryx2 node, overlaps the plant's instead of following
+//! it: here it is ready ~3 ms after the plant); when the plant says it is
+//! ready (its services exist), start the status monitor; then wait for both
+//! to exit. The plant ends the run (its last sample tells the controller to
+//! stop too). Every line a child writes goes through `tracing`
 //! with the child's name as prefix.
 //!
 //! Why the children are always reaped: each `Child` is waited on in the

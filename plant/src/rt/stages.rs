@@ -3,7 +3,8 @@
 //! every run, turned into ns by the two [`Stamp`]s (CLOCK_MONOTONIC) that
 //! bracket the span, so a tick's stages add up to its measured time; and a
 //! fixed-size histogram per stage (recording never allocates). A clock
-//! read per boundary cost a lockstep tick ~0.5 us, a tenth of it, here.
+//! read per boundary cost a lockstep tick ~0.8 us (perf on a 60 s lockstep
+//! run here: 47 ms in `clock_gettime` over 60 000 ticks of ~5 us).
 //!
 //! The core's stages ([`Stage::Events`] .. [`Stage::Truth`]) are timed by
 //! [`super::core::PlantCore::tick`]; the process loop adds its own

@@ -13,8 +13,8 @@
 //! everything worth saying is counted (and queued as an event) and reported
 //! at the end. The plant's own code allocates nothing per tick; iceoryx2
 //! 0.10's `send_copy` makes one small allocation per published sample inside
-//! the library (two per tick: sample and ground truth), measured by the
-//! controller's allocation test for the same call.
+//! the library (one per tick, two while the ground truth has a subscriber),
+//! measured by the controller's allocation test for the same call.
 
 use crate::model::solver::Divergence;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -35,8 +35,7 @@ use surfvib_shared::wire::{
 };
 
 use super::actuator::Actuator;
-use super::clock::Stamp;
-use super::clock::{nap, now_ns, sleep_until};
+use super::clock::{nap, now_ns, sleep_until, Stamp};
 use super::core::{CommandOutcome, CoreSettings, PlantCore, Refusal, Rejections};
 use super::metrics::{Latency, Running};
 use super::recorder::{Record, RecordSink};
