@@ -85,7 +85,7 @@ pub fn plan(args: &Args) -> Result<RunPlan, CliError> {
     surfvib_shared::limits::check_run_limits("surfvib run").map_err(CliError::failed)?;
     let flags = Flags::check(args)?;
     let live = live_choice(args)?;
-    let instance = claim_instance(args.instance.as_deref())?;
+    let instance = claim_instance(args.instance.as_deref(), matches!(flags.law, Some(None)))?;
     let source = Source {
         config: args.scenario.clone(),
         survey: args.survey.clone(),
@@ -309,15 +309,21 @@ pub struct LiveChoice {
 }
 
 /// The instance to run on: `--instance` unless another run lives on it (a
-/// dead one's files are cleaned), else a fresh one.
-fn claim_instance(id: Option<&str>) -> Result<Instance, CliError> {
+/// dead one's files are cleaned), else a fresh one. For an `external`
+/// controller, a controller already waiting on it is that controller (one
+/// started first, as `bench control --external` does beside this run), not
+/// another run: only another run's plant or monitor refuses it.
+fn claim_instance(id: Option<&str>, external: bool) -> Result<Instance, CliError> {
     let Some(id) = id else {
         return Ok(Instance::unique());
     };
     let instance = Instance::new(id).map_err(|e| CliError::usage(format!("--instance: {e}")))?;
     // Two runs on one instance would exchange samples and commands.
     instance.remove_stale();
-    let live = instance.live_node_names();
+    let mut live = instance.live_node_names();
+    if external {
+        live.retain(|n| !n.starts_with("surfvib-controller"));
+    }
     if !live.is_empty() {
         return Err(CliError::usage(format!(
             "--instance {id} is in use by a run that is still going: {}; choose another \
