@@ -87,6 +87,11 @@ impl Instance {
             .expect("instance ids make valid service names")
     }
 
+    /// The name of a node of `role` (e.g. "plant" -> "surfvib-plant").
+    pub fn node_name(role: &str) -> String {
+        format!("surfvib-{role}")
+    }
+
     /// A node of this instance, named after its role (e.g. "plant").
     pub fn node(&self, role: &str) -> Result<Node<ipc::Service>, NodeCreationFailure> {
         // Clean up what a crashed earlier run with the same id left behind,
@@ -94,7 +99,7 @@ impl Instance {
         self.remove_stale();
         NodeBuilder::new()
             .name(
-                &format!("surfvib-{role}")
+                &Self::node_name(role)
                     .as_str()
                     .try_into()
                     .expect("role names are valid node names"),
@@ -192,6 +197,13 @@ impl Instance {
     /// only processes that still run), as "name (pid N)": a run that uses
     /// this instance now, for the message that refuses a second one.
     pub fn live_node_names(&self) -> Vec<String> {
+        self.live_node_names_but(None)
+    }
+
+    /// [`Instance::live_node_names`] without the nodes of `role` (`None`:
+    /// all of them).
+    pub fn live_node_names_but(&self, role: Option<&str>) -> Vec<String> {
+        let skipped = role.map(Self::node_name);
         let mut live = Vec::new();
         let _ = Node::<ipc::Service>::list(&self.config(), |state| {
             if let NodeState::<ipc::Service>::Alive(view) = state {
@@ -199,6 +211,9 @@ impl Instance {
                     .details()
                     .as_ref()
                     .map_or("unnamed".to_string(), |d| d.name().to_string());
+                if skipped.as_ref() == Some(&name) {
+                    return CallbackProgression::Continue;
+                }
                 match view.id().pid::<ipc::Service>() {
                     Ok(pid) => live.push(format!("{name} (pid {})", pid.value())),
                     Err(_) => live.push(name),

@@ -1247,3 +1247,53 @@ fn a_run_without_vibration_has_the_rms_max_of_its_baseline() {
     // (The WOB means differ in their last digits: the plant averages each
     // tick, the baseline each solver step.)
 }
+
+#[test]
+fn an_external_controller_started_first_is_the_runs_controller() {
+    // A user (or `bench control --external`) starts the controller before
+    // `surfvib run --controller external`: its node waiting on the
+    // instance is not another run. A run with a built-in law still
+    // refuses the instance (two controllers would command one plant).
+    let s = Scratch::new("external-first");
+    let ctl = Watched::spawn(Command::new(sibling("surfvib-controller")).args([
+        "--instance",
+        &s.instance,
+        "--law",
+        "adaptive",
+        "--wait",
+        "event",
+    ]));
+    let instance = Instance::new(&s.instance).unwrap();
+    let until = Instant::now() + Duration::from_secs(30);
+    while instance.live_node_names().is_empty() {
+        assert!(
+            Instant::now() < until,
+            "the controller's node never appeared"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let out = s.path("run");
+    let args = |law: &'static str| {
+        vec![
+            "run".to_string(),
+            "--lockstep".into(),
+            "--duration".into(),
+            "2".into(),
+            "--controller".into(),
+            law.into(),
+            "--instance".into(),
+            s.instance.clone(),
+            "--json".into(),
+            "--out".into(),
+            out.to_str().unwrap().into(),
+        ]
+    };
+    cli(args("fixed")).usage_error(&[
+        "is in use by a run that is still going",
+        "surfvib-controller",
+    ]);
+    let r: RunReport = serde_json::from_str(&cli(args("external")).success().stdout).unwrap();
+    assert!(r.commands_applied > 0, "{r:#?}");
+    let (status, err) = ctl.finish(Duration::from_secs(30));
+    assert!(status.success(), "{err}");
+}

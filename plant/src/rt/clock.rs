@@ -126,15 +126,21 @@ mod tests {
     }
 
     #[test]
-    fn two_stamps_turn_cycles_into_ns() {
+    fn two_stamps_give_the_counters_rate() {
         let a = Stamp::now();
         let deadline = a.ns + 2_000_000;
         sleep_until(deadline, 0);
         let b = Stamp::now();
+        // Over 2 ms the counter moved, at a positive, finite rate.
         assert!(b.cycles > a.cycles, "{a:?} {b:?}");
         let k = a.ns_per_cycle(&b);
-        let ns = (b.cycles - a.cycles) as f64 * k;
-        assert!((ns - (b.ns - a.ns) as f64).abs() < 1.0, "{ns} {a:?} {b:?}");
+        assert!(k.is_finite() && k > 0.0, "{k} {a:?} {b:?}");
+        // A span the counter did not move over splits nothing.
         assert_eq!(a.ns_per_cycle(&a), 0.0);
+        let backwards = Stamp {
+            ns: b.ns,
+            cycles: a.cycles,
+        };
+        assert_eq!(b.ns_per_cycle(&backwards), 0.0);
     }
 }

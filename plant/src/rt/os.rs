@@ -101,10 +101,23 @@ pub fn request(lock_memory: bool, fifo: Option<i32>, cpu: Option<usize>) -> RtSe
 /// a normal thread), still gets its fair share. Unprivileged; a refusal
 /// leaves the thread as it was.
 pub fn batch_priority() {
-    // SAFETY: a zeroed sched_param is valid (SCHED_BATCH needs priority 0).
+    let _ = set_policy(libc::SCHED_BATCH);
+}
+
+/// The calling thread under SCHED_IDLE: a core running only such threads
+/// counts as idle, so the scheduler wakes other threads there. False when
+/// refused (the thread is as it was).
+pub fn idle_priority() -> bool {
+    set_policy(libc::SCHED_IDLE)
+}
+
+/// The calling thread's policy, one of the unprivileged ones at priority 0.
+fn set_policy(policy: libc::c_int) -> bool {
+    // SAFETY: a zeroed sched_param is valid (SCHED_BATCH and SCHED_IDLE
+    // take priority 0); pthread_self() is the calling thread.
     unsafe {
         let param: libc::sched_param = std::mem::zeroed();
-        libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_BATCH, &param);
+        libc::pthread_setschedparam(libc::pthread_self(), policy, &param) == 0
     }
 }
 

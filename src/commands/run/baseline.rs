@@ -152,14 +152,13 @@ fn timed(loaded: &Loaded, duration: f64, settle: f64) -> Timed {
 /// SCHED_IDLE is refused. Linux sets both per thread. Its numbers do not
 /// depend on it, only when they are ready.
 pub(super) fn lower_priority() {
-    // SAFETY: a zeroed sched_param is valid (SCHED_IDLE needs priority 0);
-    // gettid has no preconditions; setpriority only reads its arguments.
-    // A refusal leaves the policy or priority as it was, which is harmless.
+    if surfvib_plant::rt::os::idle_priority() {
+        return;
+    }
+    // SAFETY: gettid has no preconditions; setpriority only reads its
+    // arguments. A refusal leaves the priority as it was, which is harmless.
     unsafe {
-        let param: libc::sched_param = std::mem::zeroed();
-        if libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_IDLE, &param) != 0 {
-            let tid = libc::gettid();
-            libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, 19);
-        }
+        let tid = libc::gettid();
+        libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, 19);
     }
 }

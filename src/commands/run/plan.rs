@@ -320,10 +320,7 @@ fn claim_instance(id: Option<&str>, external: bool) -> Result<Instance, CliError
     let instance = Instance::new(id).map_err(|e| CliError::usage(format!("--instance: {e}")))?;
     // Two runs on one instance would exchange samples and commands.
     instance.remove_stale();
-    let mut live = instance.live_node_names();
-    if external {
-        live.retain(|n| !n.starts_with("surfvib-controller"));
-    }
+    let live = instance.live_node_names_but(external.then_some("controller"));
     if !live.is_empty() {
         return Err(CliError::usage(format!(
             "--instance {id} is in use by a run that is still going: {}; choose another \
