@@ -1254,7 +1254,7 @@ fn an_external_controller_started_first_is_the_runs_controller() {
     // `surfvib run --controller external`: its node waiting on the
     // instance is not another run. A run with a built-in law still
     // refuses the instance (two controllers would command one plant).
-    let s = Scratch::new("external-first");
+    let s = Scratch::new("early-controller");
     let ctl = Watched::spawn(Command::new(sibling("surfvib-controller")).args([
         "--instance",
         &s.instance,
