@@ -272,7 +272,10 @@ fn the_dashboard_page_plots_the_run_in_headless_chromium() {
     assert!(u(a, "samples") > 0, "{v}");
     assert!(u(b, "samples") > u(a, "samples"), "{v}");
     assert!(f(b, "last_sim_time_s") > f(a, "last_sim_time_s"), "{v}");
-    // The page's last hook-load point is the recorded sample's, in kN.
+    // The page's last hook-load point is the recorded sample's, in kN. The
+    // page's time is the message's log time (ns) / 1e9, which need not be
+    // the sample's own `sim_time_s` to the bit (4.879 against
+    // 4.8790000000000004), so the sample is the one within a nanosecond.
     let last = &v["second"]["last"]["hook"]["last"];
     let (t, kn) = (last[0].as_f64().unwrap(), last[1].as_f64().unwrap());
     let rec = read_recording(&out.join("recording.mcap")).expect("the recording");
@@ -280,7 +283,7 @@ fn the_dashboard_page_plots_the_run_in_headless_chromium() {
         .messages
         .iter()
         .find_map(|m| match m.record {
-            Record::Sample(s) if s.sim_time_s == t => Some(s),
+            Record::Sample(s) if (s.sim_time_s - t).abs() <= 1e-9 => Some(s),
             _ => None,
         })
         .unwrap_or_else(|| panic!("no recorded sample at {t} s"));
