@@ -22,12 +22,8 @@ use super::ReadError;
 /// after each, so a stop signal abandons the copy soon.
 pub const COPY_PIECE: u64 = 256 << 10;
 
-const OP_ATTACHMENT: u8 = 0x09;
-const OP_ATTACHMENT_INDEX: u8 = 0x0A;
-const OP_STATISTICS: u8 = 0x0B;
-const OP_SUMMARY_OFFSET: u8 = 0x0E;
-const OP_DATA_END: u8 = 0x0F;
-const OP_FOOTER: u8 = 0x02;
+use super::format::{self, op, record, u64_at};
+
 /// Footer record (opcode, length, 20 bytes) and the closing magic.
 const FOOTER_AND_MAGIC: u64 = 1 + 8 + 20 + 8;
 /// Data End record: opcode, length, CRC.
@@ -79,7 +75,7 @@ pub fn append_attachment(
     let write_err = |source: std::io::Error| {
         AppendError::Write(WriteError::Write {
             path: tmp.clone(),
-            source: source.into(),
+            source,
         })
     };
     let mut copied = 0u64;
@@ -155,7 +151,7 @@ impl End {
         let mut foot = [0u8; FOOTER_AND_MAGIC as usize];
         f.read_exact_at(&mut foot, len - FOOTER_AND_MAGIC)
             .map_err(io)?;
-        if foot[29..] != mcap::MAGIC[..] || foot[0] != OP_FOOTER || u64_at(&foot, 1) != 20 {
+        if foot[29..] != format::MAGIC[..] || foot[0] != op::FOOTER || u64_at(&foot, 1) != 20 {
             return Err(bad("no footer"));
         }
         let summary_start = u64_at(&foot, 9);
@@ -175,7 +171,7 @@ impl End {
         let data_end = summary_start - DATA_END_LEN;
         let mut de = [0u8; DATA_END_LEN as usize];
         f.read_exact_at(&mut de, data_end).map_err(io)?;
-        if de[0] != OP_DATA_END || u64_at(&de, 1) != 4 {
+        if de[0] != op::DATA_END || u64_at(&de, 1) != 4 {
             return Err(bad("no Data End before the summary"));
         }
         let data_crc = u32::from_le_bytes(de[9..13].try_into().expect("4 bytes"));
@@ -186,7 +182,7 @@ impl End {
         let offset_groups = records(&bytes[split..])
             .ok_or_else(|| bad("damaged summary offsets"))?
             .into_iter()
-            .filter(|(op, r)| *op == OP_SUMMARY_OFFSET && r.len() > 9)
+            .filter(|(code, r)| *code == op::SUMMARY_OFFSET && r.len() > 9)
             .map(|(_, r)| r[9])
             .collect();
         Ok(End {
@@ -200,19 +196,10 @@ impl End {
     /// What follows the copied data: the attachment, Data End, the summary
     /// with its index, the offsets, the footer and the magic.
     fn new_tail(&self, name: &str, media_type: &str, data: &[u8]) -> Vec<u8> {
-        let mut body = Vec::with_capacity(data.len() + name.len() + media_type.len() + 40);
         // The time of the last message, as the recorder's closing
         // attachments have (0 would read as a start attachment).
         let t = self.message_end_time();
-        body.extend_from_slice(&t.to_le_bytes());
-        body.extend_from_slice(&t.to_le_bytes());
-        put_str(&mut body, name);
-        put_str(&mut body, media_type);
-        body.extend_from_slice(&(data.len() as u64).to_le_bytes());
-        body.extend_from_slice(data);
-        let crc = crc32fast::hash(&body);
-        body.extend_from_slice(&crc.to_le_bytes());
-        let attachment = record(OP_ATTACHMENT, &body);
+        let attachment = format::attachment(t, name, media_type, data);
 
         let mut out = Vec::with_capacity(attachment.len() + 4096);
         out.extend_from_slice(&attachment);
@@ -225,41 +212,40 @@ impl End {
             h.update(&attachment);
             h.finalize()
         };
-        out.extend_from_slice(&record(OP_DATA_END, &data_crc.to_le_bytes()));
+        out.extend_from_slice(&record(op::DATA_END, &data_crc.to_le_bytes()));
 
-        let mut index = Vec::new();
-        index.extend_from_slice(&self.data_end.to_le_bytes());
-        index.extend_from_slice(&(attachment.len() as u64).to_le_bytes());
-        index.extend_from_slice(&t.to_le_bytes());
-        index.extend_from_slice(&t.to_le_bytes());
-        index.extend_from_slice(&(data.len() as u64).to_le_bytes());
-        put_str(&mut index, name);
-        put_str(&mut index, media_type);
-        let index = record(OP_ATTACHMENT_INDEX, &index);
+        let index = format::attachment_index(
+            self.data_end,
+            attachment.len() as u64,
+            t,
+            name,
+            media_type,
+            data.len() as u64,
+        );
 
         let mut summary: Vec<(u8, Vec<u8>)> = Vec::with_capacity(self.summary.len() + 1);
         let mut placed = false;
         let last_index = self
             .summary
             .iter()
-            .rposition(|(op, _)| *op == OP_ATTACHMENT_INDEX);
-        for (i, (op, r)) in self.summary.iter().enumerate() {
+            .rposition(|(code, _)| *code == op::ATTACHMENT_INDEX);
+        for (i, (code, r)) in self.summary.iter().enumerate() {
             let mut r = r.clone();
-            if *op == OP_STATISTICS && r.len() >= 9 + 18 {
+            if *code == op::STATISTICS && r.len() >= 9 + 18 {
                 // attachment_count: after message_count u64, schema_count
                 // u16, channel_count u32.
                 let at = 9 + 14;
                 let n = u32::from_le_bytes(r[at..at + 4].try_into().expect("4 bytes"));
                 r[at..at + 4].copy_from_slice(&(n + 1).to_le_bytes());
             }
-            summary.push((*op, r));
+            summary.push((*code, r));
             if Some(i) == last_index {
-                summary.push((OP_ATTACHMENT_INDEX, index.clone()));
+                summary.push((op::ATTACHMENT_INDEX, index.clone()));
                 placed = true;
             }
         }
         if !placed {
-            summary.push((OP_ATTACHMENT_INDEX, index));
+            summary.push((op::ATTACHMENT_INDEX, index));
         }
 
         let summary_start = self.data_end + attachment.len() as u64 + DATA_END_LEN;
@@ -267,11 +253,11 @@ impl End {
         // Groups: runs of one opcode, each with its offset record when the
         // original had offsets for that opcode (or it is the new index).
         let mut groups: Vec<(u8, u64, u64)> = Vec::new();
-        for (op, r) in &summary {
+        for (code, r) in &summary {
             let at = summary_start + tail.len() as u64;
             match groups.last_mut() {
-                Some(g) if g.0 == *op => g.2 += r.len() as u64,
-                _ => groups.push((*op, at, r.len() as u64)),
+                Some(g) if g.0 == *code => g.2 += r.len() as u64,
+                _ => groups.push((*code, at, r.len() as u64)),
             }
             tail.extend_from_slice(r);
         }
@@ -282,22 +268,13 @@ impl End {
             0
         };
         if with_offsets {
-            for (op, start, len) in groups {
-                if self.offset_groups.contains(&op) || op == OP_ATTACHMENT_INDEX {
-                    let mut b = vec![op];
-                    b.extend_from_slice(&start.to_le_bytes());
-                    b.extend_from_slice(&len.to_le_bytes());
-                    tail.extend_from_slice(&record(OP_SUMMARY_OFFSET, &b));
+            for (code, start, len) in groups {
+                if self.offset_groups.contains(&code) || code == op::ATTACHMENT_INDEX {
+                    tail.extend_from_slice(&format::summary_offset(code, start, len));
                 }
             }
         }
-        tail.push(OP_FOOTER);
-        tail.extend_from_slice(&20u64.to_le_bytes());
-        tail.extend_from_slice(&summary_start.to_le_bytes());
-        tail.extend_from_slice(&offsets_start.to_le_bytes());
-        let summary_crc = crc32fast::hash(&tail);
-        tail.extend_from_slice(&summary_crc.to_le_bytes());
-        tail.extend_from_slice(mcap::MAGIC);
+        format::end_summary(&mut tail, summary_start, offsets_start);
         out.extend_from_slice(&tail);
         out
     }
@@ -306,26 +283,9 @@ impl End {
     fn message_end_time(&self) -> u64 {
         self.summary
             .iter()
-            .find(|(op, r)| *op == OP_STATISTICS && r.len() >= 9 + 42)
+            .find(|(code, r)| *code == op::STATISTICS && r.len() >= 9 + 42)
             .map_or(0, |(_, r)| u64_at(r, 9 + 34))
     }
-}
-
-fn u64_at(b: &[u8], at: usize) -> u64 {
-    u64::from_le_bytes(b[at..at + 8].try_into().expect("8 bytes"))
-}
-
-fn put_str(b: &mut Vec<u8>, s: &str) {
-    b.extend_from_slice(&(s.len() as u32).to_le_bytes());
-    b.extend_from_slice(s.as_bytes());
-}
-
-fn record(op: u8, body: &[u8]) -> Vec<u8> {
-    let mut r = Vec::with_capacity(body.len() + 9);
-    r.push(op);
-    r.extend_from_slice(&(body.len() as u64).to_le_bytes());
-    r.extend_from_slice(body);
-    r
 }
 
 /// `bytes` as whole records (opcode, the record's bytes); `None` if one

@@ -65,6 +65,7 @@ mod cdr;
 mod channels;
 mod event;
 mod export;
+mod format;
 mod live;
 mod live_front;
 mod reader;

@@ -18,6 +18,7 @@ use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
 
 use super::channels::ChannelMessage;
 use super::event::Event;
+use super::format::{op, MAGIC};
 use super::PayloadEncoding;
 use super::{ATTACHMENT_CONFIG, ATTACHMENT_PLANT_REPORT, METADATA_NAME};
 use crate::rt::recorder::Record;
@@ -309,15 +310,6 @@ pub fn read_recording(path: &Path) -> Result<Recording, ReadError> {
     Ok(rec)
 }
 
-/// Opcodes (MCAP 0x01..=0x0F; [`op::HEADER`] to [`op::DATA_END`] are known).
-mod op {
-    pub const HEADER: u8 = 0x01;
-    pub const FOOTER: u8 = 0x02;
-    pub const CHUNK: u8 = 0x06;
-    pub const MESSAGE_INDEX: u8 = 0x07;
-    pub const DATA_END: u8 = 0x0F;
-}
-
 /// The most a chunk may decompress to: 16 times the writer's largest chunk
 /// ([`super::writer::CHUNK_MAX_BYTES`]); a chunk header saying more is
 /// damage, and nothing is allocated for it.
@@ -477,7 +469,7 @@ impl Scan {
         let file = File::open(path).map_err(io)?;
         let size = file.metadata().map_err(io)?.len();
         let mut magic = [0u8; 8];
-        if size < 8 || file.read_exact_at(&mut magic, 0).is_err() || magic[..] != *mcap::MAGIC {
+        if size < 8 || file.read_exact_at(&mut magic, 0).is_err() || magic[..] != *MAGIC {
             return Err(ReadError::NotMcap {
                 path: path.to_path_buf(),
             });

@@ -239,6 +239,69 @@ fn the_same_records_make_byte_identical_files() {
 }
 
 #[test]
+fn the_mcap_crate_reads_the_recording_with_its_crcs_and_indexes_checked() {
+    // surfvib writes its own MCAP records; the mcap crate (another
+    // implementation) must agree on every byte it checks: the data and
+    // summary CRCs, each chunk's CRC, the indexes and the statistics.
+    let dir = temp_dir("mcap-crate");
+    let records = synthetic(3000);
+    record(&dir, &records, Some("{}".into()));
+    let bytes = std::fs::read(dir.join(FILE_NAME)).unwrap();
+    let ours = read_recording(&dir.join(FILE_NAME)).unwrap();
+
+    let footer = &bytes[bytes.len() - 8 - 29..bytes.len() - 8];
+    let summary_start = u64::from_le_bytes(footer[9..17].try_into().unwrap()) as usize;
+    let summary_crc = u32::from_le_bytes(footer[25..29].try_into().unwrap());
+    assert_eq!(crc32fast::hash(&bytes[summary_start..bytes.len() - 12]), summary_crc);
+    let data_end = &bytes[summary_start - 13..summary_start];
+    assert_eq!(data_end[0], 0x0F);
+    let data_crc = u32::from_le_bytes(data_end[9..13].try_into().unwrap());
+    assert_eq!(crc32fast::hash(&bytes[..summary_start - 13]), data_crc);
+
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let stats = summary.stats.as_ref().unwrap();
+    assert_eq!(stats.message_count, ours.messages.len() as u64);
+    assert_eq!(stats.channel_count, 4);
+    assert_eq!(stats.chunk_count as usize, summary.chunk_indexes.len());
+    assert_eq!(summary.attachment_indexes.len(), 2, "config and report");
+    assert_eq!(summary.metadata_indexes.len(), 1);
+    // Each chunk through its index: the messages its message indexes
+    // point at, in log-time order, all of them once.
+    let mut indexed = 0;
+    for (i, c) in summary.chunk_indexes.iter().enumerate() {
+        // The first chunk holds the schemas and channels only, no message
+        // to index (the mcap crate reads no index there).
+        if c.message_index_offsets.is_empty() {
+            assert_eq!(i, 0, "chunk {i} has no message index");
+            continue;
+        }
+        for (channel, entries) in summary.read_message_indexes(&bytes, c).unwrap() {
+            for e in entries {
+                let m = summary
+                    .seek_message(&bytes, c, &e)
+                    .unwrap_or_else(|err| panic!("{err} at {e:?} of {c:?}"));
+                assert_eq!(m.channel.id, channel.id);
+                assert_eq!(m.log_time, e.log_time);
+                indexed += 1;
+            }
+        }
+    }
+    assert_eq!(indexed, ours.messages.len());
+    // Linearly, every chunk's CRC checked, the same messages in order.
+    let streamed: Vec<_> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .collect();
+    assert_eq!(streamed.len(), ours.messages.len());
+    for (m, o) in streamed.iter().zip(&ours.messages) {
+        assert_eq!((m.log_time, m.sequence), (o.log_time_ns, o.sequence));
+    }
+    let topics: Vec<&str> = summary.channels.values().map(|c| c.topic.as_str()).collect();
+    assert_eq!(topics.len(), 4, "{topics:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn an_open_recording_is_a_valid_mcap_up_to_its_last_chunk() {
     // What a SIGKILL between two chunks leaves: chunks close at every half
     // second of simulated time, each followed by a provisional end.
