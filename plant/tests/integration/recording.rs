@@ -252,7 +252,10 @@ fn the_mcap_crate_reads_the_recording_with_its_crcs_and_indexes_checked() {
     let footer = &bytes[bytes.len() - 8 - 29..bytes.len() - 8];
     let summary_start = u64::from_le_bytes(footer[9..17].try_into().unwrap()) as usize;
     let summary_crc = u32::from_le_bytes(footer[25..29].try_into().unwrap());
-    assert_eq!(crc32fast::hash(&bytes[summary_start..bytes.len() - 12]), summary_crc);
+    assert_eq!(
+        crc32fast::hash(&bytes[summary_start..bytes.len() - 12]),
+        summary_crc
+    );
     let data_end = &bytes[summary_start - 13..summary_start];
     assert_eq!(data_end[0], 0x0F);
     let data_crc = u32::from_le_bytes(data_end[9..13].try_into().unwrap());
@@ -296,7 +299,11 @@ fn the_mcap_crate_reads_the_recording_with_its_crcs_and_indexes_checked() {
     for (m, o) in streamed.iter().zip(&ours.messages) {
         assert_eq!((m.log_time, m.sequence), (o.log_time_ns, o.sequence));
     }
-    let topics: Vec<&str> = summary.channels.values().map(|c| c.topic.as_str()).collect();
+    let topics: Vec<&str> = summary
+        .channels
+        .values()
+        .map(|c| c.topic.as_str())
+        .collect();
     assert_eq!(topics.len(), 4, "{topics:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
