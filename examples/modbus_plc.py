@@ -101,8 +101,11 @@ def main():
     c.write_registers(ENABLE, [1] + words(amplitude, o) + words(a.frequency, o) + [beat])
     try:
         run(c, a, amplitude, beat, start)
-    except ConnectionException:
+    except (ConnectionException, ConnectionError):
         # The device goes when the run ends; a poll can miss the final status.
+        # pymodbus raises its own exception for a closed connection, but a
+        # reset one (the device's socket closed mid-request) reaches us as
+        # the socket's ConnectionResetError.
         print("the device closed the connection: the run is over")
     c.close()
     return 0
