@@ -309,6 +309,50 @@ fn the_mcap_crate_reads_the_recording_with_its_crcs_and_indexes_checked() {
 }
 
 #[test]
+fn a_chunk_full_before_its_half_second_closes_and_the_next_one_goes_on() {
+    // 40,000 ticks of 10 us: 0.4 s of simulated time, about 14 MB of
+    // records, so chunks close on size (4 MiB) inside one half second.
+    let dir = temp_dir("full-chunk");
+    let mut records = synthetic(40_000);
+    for r in &mut records {
+        match r {
+            Record::Sample(s) => s.sim_time_s *= 0.01,
+            Record::Truth(g) => g.sim_time_s *= 0.01,
+            Record::Event(e) => e.sim_time_s *= 0.01,
+            Record::Command(_) => {}
+        }
+    }
+    // The writer itself: the recorder thread's queue would drop a burst
+    // this large.
+    let mut w = McapRecorder::create(&dir.join(FILE_NAME), &meta()).unwrap();
+    for r in &records {
+        w.write(r).unwrap();
+    }
+    w.finish(None).unwrap();
+    let bytes = std::fs::read(dir.join(FILE_NAME)).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let full = summary
+        .chunk_indexes
+        .iter()
+        .filter(|c| c.uncompressed_size >= 4 << 20)
+        .count();
+    assert!(full >= 2, "{full} chunks closed on size");
+    let rec = read_recording(&dir.join(FILE_NAME)).unwrap();
+    assert!(rec.complete, "{:?}", rec.incomplete);
+    assert_eq!(rec.messages.len(), records.len());
+    assert!(rec
+        .messages
+        .iter()
+        .zip(&records)
+        .all(|(a, b)| same(&a.record, b)));
+    assert_eq!(
+        mcap::MessageStream::new(&bytes).unwrap().count(),
+        rec.messages.len()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn an_open_recording_is_a_valid_mcap_up_to_its_last_chunk() {
     // What a SIGKILL between two chunks leaves: chunks close at every half
     // second of simulated time, each followed by a provisional end.
