@@ -132,8 +132,11 @@ fn record_as(
     for r in records {
         sink.push(*r);
     }
-    assert_eq!(sink.dropped, 0);
+    // The sink goes before the check: the recorder's handle waits for it
+    // when dropped, so a failed check with the sink alive would hang.
+    let dropped = sink.dropped;
     drop(sink);
+    assert_eq!(dropped, 0, "records dropped by a full queue");
     let drained = rec.drained();
     assert_eq!(
         drained.samples,
