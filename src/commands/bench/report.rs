@@ -94,8 +94,9 @@ fn pictures(dir: &Path, prefix: &str, md_dir: &Path) -> Vec<String> {
 }
 
 /// The latency and speed targets of the plant and controller processes (tick
-/// compute, sample latency, lockstep speed-up), from two run reports.
-fn processes_section(lockstep: &Value, realtime: &Value) -> String {
+/// compute, sample latency, lockstep speed-up), from two run reports and the
+/// latency benchmark's (`lat`) iceoryx2 busy-poll figure.
+fn processes_section(lockstep: &Value, realtime: &Value, lat: &Value) -> String {
     let l = |r: &Value, path: &str| -> f64 {
         r.pointer(&format!("/latency_us/{path}"))
             .and_then(Value::as_f64)
@@ -120,11 +121,17 @@ fn processes_section(lockstep: &Value, realtime: &Value) -> String {
         l(lockstep, "sample/p50"),
         met(sample < 5.0)
     ));
+    let bench = transport_stat(lat, "iceoryx2-busy", "/one_way_sample_us/p50");
+    md.push_str(&format!(
+        "| the same within 2x of `bench latency`'s iceoryx2 busy-poll sample, one way, p50 | {sample:.1} us against {bench:.1} us: {:.2}x | {} |\n",
+        sample / bench,
+        met(sample <= 2.0 * bench)
+    ));
     if let Some(t) = lockstep.get("timing").filter(|t| !t.is_null()) {
         let num = |k: &str| t[k].as_f64().unwrap_or(f64::NAN);
         let post_share = num("post_run_s") / num("total_s");
         md.push_str(&format!(
-            "| the whole lockstep command's post-run work (plots, report; the baseline runs beside the run) under 25% of its wall time | {:.2} s of {:.2} s: {:.0}% (plant run {:.2} s, {:.1} ns per node-step; whole command {:.1} ns per node-step; baseline {} s beside the run, waited {:.2} s after it; plots {} s) | {} |\n",
+            "| one lockstep command's post-run work (plots, report; the baseline runs beside the run) under 25% of its wall time: this one run (the target's verdict is the tick section's, a median of alternating runs) | {:.2} s of {:.2} s: {:.0}% (plant run {:.2} s, {:.1} ns per node-step; whole command {:.1} ns per node-step; baseline {} s beside the run, waited {:.2} s after it; plots {} s) | {} in this run |\n",
             num("post_run_s"),
             num("total_s"),
             100.0 * post_share,
@@ -163,19 +170,22 @@ fn processes_section(lockstep: &Value, realtime: &Value) -> String {
     md
 }
 
+/// The number at `path` of the latency benchmark's transport `name` (NaN if
+/// it has none).
+fn transport_stat(lat: &Value, name: &str, path: &str) -> f64 {
+    lat["transports"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .find(|t| t["transport"] == name)
+        .and_then(|t| t.pointer(path))
+        .and_then(Value::as_f64)
+        .unwrap_or(f64::NAN)
+}
+
 /// A few sentences comparing the transports, from the numbers.
 fn latency_reading(lat: &Value) -> String {
-    let get = |name: &str, path: &str| -> f64 {
-        lat["transports"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .find(|t| t["transport"] == name)
-            .and_then(|t| t.pointer(path))
-            .and_then(Value::as_f64)
-            .unwrap_or(f64::NAN)
-    };
-    let rt = |name: &str, p: &str| get(name, &format!("/round_trip_us/{p}"));
+    let rt = |name: &str, p: &str| transport_stat(lat, name, &format!("/round_trip_us/{p}"));
     let names = [
         "iceoryx2-busy",
         "iceoryx2-event",
@@ -283,7 +293,7 @@ pub fn run(args: Args) -> CliResult {
         &out.join("run-lockstep"),
     )?;
     let realtime = run_report(&["run", "--duration", "10"], &out.join("run-realtime"))?;
-    sections.push(processes_section(&lockstep, &realtime));
+    sections.push(processes_section(&lockstep, &realtime, &lat));
 
     // The paper's sweep.
     let sweep_dir = out.join("sweep");
