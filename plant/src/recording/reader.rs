@@ -447,6 +447,11 @@ struct Scan {
     /// The record before was damaged: message indexes now count its
     /// messages.
     after_damage: bool,
+    /// One zstd context for every chunk (made lazily), and the buffer the
+    /// chunks decompress into: a 60 s run has 120 chunks, and a context
+    /// and a buffer for each were a tenth of the plots' reading.
+    zstd: Option<zstd::bulk::Decompressor<'static>>,
+    chunk_data: Vec<u8>,
 }
 
 fn u64_at(b: &[u8], at: usize) -> Option<u64> {
@@ -486,6 +491,8 @@ impl Scan {
             last_log_ns: None,
             open_damage: None,
             after_damage: false,
+            zstd: None,
+            chunk_data: Vec::new(),
         })
     }
 
@@ -802,35 +809,13 @@ impl Scan {
                 "its header says it decompresses to {declared} bytes, more than the {MAX_CHUNK_UNCOMPRESSED} allowed"
             )));
         }
-        let owned;
+        let mut data_buf = std::mem::take(&mut self.chunk_data);
         let data: &[u8] = match compression {
             b"" => compressed,
             b"zstd" => {
-                // Not the declared size up front (a wrong one would
-                // allocate it): what zstd plausibly makes of this much
-                // data; the buffer grows as real data comes, up to
-                // `declared`.
-                let guess = (compressed.len() as u64).saturating_mul(8) + 4096;
-                let mut out = Vec::with_capacity(declared.min(guess) as usize);
-                let mut dec = zstd::stream::read::Decoder::new(compressed)
-                    .map_err(|e| bad(format!("zstd: {e}")))?;
-                (&mut dec)
-                    .take(declared + 1)
-                    .read_to_end(&mut out)
-                    .map_err(|e| bad(format!("zstd: {e}")))?;
-                if out.len() as u64 != declared {
-                    return Err(bad(format!(
-                        "it decompresses to {}{} bytes, its header says {declared}",
-                        if out.len() as u64 > declared {
-                            "more than "
-                        } else {
-                            ""
-                        },
-                        out.len().min(declared as usize)
-                    )));
-                }
-                owned = out;
-                &owned
+                self.decompress(compressed, declared, &mut data_buf)
+                    .map_err(bad)?;
+                &data_buf
             }
             other => {
                 return Err(bad(format!(
@@ -873,6 +858,52 @@ impl Scan {
         }
         for r in records {
             self.record(r, on_message).map_err(ChunkError::Stop)?;
+        }
+        self.chunk_data = data_buf;
+        Ok(())
+    }
+
+    /// A zstd chunk's records, `declared` bytes, into `out`. The buffer is
+    /// not made the declared size up front (a wrong one would allocate it)
+    /// but what zstd plausibly makes of this much data; a chunk that does
+    /// not fit, or is not the size declared, goes again through a stream
+    /// that grows the buffer as real data comes, up to `declared`, and says
+    /// what is wrong.
+    fn decompress(
+        &mut self,
+        compressed: &[u8],
+        declared: u64,
+        out: &mut Vec<u8>,
+    ) -> Result<(), String> {
+        out.clear();
+        let guess = (compressed.len() as u64).saturating_mul(8) + 4096;
+        out.reserve(declared.min(guess) as usize);
+        let zstd = match &mut self.zstd {
+            Some(z) => z,
+            None => self
+                .zstd
+                .insert(zstd::bulk::Decompressor::new().map_err(|e| format!("zstd: {e}"))?),
+        };
+        if zstd.decompress_to_buffer(compressed, out).is_ok() && out.len() as u64 == declared {
+            return Ok(());
+        }
+        out.clear();
+        let mut dec =
+            zstd::stream::read::Decoder::new(compressed).map_err(|e| format!("zstd: {e}"))?;
+        (&mut dec)
+            .take(declared + 1)
+            .read_to_end(out)
+            .map_err(|e| format!("zstd: {e}"))?;
+        if out.len() as u64 != declared {
+            return Err(format!(
+                "it decompresses to {}{} bytes, its header says {declared}",
+                if out.len() as u64 > declared {
+                    "more than "
+                } else {
+                    ""
+                },
+                out.len().min(declared as usize)
+            ));
         }
         Ok(())
     }

@@ -70,10 +70,14 @@ const TRUTH: usize = 2;
 const EVENT: usize = 3;
 const CHANNELS: usize = 4;
 
-/// Chunks are compressed with zstd at this level: on CDR payloads it packs
-/// as tight as the default level 3 (3.29x against 3.27x on a 60 s run) at
-/// 1.6x its speed.
-const ZSTD_LEVEL: i32 = 1;
+/// Chunks are compressed with zstd at this level, one of its fast levels:
+/// the recorder shares the cores with the tick and (in a lockstep run) the
+/// plots' reading, and both ends of the file cost CPU. A 60 s lockstep run:
+/// 8.49 MB of file against 7.91 MB at level 1, its three processes' CPU
+/// 0.314 s against 0.335 s (medians of 10 alternating runs on a 2-core
+/// Zen 5 EPYC). Negative levels change the encoder only: every zstd
+/// decoder reads them.
+const ZSTD_LEVEL: i32 = -3;
 
 /// An open recording.
 ///
