@@ -1156,11 +1156,13 @@ fn a_restarted_controller_resumes_the_lockstep_waits_at_the_next_boundary() {
     let _ = c.finish(GUARD);
     // After its three timeouts the plant runs at full speed. The controller
     // comes back (this test's peer, seq 1 again) with one answer to a sample
-    // half-way between two boundaries, so it arrives at the start of a tick
-    // (almost never in the plant's read just after a boundary sample).
+    // that is not a boundary's (in lockstep the plant publishes only a
+    // boundary's sample and the one before it); the plant being ticks ahead
+    // by the time it arrives, it arrives at the start of some tick, almost
+    // never in the plant's read just after a boundary sample.
     let mut peer = Peer::open(&s.instance);
-    peer.wait_for("a mid-period tick past 20000 (given up)", |x| {
-        x.tick > 20_000 && x.tick % 100 == 50
+    peer.wait_for("the tick before a boundary, past 20000 (given up)", |x| {
+        x.tick > 20_000 && x.tick % 100 == 99
     });
     peer.send(true, 10e3, 10.0, PROTOCOL_VERSION);
     let (st, err) = p.finish(GUARD);
@@ -1191,7 +1193,7 @@ fn a_restarted_controller_resumes_the_lockstep_waits_at_the_next_boundary() {
     let arrival = arrival.expect("the peer's command is recorded");
     let resumed = resumed.expect("the waits resumed (a lockstep_resumed event)");
     assert!(
-        resumed >= arrival - 1 && resumed - arrival < 100,
+        resumed + 1 >= arrival && resumed < arrival + 100,
         "the first command arrived at tick {arrival}, the waits resumed at tick {resumed} \
          (the next 100 ms boundary at the latest)"
     );

@@ -6,15 +6,18 @@
 //! sensors and telemetry -> publish the sample (and notify) and the ground
 //! truth -> queue both for the recorder -> record lateness and compute time.
 //! In lockstep the loop, at every control boundary, also waits for the
-//! command answering that tick (a timeout leaves the watchdog to act).
+//! command answering that tick (a timeout leaves the watchdog to act), and
+//! publishes only the samples a controller's queue holds when it wakes
+//! there: the boundary's and the one before it (every sample is recorded).
 //!
 //! Nothing on this path blocks on I/O or logs: ports, buffers and histograms
 //! are made before the first tick, the recorder queue is `try_send`, and
 //! everything worth saying is counted (and queued as an event) and reported
 //! at the end. The plant's own code allocates nothing per tick; iceoryx2
 //! 0.10's `send_copy` makes one small allocation per published sample inside
-//! the library (one per tick, two while the ground truth has a subscriber),
-//! measured by the controller's allocation test for the same call.
+//! the library (one per sample sent, one more per tick while the ground
+//! truth has a subscriber), measured by the controller's allocation test
+//! for the same call.
 
 use crate::model::solver::Divergence;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -160,6 +163,11 @@ pub const SETTINGS_HISTORY: usize = 1;
 /// answers the newest samples, and the stale one vanished uncounted.
 pub const COMMAND_BUFFER: usize = 16;
 
+/// Samples a subscriber keeps (iceoryx2's default, set here so that the
+/// lockstep rule in [`Plant::tick`] follows it): a slow reader keeps the
+/// newest.
+pub const SAMPLE_BUFFER: usize = 2;
+
 /// A publish-subscribe service could not be opened: with another payload
 /// type (a peer of another protocol version made it), say which.
 fn pubsub<'a, T: ZeroCopySend + ?Sized>(
@@ -190,6 +198,7 @@ fn open_ports(node: &Node<ipc::Service>, instance: &Instance) -> Result<Ports, L
     let samples = node
         .service_builder(&instance.service_name(SvService::Samples))
         .publish_subscribe::<PlantSample>()
+        .subscriber_max_buffer_size(SAMPLE_BUFFER)
         .open_or_create()
         .map_err(pubsub::<PlantSample>(
             instance,
@@ -616,13 +625,22 @@ impl Plant<'_> {
         // one-way latency against it.
         sample.send_time_ns = now_ns();
         let mut record = laps.lap();
-        let _ = ports.samples.send_copy(sample);
+        let final_sample = sample.flags & FLAG_FINAL != 0;
+        let to_boundary = (self.s.control_ticks - k % self.s.control_ticks) % self.s.control_ticks;
         // In lockstep only a control boundary's sample (and the last) is
-        // answered, and a waiting controller reads every sample queued up to
-        // it when it wakes: a notify per tick would cost the tick a system
-        // call and the controller a wake-up 99 times in 100 for nothing (at
-        // 2 cores, half of a lockstep run's wall time; `surfvib bench tick`).
-        if !self.s.lockstep || k % self.s.control_ticks == 0 || sample.flags & FLAG_FINAL != 0 {
+        // answered, and a controller reads what its queue holds when the
+        // boundary's notify wakes it, the plant waiting for the answer: the
+        // boundary's sample and the one before it (SAMPLE_BUFFER). Samples
+        // further from a boundary were overwritten unread, so they are not
+        // sent (they are recorded all the same): a send per tick was 6% of
+        // a 60 s lockstep run's plant time with the AVX-512 kernel.
+        if !self.s.lockstep || (to_boundary as usize) < SAMPLE_BUFFER || final_sample {
+            let _ = ports.samples.send_copy(sample);
+        }
+        // A notify per tick would cost the tick a system call and the
+        // controller a wake-up 99 times in 100 for nothing (at 2 cores, half
+        // of a lockstep run's wall time; `surfvib bench tick`).
+        if !self.s.lockstep || to_boundary == 0 || final_sample {
             let _ = ports.events.notify();
         }
         if (ports.truth_subscribers)() > 0 {

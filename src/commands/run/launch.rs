@@ -134,12 +134,20 @@ fn controller_proc(plan: &RunPlan) -> Option<Proc> {
 
 /// What an external controller needs to connect.
 fn announce_external(instance: &Instance, lockstep: bool, period_ms: f64) {
-    let names = [
-        ("samples (PlantSample, every tick)", Service::Samples),
+    let (samples, events) = if lockstep {
         (
+            "samples (PlantSample, each control boundary's and the tick's before it)",
+            "sample events (event after each boundary's sample and the final one)",
+        )
+    } else {
+        (
+            "samples (PlantSample, every tick)",
             "sample events (event after each sample)",
-            Service::SampleEvents,
-        ),
+        )
+    };
+    let names = [
+        (samples, Service::Samples),
+        (events, Service::SampleEvents),
         ("commands (Command, yours to publish)", Service::Commands),
         ("ground truth (GroundTruth)", Service::GroundTruth),
         (
