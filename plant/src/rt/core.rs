@@ -659,7 +659,19 @@ impl PlantCore {
     /// `send_time_ns` is left 0 for the caller) and the ground truth.
     pub fn tick(&mut self, k: u64, last: bool) -> (PlantSample, GroundTruth) {
         let start = Stamp::now();
-        let mut laps = Laps::from(&start);
+        let out = self.tick_in_cycles(k, last, start.cycles);
+        self.close_times(&start, &Stamp::now());
+        out
+    }
+
+    /// [`PlantCore::tick`] without reading the clock: its stages, timed from
+    /// the cycle count `from`, stay in cycles until the caller, who stamps
+    /// a span around the tick anyway, gives that span to
+    /// [`PlantCore::close_times`]: two clock reads fewer per tick (the
+    /// process loop read the clock five times a tick, 4% of the tick
+    /// thread's time in a lockstep run under `perf record`).
+    pub fn tick_in_cycles(&mut self, k: u64, last: bool, from: u64) -> (PlantSample, GroundTruth) {
+        let mut laps = Laps::from_cycles(from);
         let sim_time_s = k as f64 * self.tick_s;
         self.fire_events(sim_time_s);
         let last = last || self.timeline.ended();
@@ -815,7 +827,7 @@ impl PlantCore {
             // finite tick.
             self.last_tick = k;
             let out = (finite_sample(sample), finite_truth(truth));
-            self.close_times(laps, &start);
+            self.times.set(Stage::Truth, laps.lap());
             return out;
         }
         if k > 0 {
@@ -827,17 +839,15 @@ impl PlantCore {
             self.stats.rop.add(out.rop);
         }
         self.last_tick = k;
-        self.close_times(laps, &start);
+        self.times.set(Stage::Truth, laps.lap());
         (sample, truth)
     }
 
-    /// Ends the tick's last stage (truth) and turns its stages' cycles
-    /// into ns over the tick's span.
+    /// Turns the last tick's stages from cycles into ns at the rate the
+    /// span from `start` to `end` (around the tick) gives.
     #[inline]
-    fn close_times(&mut self, mut laps: Laps, start: &Stamp) {
-        let end = Stamp::now();
-        self.times.set(Stage::Truth, laps.lap_to(end.cycles));
-        self.times.cycles_to_ns(&CORE, start, &end);
+    pub fn close_times(&mut self, start: &Stamp, end: &Stamp) {
+        self.times.cycles_to_ns(&CORE, start, end);
     }
 
     /// The last tick's time per stage of the core (the process loop's

@@ -98,7 +98,19 @@ impl Laps {
     /// Laps from the stamp that starts the span.
     #[inline]
     pub fn from(start: &Stamp) -> Laps {
-        Laps { last: start.cycles }
+        Laps::from_cycles(start.cycles)
+    }
+
+    /// Laps from a cycle count.
+    #[inline]
+    pub fn from_cycles(start: u64) -> Laps {
+        Laps { last: start }
+    }
+
+    /// The cycle count the last lap ended at (the start before any).
+    #[inline]
+    pub fn mark(&self) -> u64 {
+        self.last
     }
 
     /// Cycles since the start or the previous lap.

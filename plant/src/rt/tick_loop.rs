@@ -372,6 +372,8 @@ pub fn run(
         let last = last || ended;
         let end = Stamp::now();
         let t1 = end.ns;
+        plant.core.close_times(&start, &end);
+        plant.report.stages.record_core(plant.core.times());
         plant.report.tick_compute.record(t1 - start.ns);
         times.cycles_to_ns(&stages::LOOP, &start, &end);
         for s in stages::LOOP {
@@ -608,8 +610,8 @@ impl Plant<'_> {
         let mut laps = Laps::from(start);
         self.drain_commands(ports, k, None);
         times.set(Stage::Commands, laps.lap());
-        let (mut sample, truth): (PlantSample, GroundTruth) = self.core.tick(k, last);
-        self.report.stages.record_core(self.core.times());
+        let (mut sample, truth): (PlantSample, GroundTruth) =
+            self.core.tick_in_cycles(k, last, laps.mark());
         laps.lap(); // the core's own time, timed by the core
         self.publish_settings(k, ports);
         let mut publish = laps.lap();
