@@ -47,6 +47,9 @@ const DATA_END_LEN: u64 = 1 + 8 + 4;
 /// `go_on(n)` is asked after each of the `n` pieces of [`COPY_PIECE`]
 /// bytes copied: false abandons the copy ([`AppendError::Abandoned`]), the
 /// original untouched.
+///
+/// The same as [`prepare_append`] then [`PreparedAppend::finish`], which a
+/// caller with other work to do runs apart, the copy first.
 pub fn append_attachment(
     path: &Path,
     name: &str,
@@ -54,6 +57,31 @@ pub fn append_attachment(
     data: &[u8],
     go_on: &mut dyn FnMut(u64) -> bool,
 ) -> Result<(), AppendError> {
+    prepare_append(path, go_on)?.finish(name, media_type, data)
+}
+
+/// The first half of [`append_attachment`]: the copy of a complete
+/// recording's data section, on disk (the bytes it copied are flushed, so
+/// the second half only flushes the attachment and the summary), waiting
+/// for the attachment. The copy is the most of the time an append takes
+/// (a 60 s lockstep run's 8.5 MB: 5 ms to copy, 5 ms to flush), so the
+/// launcher makes it while it draws the plots. Dropped unfinished, it
+/// leaves the original as it was and nothing behind.
+pub struct PreparedAppend {
+    path: PathBuf,
+    tmp: PathBuf,
+    end: End,
+    file: File,
+    /// The named copy (no O_TMPFILE) to remove if this is not finished.
+    named: Option<PathBuf>,
+}
+
+/// Copies `path`'s data section beside it and flushes it: see
+/// [`append_attachment`] (whose `go_on` this takes).
+pub fn prepare_append(
+    path: &Path,
+    go_on: &mut dyn FnMut(u64) -> bool,
+) -> Result<PreparedAppend, AppendError> {
     let io = |source| {
         AppendError::Read(ReadError::Io {
             path: path.to_path_buf(),
@@ -64,31 +92,30 @@ pub fn append_attachment(
     let end = End::read(&src, path)?;
     let tmp = path.with_extension("mcap.tmp");
     let new = NewFile::open(path, &tmp)?;
-    let named = new.named.clone();
-    // A named copy goes on every way out but the last rename.
-    let cleanup = || {
-        if let Some(t) = &named {
-            let _ = std::fs::remove_file(t);
-        }
+    // From here a failure drops it: a named copy goes (Drop).
+    let mut prepared = PreparedAppend {
+        path: path.to_path_buf(),
+        tmp,
+        end,
+        file: new.file,
+        named: new.named,
     };
-    let mut dst = new.file;
-    let write_err = |source: std::io::Error| {
+    let write_err = |source: std::io::Error, tmp: &Path| {
         AppendError::Write(WriteError::Write {
-            path: tmp.clone(),
+            path: tmp.to_path_buf(),
             source,
         })
     };
+    let data_end = prepared.end.data_end;
     let mut copied = 0u64;
     let mut n = 0u64;
-    while copied < end.data_end {
-        let piece = COPY_PIECE.min(end.data_end - copied);
+    while copied < data_end {
+        let piece = COPY_PIECE.min(data_end - copied);
         // std's File-to-File copy is copy_file_range on Linux: no bytes
         // pass through this process.
-        let got = std::io::copy(&mut (&mut src).take(piece), &mut dst)
-            .map_err(write_err)
-            .inspect_err(|_| cleanup())?;
+        let got = std::io::copy(&mut (&mut src).take(piece), &mut prepared.file)
+            .map_err(|e| write_err(e, &prepared.tmp))?;
         if got != piece {
-            cleanup();
             return Err(AppendError::Incomplete(format!(
                 "{} ended at byte {} while it was copied",
                 path.display(),
@@ -98,29 +125,54 @@ pub fn append_attachment(
         copied += piece;
         n += 1;
         if !go_on(n) {
-            cleanup();
             return Err(AppendError::Abandoned);
         }
     }
-    let tail = end.new_tail(name, media_type, data);
-    dst.write_all(&tail)
-        .map_err(write_err)
-        .inspect_err(|_| cleanup())?;
-    let rename = |source| AppendError::Rename {
-        path: path.to_path_buf(),
-        source,
-    };
-    // On disk before it has a name: a crash after the rename must not
-    // leave an empty recording.
-    dst.sync_all().map_err(rename).inspect_err(|_| cleanup())?;
-    if named.is_none() {
-        link_unnamed(&dst, &tmp).map_err(rename)?;
+    prepared
+        .file
+        .sync_data()
+        .map_err(|e| write_err(e, &prepared.tmp))?;
+    Ok(prepared)
+}
+
+impl PreparedAppend {
+    /// The second half of [`append_attachment`]: the attachment and the
+    /// summary after the copied data, on disk, then the copy renamed over
+    /// the original.
+    pub fn finish(mut self, name: &str, media_type: &str, data: &[u8]) -> Result<(), AppendError> {
+        let tail = self.end.new_tail(name, media_type, data);
+        self.file.write_all(&tail).map_err(|source| {
+            AppendError::Write(WriteError::Write {
+                path: self.tmp.clone(),
+                source,
+            })
+        })?;
+        let rename = |source| AppendError::Rename {
+            path: self.path.clone(),
+            source,
+        };
+        // On disk before it has a name: a crash after the rename must not
+        // leave an empty recording.
+        self.file.sync_all().map_err(rename)?;
+        if self.named.is_none() {
+            link_unnamed(&self.file, &self.tmp).map_err(rename)?;
+        }
+        std::fs::rename(&self.tmp, &self.path).map_err(|e| {
+            let _ = std::fs::remove_file(&self.tmp);
+            rename(e)
+        })?;
+        // Renamed: nothing is left to remove.
+        self.named = None;
+        Ok(())
     }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        rename(e)
-    })?;
-    Ok(())
+}
+
+impl Drop for PreparedAppend {
+    fn drop(&mut self) {
+        if let Some(t) = &self.named {
+            let _ = std::fs::remove_file(t);
+        }
+    }
 }
 
 /// The end of a complete recording: where its data section ends, its CRC,

@@ -71,7 +71,7 @@ mod live_front;
 mod reader;
 mod writer;
 
-pub use append::{append_attachment, AppendError, COPY_PIECE};
+pub use append::{append_attachment, prepare_append, AppendError, PreparedAppend, COPY_PIECE};
 pub use event::{Event, EventDeriver, EventKind};
 pub use export::{export_csv, export_recording_csv, ExportError};
 pub use live::{

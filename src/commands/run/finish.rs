@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+use surfvib_plant::recording::{AppendError, PreparedAppend};
 use surfvib_shared::report::run::RunTiming;
 use surfvib_shared::report::{ControllerReport, PlantReport, RunReport};
 use surfvib_shared::{errln, out, outln};
@@ -45,6 +46,9 @@ pub fn finish(
     let controller: Option<ControllerReport> = read_json(&plan.out.join("controller-report.json"));
     let reports_s = reports.elapsed().as_secs_f64();
     let recording = plan.out.join(surfvib_plant::recording::FILE_NAME);
+    // The copy that will carry the run report is made while the pictures
+    // are drawn: the recording is complete once the plant has exited.
+    let copy = start_copy(&recording);
     // The pictures come before the report so that it can say what they cost
     // (they only read the recording, which the attachment does not change),
     // and before the baseline is joined: a baseline still running beside the
@@ -73,7 +77,7 @@ pub fn finish(
     )?;
     write_text(&plan.out.join("run-report.txt"), &text)?;
     let attached = Instant::now();
-    attach_report(&recording, &report);
+    attach_report(copy, &report);
     tracing::info!(
         "post-run: adding the run report to the recording took {:.3} s; the launcher ran {:.3} s in all",
         attached.elapsed().as_secs_f64(),
@@ -188,22 +192,61 @@ fn run_info(
     }
 }
 
-/// The recording carries the run report too, so one file holds the whole
-/// run: added to a cleanly closed file by copying its bytes beside it with
-/// the attachment and a new summary, and renaming. A failure is a warning:
-/// the recording stays as it was.
-fn attach_report(recording: &Path, report: &RunReport) {
-    if !recording.exists() {
-        return;
+/// The copy of the recording that [`attach_report`] completes, made on a
+/// thread of its own. Dropped on a way out that does not attach (an
+/// error), it waits for the thread, whose copy then goes.
+struct Copy(Option<std::thread::JoinHandle<Result<PreparedAppend, AppendError>>>);
+
+impl Copy {
+    fn join(mut self) -> Result<PreparedAppend, AppendError> {
+        let thread = self.0.take().expect("joined once");
+        thread.join().expect("the copy does not panic")
     }
+}
+
+impl Drop for Copy {
+    fn drop(&mut self) {
+        if let Some(t) = self.0.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The recording carries the run report too, so one file holds the whole
+/// run: added to a cleanly closed file by copying its bytes beside it (this
+/// half, started as soon as the processes ended), then the attachment and a
+/// new summary, and renaming ([`attach_report`]).
+fn start_copy(recording: &Path) -> Option<Copy> {
+    if !recording.exists() {
+        return None;
+    }
+    let path = recording.to_path_buf();
+    std::thread::Builder::new()
+        .name("report-copy".into())
+        .spawn(move || {
+            surfvib_plant::recording::prepare_append(
+                &path,
+                &mut after::keep_copying(after::rewrite_fault()),
+            )
+        })
+        .map(|t| Copy(Some(t)))
+        .map_err(|e| {
+            errln!("surfvib run: warning: the run report will not be added to the recording: {e}")
+        })
+        .ok()
+}
+
+/// Ends the copy with the run report and puts it in the recording's place.
+/// A failure is a warning: the recording stays as it was.
+fn attach_report(copy: Option<Copy>, report: &RunReport) {
+    let Some(copy) = copy else {
+        return;
+    };
     let json = serde_json::to_vec_pretty(report).expect("JSON values serialize");
-    if let Err(e) = surfvib_plant::recording::append_attachment(
-        recording,
-        "run-report.json",
-        "application/json",
-        &json,
-        &mut after::keep_copying(after::rewrite_fault()),
-    ) {
+    let done = copy
+        .join()
+        .and_then(|c| c.finish("run-report.json", "application/json", &json));
+    if let Err(e) = done {
         errln!("surfvib run: warning: the run report was not added to the recording: {e}");
     }
 }
