@@ -195,16 +195,16 @@ fn run_info(
 /// The copy of the recording that [`attach_report`] completes, made on a
 /// thread of its own. Dropped on a way out that does not attach (an
 /// error), it waits for the thread, whose copy then goes.
-struct Copy(Option<std::thread::JoinHandle<Result<PreparedAppend, AppendError>>>);
+struct ReportCopy(Option<std::thread::JoinHandle<Result<PreparedAppend, AppendError>>>);
 
-impl Copy {
+impl ReportCopy {
     fn join(mut self) -> Result<PreparedAppend, AppendError> {
         let thread = self.0.take().expect("joined once");
         thread.join().expect("the copy does not panic")
     }
 }
 
-impl Drop for Copy {
+impl Drop for ReportCopy {
     fn drop(&mut self) {
         if let Some(t) = self.0.take() {
             let _ = t.join();
@@ -216,7 +216,7 @@ impl Drop for Copy {
 /// run: added to a cleanly closed file by copying its bytes beside it (this
 /// half, started as soon as the processes ended), then the attachment and a
 /// new summary, and renaming ([`attach_report`]).
-fn start_copy(recording: &Path) -> Option<Copy> {
+fn start_copy(recording: &Path) -> Option<ReportCopy> {
     if !recording.exists() {
         return None;
     }
@@ -229,7 +229,7 @@ fn start_copy(recording: &Path) -> Option<Copy> {
                 &mut after::keep_copying(after::rewrite_fault()),
             )
         })
-        .map(|t| Copy(Some(t)))
+        .map(|t| ReportCopy(Some(t)))
         .map_err(|e| {
             errln!("surfvib run: warning: the run report will not be added to the recording: {e}")
         })
@@ -238,7 +238,7 @@ fn start_copy(recording: &Path) -> Option<Copy> {
 
 /// Ends the copy with the run report and puts it in the recording's place.
 /// A failure is a warning: the recording stays as it was.
-fn attach_report(copy: Option<Copy>, report: &RunReport) {
+fn attach_report(copy: Option<ReportCopy>, report: &RunReport) {
     let Some(copy) = copy else {
         return;
     };
