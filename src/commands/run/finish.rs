@@ -243,9 +243,14 @@ fn attach_report(copy: Option<ReportCopy>, report: &RunReport) {
         return;
     };
     let json = serde_json::to_vec_pretty(report).expect("JSON values serialize");
-    let done = copy
-        .join()
-        .and_then(|c| c.finish("run-report.json", "application/json", &json));
+    let done = copy.join().and_then(|c| {
+        // A stop signal that came after the copy's last look at it (the
+        // copy ran beside the plots) abandons it all the same.
+        if after::stop_asked() {
+            return Err(AppendError::Abandoned);
+        }
+        c.finish("run-report.json", "application/json", &json)
+    });
     if let Err(e) = done {
         errln!("surfvib run: warning: the run report was not added to the recording: {e}");
     }
