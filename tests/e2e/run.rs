@@ -1195,6 +1195,25 @@ fn fixed_run(s: &Scratch, name: &str, cache: &str, extra: &[&str]) -> RunReport 
     serde_json::from_str(&printed.stdout).expect("a run report")
 }
 
+/// In lockstep the plant sends only what a controller's queue (2 samples)
+/// holds when a boundary's notify wakes it: the controller of a 4 s run
+/// sees tick 0, then ticks k - 1 and k at each of the 39 later boundaries,
+/// then 3999 and the final 4000 (81 samples, every other tick missed), and
+/// the recording still holds every tick in order.
+#[test]
+fn a_lockstep_controller_sees_each_boundary_and_the_tick_before_and_every_tick_is_recorded() {
+    let s = Scratch::new("lockstep-sent");
+    let r = fixed_run(&s, "run", "off", &[]);
+    let out = s.path("run");
+    let ctl: ControllerReport = report(&out.join("controller-report.json"));
+    assert_eq!(ctl.samples_seen, 1 + 2 * 39 + 2, "{ctl:?}");
+    assert_eq!(ctl.samples_missed, 4001 - ctl.samples_seen, "{ctl:?}");
+    assert_eq!(r.commands_applied, 40, "{r:#?}");
+    let rec = read_recording(&out.join("recording.mcap")).unwrap();
+    let ticks: Vec<u64> = rec.samples().map(|x| x.tick).collect();
+    assert_eq!(ticks, (0..=4000).collect::<Vec<u64>>());
+}
+
 #[test]
 fn a_repeat_run_reads_its_baseline_from_the_cache_to_the_bit() {
     let s = Scratch::new("baseline-cache");
