@@ -296,6 +296,11 @@ def check_instance(instance: str) -> str:
     return instance
 
 
+# iceoryx2's root path for its static files (shared/src/ipc.rs ROOT_DIR):
+# on a tmpfs, so opening services does not wait for fsyncs to a disk.
+ICEORYX2_ROOT_PATH = "/dev/shm/surfvib-iceoryx2/"
+
+
 def iceoryx2_prefix(instance: str) -> str:
     """The iceoryx2 `global.prefix` of a run."""
     return f"surfvib_{instance}_"
@@ -463,8 +468,10 @@ def import_iceoryx2() -> Any:
 
 
 def make_config(iox: Any, instance: str) -> Any:
-    """The run's iceoryx2 config: defaults, with the per-instance prefix."""
+    """The run's iceoryx2 config: defaults, with surfvib's root path and
+    the per-instance prefix."""
     config = iox.config.default()
+    config.global_cfg.root_path = iox.Path.new(ICEORYX2_ROOT_PATH)
     config.global_cfg.prefix = iox.FileName.new(iceoryx2_prefix(instance))
     return config
 

@@ -1,6 +1,8 @@
 //! iceoryx2 set-up shared by every surfvib process: the configuration (set in
 //! code, so no config file is looked up and nothing warns about a missing
 //! one), per-run isolation, service names, and stale-resource clean-up.
+//! Two keys differ from iceoryx2's defaults: `global.root-path`
+//! ([`ROOT_DIR`], on a tmpfs) and `global.prefix` (per instance).
 //!
 //! Isolation: every run has an instance id; it becomes the iceoryx2
 //! `global.prefix` *and* part of each service name, so two runs (or two
@@ -19,6 +21,14 @@ use iceoryx2::prelude::*;
 
 /// Where iceoryx2 puts POSIX shared memory on Linux.
 pub const SHM_DIR: &str = "/dev/shm";
+
+/// iceoryx2's root path for surfvib: its static files (service
+/// descriptions, node details and tags), which it fsyncs one by one when a
+/// process opens its services. Its default, /tmp/iceoryx2/, is on a disk on
+/// many machines, where those fsyncs made about 10 ms of each run's
+/// start-up; /dev/shm is a tmpfs on every Linux. Every process of a run,
+/// external controllers included, must use the same root path.
+pub const ROOT_DIR: &str = "/dev/shm/surfvib-iceoryx2/";
 
 /// Longest instance id accepted (it becomes part of file names).
 pub const MAX_INSTANCE_LEN: usize = 40;
@@ -68,9 +78,15 @@ impl Instance {
         &self.id
     }
 
-    /// The iceoryx2 configuration of this instance.
+    /// The iceoryx2 configuration of this instance: the defaults with
+    /// [`ROOT_DIR`] and the instance's prefix.
     pub fn config(&self) -> Config {
         let mut config = Config::default();
+        config.global.set_root_path(
+            &ROOT_DIR
+                .try_into()
+                .expect("ROOT_DIR is a valid absolute path"),
+        );
         let prefix = format!("surfvib_{}_", self.id);
         config.global.prefix = prefix
             .as_str()
@@ -344,6 +360,12 @@ mod tests {
             "unique id {} is valid",
             u.id()
         );
+    }
+
+    #[test]
+    fn every_instance_keeps_its_static_files_under_the_root_dir() {
+        let a = Instance::new("a").unwrap();
+        assert_eq!(a.config().global.root_path().as_str(), ROOT_DIR);
     }
 
     #[test]

@@ -614,7 +614,8 @@ fn shared_memory_and_run_files_are_readable_by_the_owner_only() {
         assert_eq!(mode(p) & 0o077, 0, "{} is {:o}", p.display(), mode(p));
     }
     // iceoryx2's static service files (under its root path) are owner-only too.
-    let services: Vec<PathBuf> = std::fs::read_dir("/tmp/iceoryx2/services")
+    let services_dir = Path::new(surfvib_shared::ipc::ROOT_DIR).join("services");
+    let services: Vec<PathBuf> = std::fs::read_dir(&services_dir)
         .map(|d| {
             d.flatten()
                 .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
@@ -624,7 +625,8 @@ fn shared_memory_and_run_files_are_readable_by_the_owner_only() {
         .unwrap_or_default();
     assert!(
         !services.is_empty(),
-        "no service files of {prefix} in /tmp/iceoryx2/services"
+        "no service files of {prefix} in {}",
+        services_dir.display()
     );
     for p in &services {
         assert_eq!(mode(p) & 0o077, 0, "{} is {:o}", p.display(), mode(p));
