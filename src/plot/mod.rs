@@ -78,29 +78,51 @@ fn register_font() {
 }
 
 /// Draws `fig` into `dir/STEM.svg` and `dir/STEM.png`; returns both paths.
-fn save(dir: &Path, stem: &str, fig: &impl Figure) -> PlotResult<Vec<PathBuf>> {
+/// The SVG is drawn on a thread of its own beside the PNG (the raster takes
+/// several times longer), so a picture costs about its PNG's time.
+fn save(dir: &Path, stem: &str, fig: &(impl Figure + Sync)) -> PlotResult<Vec<PathBuf>> {
     register_font();
     let size = fig.size();
     let svg = dir.join(format!("{stem}.svg"));
     let png = dir.join(format!("{stem}.png"));
-    {
-        let root = SVGBackend::new(&svg, size).into_drawing_area();
-        root.fill(&WHITE)?;
-        fig.draw(&root)?;
-        root.present()
-            .map_err(|e| PlotError(format!("writing {}: {e}", svg.display())))?;
-    }
-    // Run outputs are the owner's only (plotters creates the files itself).
-    private_fs::restrict(&svg).map_err(|e| PlotError(format!("{}: {e}", svg.display())))?;
-    {
-        let root = BitMapBackend::new(&png, size).into_drawing_area();
-        root.fill(&WHITE)?;
-        fig.draw(&root)?;
-        root.present()
-            .map_err(|e| PlotError(format!("writing {}: {e}", png.display())))?;
-    }
-    private_fs::restrict(&png).map_err(|e| PlotError(format!("{}: {e}", png.display())))?;
+    let (svg_drawn, png_drawn) = std::thread::scope(|s| {
+        let vector = s.spawn(|| {
+            let root = SVGBackend::new(&svg, size).into_drawing_area();
+            draw_into(&root, fig, &svg)
+        });
+        let raster = {
+            let root = BitMapBackend::new(&png, size).into_drawing_area();
+            draw_into(&root, fig, &png)
+        };
+        (joined(vector), raster)
+    });
+    svg_drawn?;
+    png_drawn?;
     Ok(vec![svg, png])
+}
+
+/// Draws `fig` on a white `root` and writes it to `path`, owner-only (run
+/// outputs are; plotters creates the file itself).
+fn draw_into<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    fig: &impl Figure,
+    path: &Path,
+) -> PlotResult
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    fig.draw(root)?;
+    root.present()
+        .map_err(|e| PlotError(format!("writing {}: {e}", path.display())))?;
+    private_fs::restrict(path).map_err(|e| PlotError(format!("{}: {e}", path.display())))
+}
+
+/// What a drawing thread returned; its panic goes on in the caller.
+pub(super) fn joined<T>(handle: std::thread::ScopedJoinHandle<'_, T>) -> T {
+    handle
+        .join()
+        .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
 }
 
 /// Draws legend entries `(label, is_markers)` in palette order from

@@ -103,13 +103,6 @@ pub fn simulate_pictures(
         ),
     ];
     let setting = setting_text(s);
-    let mut out = stacked_panels(
-        dir,
-        TIMESERIES_STEM,
-        &format!("Offline run, {setting}"),
-        "time (s)",
-        &panels,
-    )?;
     let p = &r.profile;
     let g = |v: &[f64]| -> Vec<(f64, f64)> {
         p.md.iter()
@@ -139,8 +132,13 @@ pub fn simulate_pictures(
         kickoff_landing: spec.kickoff_landing,
         bit_md_m: spec.length(),
     };
-    out.extend(depth_profile(dir, PROFILE_STEM, &profile)?);
-    Ok(out)
+    timeseries_and_profile(
+        dir,
+        &format!("Offline run, {setting}"),
+        "time (s)",
+        &panels,
+        Some(&profile),
+    )
 }
 
 fn setting_text(s: Setting) -> String {
@@ -356,16 +354,40 @@ pub fn recording_pictures(
             ],
         ),
     ];
-    let mut out = stacked_panels(
+    let profile = (run.truths > 0).then(|| run_profile(run, spec));
+    timeseries_and_profile(
         dir,
-        TIMESERIES_STEM,
         "Run: what the rig saw, the ground truth and the commands",
         "simulated time (s)",
         &panels,
-    )?;
-    if run.truths == 0 {
-        return Ok(out);
+        profile.as_ref(),
+    )
+}
+
+/// Draws the time series `panels` and, when there is one, the depth
+/// `profile` (on a thread of its own beside the time series); every path.
+fn timeseries_and_profile(
+    dir: &Path,
+    title: &str,
+    x_label: &str,
+    panels: &[Panel],
+    profile: Option<&DepthProfile>,
+) -> PlotResult<Vec<PathBuf>> {
+    let (timeseries, profile) = std::thread::scope(|s| {
+        let profile = profile.map(|p| s.spawn(|| depth_profile(dir, PROFILE_STEM, p)));
+        let timeseries = stacked_panels(dir, TIMESERIES_STEM, title, x_label, panels);
+        (timeseries, profile.map(super::joined))
+    });
+    let mut out = timeseries?;
+    if let Some(profile) = profile {
+        out.extend(profile?);
     }
+    Ok(out)
+}
+
+/// The run's largest running RMS along the string: per section, and where
+/// the string's largest was.
+fn run_profile(run: &RunSeries, spec: Option<&ModelSpec>) -> DepthProfile {
     let bit = run.bit_md_m;
     let kickoff_landing = spec.and_then(|s| s.kickoff_landing);
     let bounds = match kickoff_landing {
@@ -383,7 +405,7 @@ pub fn recording_pictures(
     } else {
         "upper, middle, lower third"
     };
-    let profile = DepthProfile {
+    DepthProfile {
         title: "Run: largest running RMS along the string (ground truth)".into(),
         lines: vec![
             ProfileLine {
@@ -402,7 +424,5 @@ pub fn recording_pictures(
         ],
         kickoff_landing,
         bit_md_m: bit,
-    };
-    out.extend(depth_profile(dir, PROFILE_STEM, &profile)?);
-    Ok(out)
+    }
 }
