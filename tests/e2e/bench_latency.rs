@@ -260,6 +260,8 @@ fn bench_tick_reports_the_plant_the_process_loop_and_the_whole_command_against_t
         "0.2",
         "--loop-duration",
         "0.2",
+        "--loop-reps",
+        "2",
         "--command-duration",
         "1",
         "--command-reps",
@@ -284,6 +286,24 @@ fn bench_tick_reports_the_plant_the_process_loop_and_the_whole_command_against_t
         r["process_loop"]["real_time_spinning"]["ticks"],
         r["process_loop"]["real_time"]["ticks"]
     );
+    // Two alternating repetitions of each kind, the median one reported.
+    let each = &r["process_loop"]["tick_compute_p50_us_each"];
+    for kind in ["lockstep", "real_time", "real_time_spinning"] {
+        let p50s: Vec<f64> = each[kind]
+            .as_array()
+            .unwrap_or_else(|| panic!("{kind}: {each}"))
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(p50s.len(), 2, "{kind}: {p50s:?}");
+        let reported = r["process_loop"][kind]["tick_compute_us"]["p50_us"]
+            .as_f64()
+            .unwrap();
+        assert!(
+            p50s.iter().any(|&p| (p - reported).abs() < 1e-9),
+            "{kind}: {reported} not among {p50s:?}"
+        );
+    }
     let w = &r["whole_command"];
     assert_eq!(
         w["command"].as_str(),
@@ -318,7 +338,7 @@ fn bench_tick_reports_the_plant_the_process_loop_and_the_whole_command_against_t
     }
     assert!(r["provenance"]["command"]
         .as_str()
-        .is_some_and(|c| c.contains("--command-reps 1")));
+        .is_some_and(|c| c.contains("--command-reps 1") && c.contains("--loop-reps 2")));
     for (args, needle) in [
         (
             &["bench", "tick", "--command-reps", "0"][..],
@@ -328,6 +348,7 @@ fn bench_tick_reports_the_plant_the_process_loop_and_the_whole_command_against_t
             &["bench", "tick", "--command-duration", "-1"][..],
             "--command-duration",
         ),
+        (&["bench", "tick", "--loop-reps", "0"][..], "--loop-reps 0"),
     ] {
         cli(args).usage_error(&[needle]);
     }

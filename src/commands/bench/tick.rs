@@ -46,7 +46,7 @@ use surfvib_shared::flags::{at_most, positive};
 use surfvib_shared::wire::{Command, PlantSample};
 use surfvib_shared::{errln, out};
 
-use super::latency::{run_loop, TickCase};
+use super::latency::{run_loop, TickCase, TickRun};
 use super::{provenance, provenance_line};
 use crate::bench_control::harness::law_limits;
 use crate::commands::run::baseline_cache::ENV as BASELINE_CACHE_ENV;
@@ -83,6 +83,10 @@ pub struct Args {
     /// Simulated time of each process-loop run (real time and lockstep), s.
     #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
     pub loop_duration: f64,
+    /// Repetitions of the process-loop runs (lockstep, real time, real time
+    /// spinning), alternating; each kind's run with the median tick compute.
+    #[arg(long, default_value_t = 3)]
+    pub loop_reps: usize,
     /// Skip the process-loop runs (part 3).
     #[arg(long)]
     pub no_loop: bool,
@@ -150,7 +154,11 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn checked(args: &Args) -> Result<(usize, f64, f64), CliError> {
-    for (flag, reps) in [("reps", args.reps), ("command-reps", args.command_reps)] {
+    for (flag, reps) in [
+        ("reps", args.reps),
+        ("loop-reps", args.loop_reps),
+        ("command-reps", args.command_reps),
+    ] {
         if !(1..=MAX_REPS).contains(&reps) {
             return Err(CliError::usage(format!(
                 "--{flag} {reps} is not allowed: use 1 to {MAX_REPS} repetitions"
@@ -418,7 +426,10 @@ pub fn run(args: Args) -> CliResult {
     if args.no_loop {
         command.push_str(" --no-loop");
     } else {
-        command.push_str(&format!(" --loop-duration {loop_duration}"));
+        command.push_str(&format!(
+            " --loop-duration {loop_duration} --loop-reps {}",
+            args.loop_reps
+        ));
     }
     let side = kernel_and_plant(&args.law, duration, reps).map_err(CliError::failed)?;
     let node_steps = (side.ticks * side.steps_per_tick) as f64 * side.nodes as f64;
@@ -464,10 +475,6 @@ pub fn run(args: Args) -> CliResult {
             rate_hz: 1000.0,
             spin_guard_s: PlantOptions::default().spin_us * 1e-6,
         };
-        errln!("bench tick: process loop, lockstep");
-        let lock = run_loop(case, loop_duration, true).map_err(CliError::failed)?;
-        errln!("bench tick: process loop, real time ({loop_duration} s)");
-        let rt = run_loop(case, loop_duration, false).map_err(CliError::failed)?;
         // The same with the tick thread spinning the whole period instead
         // of sleeping (`--spin-us` of a tick): what a core kept out of idle
         // does to the tick compute; where the gap to lockstep comes from.
@@ -475,9 +482,27 @@ pub fn run(args: Args) -> CliResult {
             spin_guard_s: 1.0 / case.rate_hz,
             ..case
         };
-        errln!("bench tick: process loop, real time, never sleeping ({loop_duration} s)");
-        let rt_spin = run_loop(spinning, loop_duration, false).map_err(CliError::failed)?;
-        let p50 = |r: &super::latency::TickRun| r.compute.quantile_ns(0.5) as f64;
+        // Alternating, so that a noisy minute of the host falls on every
+        // kind alike; each kind's median run is compared.
+        let kinds = [(case, true), (case, false), (spinning, false)];
+        let mut runs: [Vec<TickRun>; 3] = Default::default();
+        for rep in 1..=args.loop_reps {
+            errln!(
+                "bench tick: process loop, repetition {rep}/{}: lockstep, real time ({loop_duration} s), real time never sleeping ({loop_duration} s)",
+                args.loop_reps
+            );
+            for ((c, lockstep), kind) in kinds.iter().zip(&mut runs) {
+                kind.push(run_loop(*c, loop_duration, *lockstep).map_err(CliError::failed)?);
+            }
+        }
+        let p50 = |r: &TickRun| r.compute.quantile_ns(0.5) as f64;
+        let each_p50 =
+            |runs: &[TickRun]| -> Vec<f64> { runs.iter().map(|r| p50(r) * 1e-3).collect() };
+        let p50s = runs.each_ref().map(|k| each_p50(k));
+        let [lock, rt, rt_spin] = runs.map(|mut k| {
+            k.sort_by(|a, b| p50(a).total_cmp(&p50(b)));
+            k.swap_remove(k.len() / 2)
+        });
         let loop_json = |r: &super::latency::TickRun| {
             let whole: f64 = LOOP_STAGES
                 .iter()
@@ -498,6 +523,13 @@ pub fn run(args: Args) -> CliResult {
             "real_time_spinning": loop_json(&rt_spin),
             "real_time_spinning_over_lockstep_compute_p50": p50(&rt_spin) / p50(&lock).max(1.0),
             "target_real_time_over_lockstep": TARGET_REALTIME_OVER_LOCKSTEP,
+            "repetitions": args.loop_reps,
+            "statistic": "each kind's run with the median tick compute p50 of its repetitions, the kinds alternating",
+            "tick_compute_p50_us_each": {
+                "lockstep": p50s[0],
+                "real_time": p50s[1],
+                "real_time_spinning": p50s[2],
+            },
         });
     }
     if !args.no_command {
@@ -598,6 +630,25 @@ fn text(r: &Value) -> String {
             l["target_real_time_over_lockstep"],
             f(&l["real_time_spinning_over_lockstep_compute_p50"])
         ));
+        if let Some(each) = l.get("tick_compute_p50_us_each") {
+            let us = |v: &Value| {
+                v.as_array()
+                    .map(|a| {
+                        a.iter()
+                            .map(|x| format!("{:.2}", f(x)))
+                            .collect::<Vec<_>>()
+                            .join(" ")
+                    })
+                    .unwrap_or_default()
+            };
+            out.push_str(&format!(
+                "  each kind's run with the median p50 of {} alternating repetitions; p50 us of each: lockstep {}, real time {}, spinning {}\n",
+                l["repetitions"],
+                us(&each["lockstep"]),
+                us(&each["real_time"]),
+                us(&each["real_time_spinning"])
+            ));
+        }
     }
     if let Some(w) = r.get("whole_command") {
         for v in [&w["first_run"], &w["repeat"]] {
@@ -673,8 +724,9 @@ pub fn markdown(r: &Value) -> String {
     if let Some(l) = r.get("process_loop") {
         let ratio = f(&l["real_time_over_lockstep_compute_p50"]);
         md.push_str(&format!(
-            "| process loop: real-time tick compute median at most {} x the lockstep one | {:.2} us against {:.2} us: {ratio:.2} | {} |\n",
+            "| process loop: real-time tick compute median at most {} x the lockstep one (each the median run of {}, alternating) | {:.2} us against {:.2} us: {ratio:.2} | {} |\n",
             TARGET_REALTIME_OVER_LOCKSTEP,
+            l.get("repetitions").and_then(Value::as_u64).unwrap_or(1),
             f(&l["real_time"]["tick_compute_us"]["p50_us"]),
             f(&l["lockstep"]["tick_compute_us"]["p50_us"]),
             if ratio <= TARGET_REALTIME_OVER_LOCKSTEP { "met" } else { "missed" }
