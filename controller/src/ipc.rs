@@ -33,7 +33,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::event::EventOpenError;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
-use surfvib_shared::ipc::{Instance, Service};
+use surfvib_shared::ipc::{Backoff, Instance, Service};
 use surfvib_shared::wire::{Command, PlantSample, PlantSettings};
 
 use crate::runner::{Runner, SampleError};
@@ -155,6 +155,9 @@ impl Ports {
             .map_err(|e| OpenError::Failed(format!("cannot create the iceoryx2 node: {e:?}")))?;
         let started = std::time::Instant::now();
         let mut missing;
+        // Short at first: the launcher starts the controller with the
+        // plant, so these sleeps are on the run's start-up path.
+        let mut backoff = Backoff::up_to(Duration::from_millis(2));
         loop {
             match try_open(instance, &node, wait) {
                 Ok((samples, command_service, events, settings)) => {
@@ -178,9 +181,7 @@ impl Ports {
                     missing,
                 });
             }
-            // Short: the launcher starts the controller with the plant, so
-            // this is on the run's start-up path.
-            std::thread::sleep(Duration::from_millis(2));
+            backoff.sleep();
         }
     }
 
@@ -217,6 +218,7 @@ impl Ports {
         stop: &AtomicBool,
     ) -> Result<PlantSettings, OpenError> {
         let started = std::time::Instant::now();
+        let mut backoff = Backoff::up_to(Duration::from_millis(1));
         loop {
             if let Some(s) = self.newest_settings()? {
                 return Ok(s);
@@ -230,7 +232,7 @@ impl Ports {
                     ),
                 });
             }
-            std::thread::sleep(Duration::from_millis(1));
+            backoff.sleep();
         }
     }
 

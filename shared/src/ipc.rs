@@ -30,6 +30,42 @@ pub const SHM_DIR: &str = "/dev/shm";
 /// external controllers included, must use the same root path.
 pub const ROOT_DIR: &str = "/dev/shm/surfvib-iceoryx2/";
 
+/// The sleeps of a loop that polls for a peer process (a service to
+/// appear, a controller to connect, the settings to arrive): short at first,
+/// because at a run's start the peer comes within a few milliseconds and
+/// each sleep is start-up time, then doubling up to `max`, so a peer that
+/// takes minutes costs few wake-ups.
+#[derive(Debug, Clone)]
+pub struct Backoff {
+    next: std::time::Duration,
+    max: std::time::Duration,
+}
+
+impl Backoff {
+    /// First sleep of every backoff.
+    pub const FIRST: std::time::Duration = std::time::Duration::from_micros(50);
+
+    /// Sleeps of [`Backoff::FIRST`], doubling up to `max`.
+    pub fn up_to(max: std::time::Duration) -> Backoff {
+        Backoff {
+            next: Self::FIRST.min(max),
+            max,
+        }
+    }
+
+    /// The next sleep (what [`Backoff::sleep`] would sleep), and doubles it.
+    pub fn step(&mut self) -> std::time::Duration {
+        let now = self.next;
+        self.next = (self.next * 2).min(self.max);
+        now
+    }
+
+    /// Sleeps the next step.
+    pub fn sleep(&mut self) {
+        std::thread::sleep(self.step());
+    }
+}
+
 /// Longest instance id accepted (it becomes part of file names).
 pub const MAX_INSTANCE_LEN: usize = 40;
 
@@ -359,6 +395,18 @@ mod tests {
             Instance::new(u.id()).is_ok(),
             "unique id {} is valid",
             u.id()
+        );
+    }
+
+    #[test]
+    fn a_backoff_doubles_from_50_us_up_to_its_cap() {
+        use std::time::Duration;
+        let mut b = Backoff::up_to(Duration::from_millis(1));
+        let steps: Vec<u128> = (0..7).map(|_| b.step().as_micros()).collect();
+        assert_eq!(steps, [50, 100, 200, 400, 800, 1000, 1000]);
+        assert_eq!(
+            Backoff::up_to(Duration::from_micros(10)).step().as_micros(),
+            10
         );
     }
 

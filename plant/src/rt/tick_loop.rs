@@ -21,6 +21,7 @@
 
 use crate::model::solver::Divergence;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
 
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -31,7 +32,7 @@ use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
 use surfvib_shared::grade;
-use surfvib_shared::ipc::{Instance, Service as SvService};
+use surfvib_shared::ipc::{Backoff, Instance, Service as SvService};
 use surfvib_shared::scenario;
 use surfvib_shared::wire::{
     Command, GroundTruth, PlantSample, PlantSettings, FLAG_FINAL, PROTOCOL_VERSION,
@@ -340,13 +341,14 @@ pub fn run(
 
     // Give a controller the chance to connect before time starts.
     let wait_from = now_ns();
+    let mut backoff = Backoff::up_to(Duration::from_millis(1));
     while (ports.command_publishers)() == 0
         && now_ns() - wait_from < settings.wait_for_controller_ns
         && !stop.load(Ordering::Relaxed)
     {
         // Hands the settings (history) to a controller that subscribed.
         let _ = ports.settings.update_connections();
-        nap(1_000_000);
+        backoff.sleep();
     }
 
     let start = now_ns();
