@@ -272,6 +272,12 @@ impl Recorder {
     /// returns the counts so far. The file is still open.
     pub fn drained(&mut self) -> RecorderReport {
         if self.drained.is_none() {
+            // The thread polls an empty queue with a timed park: wake it
+            // now that (as a caller of this should have) the sink is
+            // dropped, rather than after its poll.
+            if let Some(h) = &self.handle {
+                h.thread().unpark();
+            }
             self.drained = Some(self.drained_rx.recv().unwrap_or_else(|_| RecorderReport {
                 error: Some("the recorder thread ended early".into()),
                 ..RecorderReport::default()
@@ -351,7 +357,9 @@ fn drain(
                         out = None;
                     }
                 }
-                std::thread::sleep(POLL);
+                // Woken early by `Recorder::drained` once the sink is
+                // gone, so the end of a run does not wait out a poll.
+                std::thread::park_timeout(POLL);
                 continue;
             }
             Err(TryRecvError::Disconnected) => break,
