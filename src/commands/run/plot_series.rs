@@ -88,7 +88,8 @@ fn follow(recording: &Path) -> Option<Following> {
                         Ok(())
                     })?;
                 }
-                std::thread::sleep(POLL);
+                // Woken early by `finish` or `stop` (see `end`).
+                std::thread::park_timeout(POLL);
             }
             Ok((follower, series))
         })
@@ -116,7 +117,7 @@ impl Following {
     /// rest read now, as [`surfvib_plant::recording::scan_recording`]
     /// would.
     fn finish(self) -> Result<RunSeries, String> {
-        self.done.store(true, Ordering::Release);
+        self.end();
         let (follower, mut series) = self
             .thread
             .join()
@@ -133,8 +134,16 @@ impl Following {
 
     /// Stops following (no pictures wanted).
     pub fn stop(self) {
-        self.done.store(true, Ordering::Release);
+        self.end();
         let _ = self.thread.join();
+    }
+
+    /// Tells the thread to end and wakes it from its poll, so that joining
+    /// it does not wait out the rest of a poll (up to [`POLL`], all of it
+    /// on the run's post-run path).
+    fn end(&self) {
+        self.done.store(true, Ordering::Release);
+        self.thread.thread().unpark();
     }
 }
 
