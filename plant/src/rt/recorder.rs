@@ -272,9 +272,9 @@ impl Recorder {
     /// returns the counts so far. The file is still open.
     pub fn drained(&mut self) -> RecorderReport {
         if self.drained.is_none() {
-            // The thread polls an empty queue with a timed park: wake it
-            // now that (as a caller of this should have) the sink is
-            // dropped, rather than after its poll.
+            // The thread polls an empty queue with a timed park. Callers
+            // drop the sink first, so woken now it finds the queue
+            // disconnected at once instead of after its poll.
             if let Some(h) = &self.handle {
                 h.thread().unpark();
             }
