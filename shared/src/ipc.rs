@@ -114,6 +114,12 @@ impl Instance {
         &self.id
     }
 
+    /// The instance's iceoryx2 `global.prefix`, `surfvib_<id>_`: it begins
+    /// the name of every file of the instance in /dev/shm.
+    pub fn prefix(&self) -> String {
+        format!("surfvib_{}_", self.id)
+    }
+
     /// The iceoryx2 configuration of this instance: the defaults with
     /// [`ROOT_DIR`] and the instance's prefix.
     pub fn config(&self) -> Config {
@@ -123,7 +129,7 @@ impl Instance {
                 .try_into()
                 .expect("ROOT_DIR is a valid absolute path"),
         );
-        let prefix = format!("surfvib_{}_", self.id);
+        let prefix = self.prefix();
         config.global.prefix = prefix
             .as_str()
             .try_into()
@@ -171,7 +177,7 @@ impl Instance {
     /// (chmod fails on them).
     pub fn restrict_shm(&self) -> usize {
         use std::os::unix::fs::PermissionsExt;
-        let prefix = format!("surfvib_{}_", self.id);
+        let prefix = self.prefix();
         let Ok(dir) = std::fs::read_dir(SHM_DIR) else {
             return 0;
         };
@@ -223,7 +229,7 @@ impl Instance {
         if alive > 0 {
             return 0;
         }
-        let prefix = format!("surfvib_{}_", self.id());
+        let prefix = self.prefix();
         let Ok(dir) = std::fs::read_dir("/dev/shm") else {
             return 0;
         };

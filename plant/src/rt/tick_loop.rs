@@ -368,8 +368,11 @@ pub fn run(
                 plant.report.slipped_ticks += behind;
             }
         }
+        // Where tick k is in its control period (0: a boundary), once per
+        // tick for every rule that depends on it.
+        let phase = k % settings.control_ticks;
         let start = Stamp::now();
-        let mut times = plant.tick(k, &ports, last, &start);
+        let mut times = plant.tick(k, phase, &ports, last, &start);
         let ended = plant.core.ended() || plant.core.diverged().is_some();
         let last = last || ended;
         let end = Stamp::now();
@@ -393,7 +396,7 @@ pub fn run(
             }
             break;
         }
-        if settings.lockstep && k % settings.control_ticks == 0 {
+        if settings.lockstep && phase == 0 {
             let wait_from = now_ns();
             if plant.waiting {
                 plant.await_answer(k, &ports, stop);
@@ -580,13 +583,13 @@ impl Plant<'_> {
     /// `update_connections` compares a counter unless a subscriber came or
     /// went; a new revision is one `send_copy`, as a sample is.
     #[inline]
-    fn publish_settings(&mut self, k: u64, ports: &Ports) {
+    fn publish_settings(&mut self, boundary: bool, ports: &Ports) {
         let limits = self.core.actuator().limits;
         if limits != super::settings::limits_of(&self.published) {
             let revision = self.published.revision + 1;
             self.published = super::settings::with_limits(&self.published, &limits, revision);
             let _ = ports.settings.send_copy(self.published);
-        } else if k % self.s.control_ticks == 0 {
+        } else if boundary {
             let _ = ports.settings.update_connections();
         }
     }
@@ -602,12 +605,13 @@ impl Plant<'_> {
         }));
     }
 
-    /// One tick from `start`: commands, the core, publishing and the
-    /// recorder hand-off (publishing and recording interleave to keep the
-    /// recording's order: events, then sample and truth). The core's stages
-    /// go to the report here, in ns; the loop's own stages are returned in
-    /// cycles, up to the caller's end stamp, which turns them into ns.
-    fn tick(&mut self, k: u64, ports: &Ports, last: bool, start: &Stamp) -> TickTimes {
+    /// One tick from `start` (`phase`: k mod the control period, 0 at a
+    /// boundary): commands, the core, publishing and the recorder hand-off
+    /// (publishing and recording interleave to keep the recording's order:
+    /// events, then sample and truth). The core's stages and the loop's own,
+    /// returned, stay in cycles up to the caller's end stamp, which turns
+    /// them into ns.
+    fn tick(&mut self, k: u64, phase: u64, ports: &Ports, last: bool, start: &Stamp) -> TickTimes {
         let mut times = TickTimes::default();
         let mut laps = Laps::from(start);
         self.drain_commands(ports, k, None);
@@ -615,7 +619,7 @@ impl Plant<'_> {
         let (mut sample, truth): (PlantSample, GroundTruth) =
             self.core.tick_in_cycles(k, last, laps.mark());
         laps.lap(); // the core's own time, timed by the core
-        self.publish_settings(k, ports);
+        self.publish_settings(phase == 0, ports);
         let mut publish = laps.lap();
         for i in 0..self.core.fired().len() {
             let index = self.core.fired()[i];
@@ -630,7 +634,11 @@ impl Plant<'_> {
         sample.send_time_ns = now_ns();
         let mut record = laps.lap();
         let final_sample = sample.flags & FLAG_FINAL != 0;
-        let to_boundary = (self.s.control_ticks - k % self.s.control_ticks) % self.s.control_ticks;
+        let to_boundary = if phase == 0 {
+            0
+        } else {
+            self.s.control_ticks - phase
+        };
         // In lockstep only a control boundary's sample (and the last) is
         // answered, and a controller reads what its queue holds when the
         // boundary's notify wakes it, the plant waiting for the answer: the

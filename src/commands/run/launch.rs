@@ -156,10 +156,10 @@ fn announce_external(instance: &Instance, lockstep: bool, period_ms: f64) {
         ),
     ];
     tracing::info!(
-        "external controller: instance {} (iceoryx2 global.root-path \"{}\", global.prefix \"surfvib_{}_\"; choose it with --instance); the plant waits up to {EXTERNAL_WAIT_S} s for a command publisher{}",
+        "external controller: instance {} (iceoryx2 global.root-path \"{}\", global.prefix \"{}\"; choose it with --instance); the plant waits up to {EXTERNAL_WAIT_S} s for a command publisher{}",
         instance.id(),
         surfvib_shared::ipc::ROOT_DIR,
-        instance.id(),
+        instance.prefix(),
         if lockstep {
             format!(", then for the command answering each {period_ms} ms boundary")
         } else {
