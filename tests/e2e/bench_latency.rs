@@ -279,16 +279,30 @@ fn bench_tick_reports_the_plant_the_process_loop_and_the_whole_command_against_t
         "real time/lockstep",
     );
     positive(
-        &r["process_loop"]["real_time_spinning_over_lockstep_compute_p50"],
-        "real time spinning/lockstep",
+        &r["process_loop"]["real_time_no_wake_bound_over_lockstep_compute_p50"],
+        "real time without the wake-up bound/lockstep",
     );
     assert_eq!(
-        r["process_loop"]["real_time_spinning"]["ticks"],
+        r["process_loop"]["real_time_no_wake_bound"]["ticks"],
         r["process_loop"]["real_time"]["ticks"]
     );
+    // Only the real-time kind asks for the wake-up latency bound (granted
+    // or refused, its rt_setup says which).
+    for (kind, asked) in [
+        ("lockstep", false),
+        ("real_time", true),
+        ("real_time_no_wake_bound", false),
+    ] {
+        let lines = r["process_loop"][kind]["rt_setup"].to_string();
+        assert_eq!(
+            lines.contains("CPU wake-up latency"),
+            asked,
+            "{kind}: {lines}"
+        );
+    }
     // Two alternating repetitions of each kind, the median one reported.
     let each = &r["process_loop"]["tick_compute_p50_us_each"];
-    for kind in ["lockstep", "real_time", "real_time_spinning"] {
+    for kind in ["lockstep", "real_time", "real_time_no_wake_bound"] {
         let p50s: Vec<f64> = each[kind]
             .as_array()
             .unwrap_or_else(|| panic!("{kind}: {each}"))

@@ -389,6 +389,75 @@ fn a_short_real_time_run_with_the_event_driven_controller() {
     assert!(r.commands_applied > 0);
 }
 
+/// Whether this process may write the kernel's CPU wake-up latency
+/// request (root's by default): then a plant run here may too.
+fn may_bound_wake_latency() -> bool {
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/cpu_dma_latency")
+        .is_ok()
+}
+
+#[test]
+fn a_real_time_plant_bounds_the_cpu_wake_up_latency_and_lockstep_only_when_asked() {
+    let s = Scratch::new("wake");
+    let may = may_bound_wake_latency();
+    for (name, extra, asked) in [
+        ("rt", &["--real-time"][..], Some(0)),
+        (
+            "rt-off",
+            &["--real-time", "--wake-latency-us", "off"][..],
+            None,
+        ),
+        ("ls", &["--lockstep"][..], None),
+        (
+            "ls-5",
+            &["--lockstep", "--wake-latency-us", "5"][..],
+            Some(5),
+        ),
+    ] {
+        let dir = s.path(name);
+        let mut args = vec![
+            "run",
+            "--duration",
+            "1",
+            "--controller",
+            "fixed",
+            "--out",
+            dir.to_str().unwrap(),
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        run_report_ok(&args);
+        let plant: PlantReport = report(&dir.join("plant-report.json"));
+        let lines = plant.rt_setup.join("\n");
+        let line = plant
+            .rt_setup
+            .iter()
+            .find(|l| l.starts_with("CPU wake-up latency"));
+        match asked {
+            None => {
+                assert_eq!(plant.cpu_wake_latency_us, None, "{name}: {lines}");
+                assert!(line.is_none(), "{name}: {lines}");
+            }
+            Some(us) if may => {
+                assert_eq!(plant.cpu_wake_latency_us, Some(us), "{name}: {lines}");
+                let line = line.unwrap_or_else(|| panic!("{name}: {lines}"));
+                assert!(line.contains(&format!("at most {us} us")), "{name}: {line}");
+            }
+            Some(us) => {
+                // Refused: said, and the run went on without it.
+                assert_eq!(plant.cpu_wake_latency_us, None, "{name}: {lines}");
+                let line = line.unwrap_or_else(|| panic!("{name}: {lines}"));
+                assert!(
+                    line.contains(&format!("bound of {us} us refused")),
+                    "{name}: {line}"
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn ctrl_c_stops_both_processes_which_flush_their_reports() {
     let s = Scratch::new("ctrlc");
@@ -541,6 +610,11 @@ fn bad_run_flags_exit_2_naming_the_flag() {
         (vec!["run", "--duration", "-1"], "--duration"),
         (vec!["run", "--instance", "a/b"], "--instance"),
         (vec!["run", "--tick-ms", "0.3"], "--tick-ms"),
+        (vec!["run", "--wake-latency-us", "-3"], "--wake-latency-us"),
+        (
+            vec!["run", "--wake-latency-us", "2000000"],
+            "0 to 1000000, or off",
+        ),
         (vec!["run", "no-such-config.toml"], "no-such-config.toml"),
     ] {
         let out = run_surfvib(&args);

@@ -14,7 +14,7 @@ use surfvib_plant::recording::{LiveServer, RunMeta};
 use surfvib_plant::replay::{RecordedSettings, PLANT_SETTINGS_KEY};
 use surfvib_plant::rt::tick_loop;
 use surfvib_plant::rt::{os, recorder, report};
-use surfvib_plant::setup::{self, Loaded, PlantArgs, PlantSetup, SetupError};
+use surfvib_plant::setup::{self, Loaded, PlantArgs, PlantSetup, SetupError, WakeLatency};
 use surfvib_shared::ipc::Instance;
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -133,6 +133,7 @@ fn main() -> ExitCode {
         .options
         .cpu
         .or((!lockstep).then(|| os::cpus().saturating_sub(1)));
+    let wake_latency_us = WakeLatency::bound_us(args.options.wake_latency_us, lockstep);
     let settings = p.settings;
     let actuator = p.actuator();
     let inst = instance.clone();
@@ -144,7 +145,7 @@ fn main() -> ExitCode {
             // tick); in lockstep it only costs the start-up the faulting-in
             // of every mapped page (6 ms of the 0.04 s start and stop of a
             // 60 s run here, medians of 8 alternating runs).
-            let setup = os::request(!lockstep, fifo, cpu);
+            let mut setup = os::request(!lockstep, fifo, cpu, wake_latency_us);
             for line in &setup.lines {
                 errln!("surfvib-plant: {line}");
             }
@@ -165,6 +166,9 @@ fn main() -> ExitCode {
                     )
                 },
             );
+            // The run's ticks are over: idle CPUs may halt again while the
+            // recording and the report are finished.
+            setup.release_wake_latency();
             drop(sink); // ends the recorder
             (r, setup)
         });

@@ -1,4 +1,5 @@
-//! Real-time privileges: memory locking, SCHED_FIFO and CPU affinity.
+//! Real-time privileges: memory locking, SCHED_FIFO, CPU affinity and a
+//! bound on the CPUs' wake-up latency (PM QoS).
 //!
 //! Each is asked for and the outcome reported in plain words; none is
 //! required (a container or an unprivileged user gets a working, noisier
@@ -14,19 +15,77 @@ pub const THREAD_STACK_BYTES: usize = 1 << 20;
 /// The tick thread's timer slack, ns (the kernel's default is 50 us).
 pub const TIMER_SLACK_NS: libc::c_ulong = 1_000;
 
+/// The kernel's PM QoS interface for the CPUs' wake-up latency: while a
+/// process holds it open with a bound written to it, no idle CPU enters a
+/// state slower to leave than the bound (the lowest bound held wins).
+pub const WAKE_LATENCY_DEVICE: &str = "/dev/cpu_dma_latency";
+
+/// Largest wake-up latency bound the plant asks for, us (the kernel's own
+/// default, no bound, is 2000 s).
+pub const MAX_WAKE_LATENCY_US: u32 = 1_000_000;
+
 /// What was asked and what the OS granted.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Default)]
 pub struct RtSetup {
     /// One line per request: what was asked and whether it was granted.
     pub lines: Vec<String>,
     pub mlockall: bool,
     pub fifo_priority: Option<i32>,
     pub cpu: Option<usize>,
+    /// The CPU wake-up latency bound held (us), until
+    /// [`RtSetup::release_wake_latency`]; it stays here for the report.
+    pub wake_latency_us: Option<u32>,
+    wake_latency: Option<WakeLatencyHold>,
+}
+
+impl RtSetup {
+    /// Nothing asked for, and why, in one line.
+    pub fn none(why: impl Into<String>) -> RtSetup {
+        RtSetup {
+            lines: vec![why.into()],
+            ..RtSetup::default()
+        }
+    }
+
+    /// Ends the wake-up latency request (idle CPUs may halt again); the
+    /// process's exit ends it too.
+    pub fn release_wake_latency(&mut self) {
+        self.wake_latency = None;
+    }
+}
+
+/// A held PM QoS request: the kernel drops it when the file is closed
+/// (also when the process dies).
+#[derive(Debug)]
+pub struct WakeLatencyHold {
+    _device: std::fs::File,
+}
+
+/// Asks the kernel, through `device` ([`WAKE_LATENCY_DEVICE`]), that no CPU
+/// take longer than `us` to wake while the returned hold lives. The error
+/// says why not, in words.
+pub fn hold_wake_latency(device: &std::path::Path, us: u32) -> Result<WakeLatencyHold, String> {
+    use std::io::Write;
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(device)
+        .map_err(|e| format!("{}: {e}", device.display()))?;
+    // The device takes the bound as one native-endian s32, in us.
+    let bound = i32::try_from(us).map_err(|_| format!("{us} us is more than the kernel takes"))?;
+    f.write_all(&bound.to_ne_bytes())
+        .map_err(|e| format!("{}: {e}", device.display()))?;
+    Ok(WakeLatencyHold { _device: f })
 }
 
 /// Locks memory and, for the calling thread, sets a 1 us timer slack,
-/// SCHED_FIFO at `fifo` and pins it to `cpu` (each when `Some`).
-pub fn request(lock_memory: bool, fifo: Option<i32>, cpu: Option<usize>) -> RtSetup {
+/// SCHED_FIFO at `fifo` and pins it to `cpu`, and holds a bound of
+/// `wake_latency_us` on every CPU's wake-up latency (each when `Some`).
+pub fn request(
+    lock_memory: bool,
+    fifo: Option<i32>,
+    cpu: Option<usize>,
+    wake_latency_us: Option<u32>,
+) -> RtSetup {
     let mut s = RtSetup::default();
     if lock_memory {
         // SAFETY: plain syscall with flag arguments.
@@ -92,6 +151,30 @@ pub fn request(lock_memory: bool, fifo: Option<i32>, cpu: Option<usize>) -> RtSe
             ));
         }
     }
+    if let Some(us) = wake_latency_us {
+        // A vCPU (or core) that halts between ticks is woken by the next
+        // deadline's timer with its caches taken by whatever ran there
+        // meanwhile: on this project's 2-vCPU VM every stage of a real-time
+        // tick ran 2-10x slower than in lockstep (tick compute p50 7.9 us
+        // against 2.3 us, `surfvib bench tick`); with a bound of 0 the idle
+        // CPUs poll instead of halting and the same run's p50 was 3.1 us.
+        // What cyclictest and most real-time set-ups do; it keeps every
+        // idle CPU of the machine busy-polling while the run lasts.
+        match hold_wake_latency(std::path::Path::new(WAKE_LATENCY_DEVICE), us) {
+            Ok(hold) => {
+                s.wake_latency_us = Some(us);
+                s.wake_latency = Some(hold);
+                s.lines.push(if us == 0 {
+                    format!("CPU wake-up latency: at most 0 us while the plant runs ({WAKE_LATENCY_DEVICE}): idle CPUs poll instead of halting")
+                } else {
+                    format!("CPU wake-up latency: at most {us} us while the plant runs ({WAKE_LATENCY_DEVICE})")
+                });
+            }
+            Err(e) => s.lines.push(format!(
+                "CPU wake-up latency bound of {us} us refused ({e}): an idle CPU may halt, and a tick after a halt runs with cold caches"
+            )),
+        }
+    }
     s
 }
 
@@ -128,4 +211,46 @@ fn last_error() -> std::io::Error {
 /// Number of CPUs this process may run on.
 pub fn cpus() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Read;
+    use std::path::Path;
+
+    #[test]
+    fn a_wake_latency_device_that_cannot_be_opened_is_named_in_the_refusal() {
+        let e = hold_wake_latency(Path::new("/nonexistent/cpu_dma_latency"), 0).unwrap_err();
+        assert!(e.contains("/nonexistent/cpu_dma_latency"), "{e}");
+    }
+
+    /// The bound the kernel applies now (the lowest one held), us.
+    fn current_bound(device: &Path) -> std::io::Result<i32> {
+        let mut b = [0u8; 4];
+        std::fs::File::open(device)?.read_exact(&mut b)?;
+        Ok(i32::from_ne_bytes(b))
+    }
+
+    #[test]
+    fn a_held_wake_latency_bound_is_the_kernels_while_it_is_held() {
+        let device = Path::new(WAKE_LATENCY_DEVICE);
+        let hold = match hold_wake_latency(device, 7) {
+            Ok(h) => h,
+            // Unprivileged (the device is root's): the refusal path is
+            // what such a machine gets, and the test above covers it.
+            Err(e) => return eprintln!("skipped: {e}"),
+        };
+        let held = current_bound(device).expect("a device open for writing reads too");
+        assert!(
+            (0..=7).contains(&held),
+            "bound {held} us while 7 us is held"
+        );
+        drop(hold);
+        let mut setup = request(false, None, None, Some(3));
+        assert_eq!(setup.wake_latency_us, Some(3), "{:?}", setup.lines);
+        assert!(current_bound(device).unwrap() <= 3);
+        setup.release_wake_latency();
+        assert!(setup.wake_latency.is_none());
+    }
 }

@@ -80,6 +80,7 @@ pub fn plant_report(
         },
         tick_stages: r.stages.summary(),
         rt_setup: setup.lines.clone(),
+        cpu_wake_latency_us: setup.wake_latency_us,
         vibrator: vibrator(r),
     }
 }

@@ -12,7 +12,7 @@ pub mod options;
 pub mod source;
 
 pub use build::PlantSetup;
-pub use options::{DriveLimitFlags, PlantArgs, PlantOptions};
+pub use options::{DriveLimitFlags, PlantArgs, PlantOptions, WakeLatency};
 pub use source::{load, read_survey, Loaded};
 
 /// A problem with what the user gave (a flag, a config, a survey): the

@@ -72,8 +72,60 @@ pub struct PlantOptions {
     /// Wait this long for a controller before tick 0, s.
     #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     pub wait_for_controller_s: f64,
+    /// Ask the kernel to keep every CPU's wake-up latency at most this while
+    /// the plant runs (PM QoS, /dev/cpu_dma_latency; 0: idle CPUs poll
+    /// instead of halting), or `off`. Default: 0 in real time, off in lockstep.
+    #[arg(long, value_name = "US|off", allow_negative_numbers = true)]
+    pub wake_latency_us: Option<WakeLatency>,
     #[command(flatten)]
     pub limits: DriveLimitFlags,
+}
+
+/// `--wake-latency-us`: a bound on the CPUs' wake-up latency to hold while
+/// the plant runs, or none.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WakeLatency {
+    Off,
+    AtMostUs(u32),
+}
+
+impl WakeLatency {
+    /// The bound to hold, us: the flag, else the mode's default (0 in real
+    /// time, where a CPU halting between ticks makes the next tick slow;
+    /// none in lockstep, where no CPU idles for long and polling siblings
+    /// only slow the tick thread).
+    pub fn bound_us(flag: Option<WakeLatency>, lockstep: bool) -> Option<u32> {
+        match flag {
+            Some(WakeLatency::Off) => None,
+            Some(WakeLatency::AtMostUs(us)) => Some(us),
+            None => (!lockstep).then_some(0),
+        }
+    }
+}
+
+impl std::str::FromStr for WakeLatency {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let max = crate::rt::os::MAX_WAKE_LATENCY_US;
+        if s == "off" {
+            return Ok(WakeLatency::Off);
+        }
+        match s.parse::<u32>() {
+            Ok(us) if us <= max => Ok(WakeLatency::AtMostUs(us)),
+            _ => Err(format!(
+                "not allowed: a whole number of microseconds from 0 to {max}, or off"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for WakeLatency {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            WakeLatency::Off => f.write_str("off"),
+            WakeLatency::AtMostUs(us) => write!(f, "{us}"),
+        }
+    }
 }
 
 /// Drive limits given on the command line; each replaces its `[vibrator]` key.
@@ -161,6 +213,9 @@ impl PlantOptions {
         if let Some(p) = self.fifo {
             out.extend(["--fifo".into(), p.to_string().into()]);
         }
+        if let Some(w) = self.wake_latency_us {
+            out.extend(["--wake-latency-us".into(), w.to_string().into()]);
+        }
         out
     }
 }
@@ -235,6 +290,7 @@ mod tests {
                 cpu: Some(1),
                 fifo: Some(0),
                 wait_for_controller_s: 300.0,
+                wake_latency_us: Some(WakeLatency::AtMostUs(25)),
                 limits: DriveLimitFlags {
                     max_amplitude_kn: Some(0.0),
                     min_frequency_hz: Some(1.0 / 3.0),
@@ -255,5 +311,30 @@ mod tests {
             options: PlantOptions::default(),
         };
         assert_eq!(parse(&only_instance.to_args()), only_instance);
+        let off = PlantArgs {
+            options: PlantOptions {
+                wake_latency_us: Some(WakeLatency::Off),
+                ..PlantOptions::default()
+            },
+            ..only_instance
+        };
+        assert_eq!(parse(&off.to_args()), off);
+    }
+
+    #[test]
+    fn the_wake_latency_bound_is_the_flags_else_0_in_real_time_only() {
+        assert_eq!(WakeLatency::bound_us(None, false), Some(0));
+        assert_eq!(WakeLatency::bound_us(None, true), None);
+        let off = Some(WakeLatency::Off);
+        assert_eq!(WakeLatency::bound_us(off, false), None);
+        assert_eq!(
+            WakeLatency::bound_us(Some(WakeLatency::AtMostUs(5)), true),
+            Some(5)
+        );
+        for bad in ["-1", "1.5", "1000001", "on", ""] {
+            let e = bad.parse::<WakeLatency>().unwrap_err();
+            assert!(e.contains("0 to 1000000, or off"), "{bad}: {e}");
+        }
+        assert_eq!("1000000".parse(), Ok(WakeLatency::AtMostUs(1_000_000)));
     }
 }

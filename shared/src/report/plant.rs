@@ -99,6 +99,10 @@ pub struct PlantReport {
     pub tick_stages: TickStages,
     /// One line per real-time request: what was asked, whether granted.
     pub rt_setup: Vec<String>,
+    /// The bound on every CPU's wake-up latency the plant held while it ran,
+    /// us (`None`: none asked for, or refused; rt_setup says which).
+    #[serde(default)]
+    pub cpu_wake_latency_us: Option<u32>,
     /// The vibrator's envelope and the seconds each limit bound (`None`:
     /// no `[vibrator]`, an ideal force source).
     pub vibrator: Option<VibratorReport>,

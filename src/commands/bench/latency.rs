@@ -23,6 +23,7 @@ use surfvib_shared::{errln, out};
 use serde_json::{json, Value};
 use surfvib_plant::rt::clock::{now_ns, sleep_until};
 use surfvib_plant::rt::metrics::Latency;
+use surfvib_plant::setup::WakeLatency;
 use surfvib_shared::flags::{non_negative, positive};
 use surfvib_shared::wire::FLAG_FINAL;
 
@@ -148,6 +149,8 @@ pub fn run(args: Args) -> CliResult {
                 [0.0, spin * 1e-6].map(|spin_guard_s| TickCase {
                     rate_hz,
                     spin_guard_s,
+                    // What the plant holds in real time.
+                    wake_latency_us: WakeLatency::bound_us(None, false),
                 })
             })
             .collect(),
@@ -189,14 +192,16 @@ pub fn measure(plan: &Plan) -> Result<Measured, String> {
     let (transports, transport_setup) = std::thread::scope(|s| {
         s.spawn(|| -> Result<(Vec<Exchange>, Vec<String>), String> {
             let setup = if plan.rt {
-                surfvib_plant::rt::os::request(true, Some(PLANT_FIFO_PRIORITY), Some(cpus - 1))
+                surfvib_plant::rt::os::request(
+                    true,
+                    Some(PLANT_FIFO_PRIORITY),
+                    Some(cpus - 1),
+                    WakeLatency::bound_us(None, false),
+                )
             } else {
-                surfvib_plant::rt::os::RtSetup {
-                    lines: vec![
-                        "normal scheduler, not pinned, memory not locked (--rt not given)".into(),
-                    ],
-                    ..Default::default()
-                }
+                surfvib_plant::rt::os::RtSetup::none(
+                    "normal scheduler, not pinned, memory not locked (--rt not given)",
+                )
             };
             let mut lines: Vec<String> = setup
                 .lines
@@ -386,7 +391,9 @@ fn peer(name: &str, address: &str, cpu: Option<usize>) -> CliResult {
         ))
     })?;
     quiet_iceoryx2();
-    let setup = surfvib_plant::rt::os::request(false, None, cpu);
+    // The bench's own side holds the wake-up latency bound (it is the
+    // whole machine's), as the plant does for a controller in a run.
+    let setup = surfvib_plant::rt::os::request(false, None, cpu, None);
     // (tick, one-way ns), or where messages carry no clock (tick, seen at,
     // command sent at) for the bench to join with its own times.
     let mut seen: Vec<(u64, u64, u64)> = Vec::with_capacity(16_384);

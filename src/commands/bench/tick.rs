@@ -41,7 +41,7 @@ use surfvib_plant::offline::{self, RunOptions};
 use surfvib_plant::rt::lockstep::{Controller, Lockstep};
 use surfvib_plant::rt::metrics::Latency;
 use surfvib_plant::rt::stages::{self, Stage, StageHistograms};
-use surfvib_plant::setup::{self, PlantOptions, PlantSetup};
+use surfvib_plant::setup::{self, PlantOptions, PlantSetup, WakeLatency};
 use surfvib_shared::flags::{at_most, positive};
 use surfvib_shared::wire::{Command, PlantSample};
 use surfvib_shared::{errln, out};
@@ -84,7 +84,8 @@ pub struct Args {
     #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
     pub loop_duration: f64,
     /// Repetitions of the process-loop runs (lockstep, real time, real time
-    /// spinning), alternating; each kind's run with the median tick compute.
+    /// without a wake-up latency bound), alternating; each kind's run with
+    /// the median tick compute.
     #[arg(long, default_value_t = 3)]
     pub loop_reps: usize,
     /// Skip the process-loop runs (part 3).
@@ -470,25 +471,27 @@ pub fn run(args: Args) -> CliResult {
         "plant_stages": in_process,
     });
     if !args.no_loop {
-        // The plant's own default spin guard: what `surfvib run` does.
-        let case = TickCase {
+        // The plant's own defaults for each mode: what `surfvib run` does.
+        let defaults = PlantOptions::default();
+        let case = |lockstep: bool| TickCase {
             rate_hz: 1000.0,
-            spin_guard_s: PlantOptions::default().spin_us * 1e-6,
+            spin_guard_s: defaults.spin_us * 1e-6,
+            wake_latency_us: WakeLatency::bound_us(defaults.wake_latency_us, lockstep),
         };
-        // The same with the tick thread spinning the whole period instead
-        // of sleeping (`--spin-us` of a tick): what a core kept out of idle
-        // does to the tick compute; where the gap to lockstep comes from.
-        let spinning = TickCase {
-            spin_guard_s: 1.0 / case.rate_hz,
-            ..case
+        // Real time without the wake-up latency bound (`--wake-latency-us
+        // off`): CPUs halt between ticks, and what that does to the tick
+        // compute is the gap the bound closes.
+        let halting = TickCase {
+            wake_latency_us: None,
+            ..case(false)
         };
         // Alternating, so that a noisy minute of the host falls on every
         // kind alike; each kind's median run is compared.
-        let kinds = [(case, true), (case, false), (spinning, false)];
+        let kinds = [(case(true), true), (case(false), false), (halting, false)];
         let mut runs: [Vec<TickRun>; 3] = Default::default();
         for rep in 1..=args.loop_reps {
             errln!(
-                "bench tick: process loop, repetition {rep}/{}: lockstep, real time ({loop_duration} s), real time never sleeping ({loop_duration} s)",
+                "bench tick: process loop, repetition {rep}/{}: lockstep, real time ({loop_duration} s), real time without the wake-up latency bound ({loop_duration} s)",
                 args.loop_reps
             );
             for ((c, lockstep), kind) in kinds.iter().zip(&mut runs) {
@@ -499,7 +502,7 @@ pub fn run(args: Args) -> CliResult {
         let each_p50 =
             |runs: &[TickRun]| -> Vec<f64> { runs.iter().map(|r| p50(r) * 1e-3).collect() };
         let p50s = runs.each_ref().map(|k| each_p50(k));
-        let [lock, rt, rt_spin] = runs.map(|mut k| {
+        let [lock, rt, rt_halting] = runs.map(|mut k| {
             k.sort_by(|a, b| p50(a).total_cmp(&p50(b)));
             k.swap_remove(k.len() / 2)
         });
@@ -520,15 +523,15 @@ pub fn run(args: Args) -> CliResult {
             "lockstep": loop_json(&lock),
             "real_time": loop_json(&rt),
             "real_time_over_lockstep_compute_p50": p50(&rt) / p50(&lock).max(1.0),
-            "real_time_spinning": loop_json(&rt_spin),
-            "real_time_spinning_over_lockstep_compute_p50": p50(&rt_spin) / p50(&lock).max(1.0),
+            "real_time_no_wake_bound": loop_json(&rt_halting),
+            "real_time_no_wake_bound_over_lockstep_compute_p50": p50(&rt_halting) / p50(&lock).max(1.0),
             "target_real_time_over_lockstep": TARGET_REALTIME_OVER_LOCKSTEP,
             "repetitions": args.loop_reps,
             "statistic": "each kind's run with the median tick compute p50 of its repetitions, the kinds alternating",
             "tick_compute_p50_us_each": {
                 "lockstep": p50s[0],
                 "real_time": p50s[1],
-                "real_time_spinning": p50s[2],
+                "real_time_no_wake_bound": p50s[2],
             },
         });
     }
@@ -610,8 +613,8 @@ fn text(r: &Value) -> String {
             ("lockstep", "process loop, lockstep (no controller)"),
             ("real_time", "process loop, real time 1 kHz (no controller)"),
             (
-                "real_time_spinning",
-                "process loop, real time 1 kHz, spinning the whole period (no controller)",
+                "real_time_no_wake_bound",
+                "process loop, real time 1 kHz, no wake-up latency bound (--wake-latency-us off; no controller)",
             ),
         ] {
             let Some(x) = l.get(key) else { continue };
@@ -625,10 +628,10 @@ fn text(r: &Value) -> String {
             out.push_str(&stage_table(&x["stages"], "of staged time"));
         }
         out.push_str(&format!(
-            "  real time / lockstep tick compute p50: {:.2} (target <= {}); spinning the whole period: {:.2}\n",
+            "  real time / lockstep tick compute p50: {:.2} (target <= {}); without the wake-up latency bound: {:.2}\n",
             f(&l["real_time_over_lockstep_compute_p50"]),
             l["target_real_time_over_lockstep"],
-            f(&l["real_time_spinning_over_lockstep_compute_p50"])
+            f(&l["real_time_no_wake_bound_over_lockstep_compute_p50"])
         ));
         if let Some(each) = l.get("tick_compute_p50_us_each") {
             let us = |v: &Value| {
@@ -642,11 +645,11 @@ fn text(r: &Value) -> String {
                     .unwrap_or_default()
             };
             out.push_str(&format!(
-                "  each kind's run with the median p50 of {} alternating repetitions; p50 us of each: lockstep {}, real time {}, spinning {}\n",
+                "  each kind's run with the median p50 of {} alternating repetitions; p50 us of each: lockstep {}, real time {}, no wake-up bound {}\n",
                 l["repetitions"],
                 us(&each["lockstep"]),
                 us(&each["real_time"]),
-                us(&each["real_time_spinning"])
+                us(&each["real_time_no_wake_bound"])
             ));
         }
     }
@@ -731,11 +734,11 @@ pub fn markdown(r: &Value) -> String {
             f(&l["lockstep"]["tick_compute_us"]["p50_us"]),
             if ratio <= TARGET_REALTIME_OVER_LOCKSTEP { "met" } else { "missed" }
         ));
-        if let Some(spin) = l.get("real_time_spinning") {
-            let ratio = f(&l["real_time_spinning_over_lockstep_compute_p50"]);
+        if let Some(halting) = l.get("real_time_no_wake_bound") {
+            let ratio = f(&l["real_time_no_wake_bound_over_lockstep_compute_p50"]);
             md.push_str(&format!(
-                "| the same, the tick thread spinning the whole period (`--spin-us 1000`, a core never idle) | {:.2} us against {:.2} us: {ratio:.2} | {} |\n",
-                f(&spin["tick_compute_us"]["p50_us"]),
+                "| the same without the plant's CPU wake-up latency bound (`--wake-latency-us off`: a CPU halts between ticks) | {:.2} us against {:.2} us: {ratio:.2} | {} |\n",
+                f(&halting["tick_compute_us"]["p50_us"]),
                 f(&l["lockstep"]["tick_compute_us"]["p50_us"]),
                 if ratio <= TARGET_REALTIME_OVER_LOCKSTEP { "met" } else { "missed" }
             ));

@@ -109,6 +109,13 @@ pub struct Args {
     /// allocation-free). Default: busy in real time, event in lockstep.
     #[arg(long, value_enum)]
     pub wait: Option<WaitArg>,
+    /// Ask the kernel to keep every CPU's wake-up latency at most this many
+    /// us while the plant runs (PM QoS, /dev/cpu_dma_latency, root's by
+    /// default; refused: the plant says so and runs), or `off`. Default: 0
+    /// in real time (idle CPUs poll instead of halting, so a tick does not
+    /// start with cold caches), off in lockstep.
+    #[arg(long, value_name = "US|off", allow_negative_numbers = true)]
+    pub wake_latency_us: Option<surfvib_plant::setup::WakeLatency>,
     /// Control period, ms.
     #[arg(
         long,

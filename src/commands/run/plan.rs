@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use surfvib_controller::law::LAW_NAMES;
-use surfvib_plant::setup::{PlantOptions, PlantSetup};
+use surfvib_plant::setup::{PlantOptions, PlantSetup, WakeLatency};
 use surfvib_shared::ipc::Instance;
 use surfvib_shared::scenario::{ControllerEvents, ControllerLaw, RunMode, Scenario};
 
@@ -176,6 +176,7 @@ struct Flags {
     frequency_hz: Option<f64>,
     wait: Option<WaitArg>,
     modbus: Option<ModbusChoice>,
+    wake_latency_us: Option<WakeLatency>,
 }
 
 impl Flags {
@@ -225,6 +226,7 @@ impl Flags {
             frequency_hz,
             wait: args.wait,
             modbus,
+            wake_latency_us: args.wake_latency_us,
         })
     }
 }
@@ -411,6 +413,7 @@ fn plant_options(
         } else {
             defaults.wait_for_controller_s
         },
+        wake_latency_us: flags.wake_latency_us,
         ..defaults
     }
 }

@@ -4,8 +4,8 @@
 //! long after its absolute deadline each tick woke.
 //!
 //! The loop runs on the paper's well on its own thread with the plant
-//! process's real-time requests (mlockall, SCHED_FIFO 80, the last CPU; each
-//! reported, none required) and no controller attached: the watchdog holds
+//! process's real-time requests (mlockall, SCHED_FIFO 80, the last CPU, and
+//! the case's CPU wake-up latency bound; each reported, none required) and no controller attached: the watchdog holds
 //! the vibrator safe, which does not change the solver's work per tick.
 //!
 //! [`run_loop`] runs the same loop in lockstep too (`surfvib bench tick`
@@ -31,6 +31,9 @@ pub struct TickCase {
     pub rate_hz: f64,
     /// Spin guard before each deadline, s (0: sleep all the way).
     pub spin_guard_s: f64,
+    /// The bound on the CPUs' wake-up latency held while the loop runs, us
+    /// (`None`: none; the plant's real-time default is 0).
+    pub wake_latency_us: Option<u32>,
 }
 
 /// What one tick run measured.
@@ -50,7 +53,7 @@ pub struct TickRun {
     pub compute: Latency,
     /// The loop's time per stage.
     pub stages: StageHistograms,
-    /// What the OS granted (mlockall, SCHED_FIFO, CPU), in words.
+    /// What the OS granted (mlockall, SCHED_FIFO, CPU, wake-up latency), in words.
     pub rt_setup: Vec<String>,
 }
 
@@ -116,7 +119,7 @@ pub fn run_loop(case: TickCase, duration_s: f64, lockstep: bool) -> Result<TickR
             .name("surfvib-bench-rt".into())
             .spawn_scoped(s, || {
                 // The same requests as the plant process's tick thread.
-                let setup = os::request(true, Some(80), cpu);
+                let mut setup = os::request(true, Some(80), cpu, case.wake_latency_us);
                 let r = tick_loop::run(
                     model,
                     telemetry,
@@ -128,6 +131,7 @@ pub fn run_loop(case: TickCase, duration_s: f64, lockstep: bool) -> Result<TickR
                     &stop,
                     || {},
                 );
+                setup.release_wake_latency();
                 drop(sink);
                 (r, setup)
             })
