@@ -158,6 +158,36 @@ fn latency_json_has_every_transport_and_percentile_and_hgrm_files_parse() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// With `--rt` the bench end runs under SCHED_FIFO on its own CPU (where
+/// granted) beside threads of its own, e.g. the Modbus device's server:
+/// every transport still completes every exchange.
+#[test]
+fn latency_with_the_real_time_setup_completes_every_transport() {
+    let r = json(&[
+        "bench",
+        "latency",
+        "--rt",
+        "--json",
+        "--samples",
+        "200",
+        "--interval-us",
+        "200",
+        "--duration",
+        "0.05",
+    ]);
+    let setup = r["transport_setup"].to_string();
+    assert!(setup.contains("plant side: SCHED_FIFO"), "{setup}");
+    let transports = r["transports"].as_array().unwrap();
+    assert_eq!(transports.len(), 5);
+    for t in transports {
+        check_stats(
+            &format!("{} round trip", t["transport"]),
+            &t["round_trip_us"],
+            200,
+        );
+    }
+}
+
 #[test]
 fn solver_quick_on_one_small_case_gives_positive_numbers() {
     let r = json(&[

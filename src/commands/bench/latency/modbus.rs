@@ -84,8 +84,14 @@ impl PlantEnd for Device {
         Ok(())
     }
 
-    /// Spins on the server's write clock (an atomic: the connection thread
-    /// never waits for the bench), then reads the setpoint.
+    /// Polls the server's write clock (an atomic: the connection thread
+    /// never waits for the bench), then reads the setpoint. Each poll
+    /// yields: the server thread often shares this thread's CPU (with
+    /// `--rt` it is pinned there, under the same SCHED_FIFO priority), and a
+    /// thread spinning without yielding kept it off that CPU. With `--rt`
+    /// the write never came and the bench failed after 10 s; under the
+    /// normal scheduler the server waited for the spinner's time slice
+    /// (round trips of 3-7 ms from p90 on, against 0.1 ms yielding).
     fn receive(&mut self) -> Result<Command, String> {
         let deadline = now_ns() + PEER_TIMEOUT.as_nanos() as u64;
         loop {
@@ -100,7 +106,7 @@ impl PlantEnd for Device {
                     self.last.0
                 ));
             }
-            std::hint::spin_loop();
+            std::thread::yield_now();
         }
         let w = lock(&self.bank).written();
         let (k, sent) = self.last;
