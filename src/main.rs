@@ -70,6 +70,7 @@ fn main() -> ExitCode {
         if let Err(e) = surfvib_shared::limits::check_run_limits("surfvib run") {
             return error::CliError::failed(e).report();
         }
+        surfvib_shared::limits::one_heap_under_an_address_space_limit();
     }
     let cli = Cli::parse();
     let result = match cli.command {

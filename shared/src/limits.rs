@@ -50,6 +50,25 @@ fn limited(v: libc::rlim_t) -> Option<u64> {
     (v != libc::RLIM_INFINITY).then_some(v)
 }
 
+/// Under an address-space limit, has every thread of this process allocate
+/// from glibc's one main heap. Otherwise each thread that allocates gets an
+/// arena of its own, reserved as 64 MiB of address space whatever it holds,
+/// and a launcher's need under `ulimit -v` depended on how many of its
+/// post-run threads (plots, the report's copy, the series) first allocated
+/// at once: 7 of 20 `surfvib run --lockstep --duration 1` under `ulimit -v
+/// 98304` aborted on an allocation, none with one heap. Without a limit the
+/// per-thread arenas stay: no lock shared between threads. Call it before
+/// any thread is spawned.
+pub fn one_heap_under_an_address_space_limit() {
+    if get(libc::RLIMIT_AS)
+        .and_then(|r| limited(r.rlim_cur))
+        .is_some()
+    {
+        // SAFETY: mallopt only sets an allocator parameter.
+        unsafe { libc::mallopt(libc::M_ARENA_MAX, 1) };
+    }
+}
+
 /// RLIMIT_NOFILE at least `need` (soft raised if the hard limit allows).
 pub fn check_open_files(program: &str, need: u64) -> Result<(), String> {
     let Some(r) = get(libc::RLIMIT_NOFILE) else {

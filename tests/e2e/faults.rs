@@ -1404,7 +1404,15 @@ fn too_few_open_files_or_too_little_address_space_are_refused_naming_the_limit()
     for limit in ["-v 20480", "-v 38912"] {
         refused_under(limit, "RLIMIT_AS", &s, &surfvib(), &run);
     }
-    // At the stated needs the run passes.
+    // At the stated needs the run passes, every time: a launcher whose
+    // threads each reserved a heap of their own aborted in about 1 of 3.
+    for _ in 0..5 {
+        let _ = std::fs::remove_dir_all(s.path("run"));
+        passes_at_the_stated_needs(&s, &run);
+    }
+}
+
+fn passes_at_the_stated_needs(s: &Scratch, run: &[&str]) {
     let ok = Command::new("bash")
         .args([
             "-c",
