@@ -438,12 +438,26 @@ fn a_real_time_plant_bounds_the_cpu_wake_up_latency_and_lockstep_only_when_asked
         match asked {
             None => {
                 assert_eq!(plant.cpu_wake_latency_us, None, "{name}: {lines}");
+                assert_eq!(plant.cpu_idle_driver, None, "{name}: {lines}");
                 assert!(line.is_none(), "{name}: {lines}");
             }
             Some(us) if may => {
                 assert_eq!(plant.cpu_wake_latency_us, Some(us), "{name}: {lines}");
                 let line = line.unwrap_or_else(|| panic!("{name}: {lines}"));
                 assert!(line.contains(&format!("at most {us} us")), "{name}: {line}");
+                // Whether the bound does anything is the kernel's cpuidle
+                // driver's to say, and the report says which.
+                let driver =
+                    std::fs::read_to_string("/sys/devices/system/cpu/cpuidle/current_driver")
+                        .map(|d| d.trim().to_string())
+                        .ok()
+                        .filter(|d| !d.is_empty() && d != "none");
+                assert_eq!(plant.cpu_idle_driver, driver, "{name}: {lines}");
+                assert_eq!(
+                    line.contains("no cpuidle driver"),
+                    driver.is_none(),
+                    "{name}: {line}"
+                );
             }
             Some(us) => {
                 // Refused: said, and the run went on without it.

@@ -20,6 +20,23 @@ pub const TIMER_SLACK_NS: libc::c_ulong = 1_000;
 /// state slower to leave than the bound (the lowest bound held wins).
 pub const WAKE_LATENCY_DEVICE: &str = "/dev/cpu_dma_latency";
 
+/// Where the kernel names its cpuidle driver. The PM QoS bound is read
+/// only by a cpuidle governor choosing an idle state: a kernel with no
+/// driver (`none`; many VM guests) halts an idle CPU whatever the bound.
+pub const CPUIDLE_DRIVER_FILE: &str = "/sys/devices/system/cpu/cpuidle/current_driver";
+
+/// The kernel's cpuidle driver (`acpi_idle`, `intel_idle`, `haltpoll`,
+/// ...), `None` when it has none or does not say.
+pub fn cpuidle_driver() -> Option<String> {
+    cpuidle_driver_in(std::path::Path::new(CPUIDLE_DRIVER_FILE))
+}
+
+fn cpuidle_driver_in(file: &std::path::Path) -> Option<String> {
+    let name = std::fs::read_to_string(file).ok()?;
+    let name = name.trim();
+    (!name.is_empty() && name != "none").then(|| name.to_string())
+}
+
 /// Largest wake-up latency bound the plant asks for, us (the kernel's own
 /// default, no bound, is 2000 s).
 pub const MAX_WAKE_LATENCY_US: u32 = 1_000_000;
@@ -35,6 +52,10 @@ pub struct RtSetup {
     /// The CPU wake-up latency bound held (us), until
     /// [`RtSetup::release_wake_latency`]; it stays here for the report.
     pub wake_latency_us: Option<u32>,
+    /// The kernel's cpuidle driver, read when a bound was asked for
+    /// (`None`: not asked, or the kernel has none and the bound changes
+    /// nothing).
+    pub cpu_idle_driver: Option<String>,
     wake_latency: Option<WakeLatencyHold>,
 }
 
@@ -158,17 +179,16 @@ pub fn request(
         // tick ran 2-10x slower than in lockstep (tick compute p50 7.9 us
         // against 2.3 us, `surfvib bench tick`); with a bound of 0 the idle
         // CPUs poll instead of halting and the same run's p50 was 3.1 us.
+        // Only a cpuidle governor reads the bound: a kernel without a
+        // cpuidle driver halts idle CPUs all the same, and the line says so.
         // What cyclictest and most real-time set-ups do; it keeps every
         // idle CPU of the machine busy-polling while the run lasts.
+        s.cpu_idle_driver = cpuidle_driver();
         match hold_wake_latency(std::path::Path::new(WAKE_LATENCY_DEVICE), us) {
             Ok(hold) => {
                 s.wake_latency_us = Some(us);
                 s.wake_latency = Some(hold);
-                s.lines.push(if us == 0 {
-                    format!("CPU wake-up latency: at most 0 us while the plant runs ({WAKE_LATENCY_DEVICE}): idle CPUs poll instead of halting")
-                } else {
-                    format!("CPU wake-up latency: at most {us} us while the plant runs ({WAKE_LATENCY_DEVICE})")
-                });
+                s.lines.push(held_line(us, s.cpu_idle_driver.as_deref()));
             }
             Err(e) => s.lines.push(format!(
                 "CPU wake-up latency bound of {us} us refused ({e}): an idle CPU may halt, and a tick after a halt runs with cold caches"
@@ -176,6 +196,21 @@ pub fn request(
         }
     }
     s
+}
+
+/// The report's line for a held bound of `us`: what it does with the
+/// kernel's cpuidle `driver`, and that it does nothing without one.
+fn held_line(us: u32, driver: Option<&str>) -> String {
+    let held = format!(
+        "CPU wake-up latency: at most {us} us while the plant runs ({WAKE_LATENCY_DEVICE})"
+    );
+    match driver {
+        Some(d) if us == 0 => format!("{held}: idle CPUs poll instead of halting (cpuidle driver {d})"),
+        Some(d) => format!("{held} (cpuidle driver {d})"),
+        None => format!(
+            "{held}, but this kernel has no cpuidle driver ({CPUIDLE_DRIVER_FILE}: none), so idle CPUs halt whatever the bound: it changes nothing here"
+        ),
+    }
 }
 
 /// The calling thread under SCHED_BATCH: never preempts a running thread
@@ -218,6 +253,34 @@ mod tests {
     use super::*;
     use std::io::Read;
     use std::path::Path;
+
+    #[test]
+    fn a_kernel_without_a_cpuidle_driver_is_said_to_ignore_the_bound() {
+        let dir = std::env::temp_dir().join(format!("surfvib-cpuidle-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("current_driver");
+        for (content, driver) in [
+            ("none\n", None),
+            ("", None),
+            ("haltpoll\n", Some("haltpoll")),
+        ] {
+            std::fs::write(&file, content).unwrap();
+            assert_eq!(cpuidle_driver_in(&file).as_deref(), driver, "{content:?}");
+        }
+        assert_eq!(cpuidle_driver_in(&dir.join("missing")), None);
+        std::fs::remove_dir_all(&dir).unwrap();
+        let none = held_line(0, None);
+        assert!(
+            none.contains("no cpuidle driver") && !none.contains("poll"),
+            "{none}"
+        );
+        let polls = held_line(0, Some("haltpoll"));
+        assert!(
+            polls.contains("idle CPUs poll instead of halting (cpuidle driver haltpoll)"),
+            "{polls}"
+        );
+        assert!(held_line(5, Some("acpi_idle")).contains("at most 5 us"));
+    }
 
     #[test]
     fn a_wake_latency_device_that_cannot_be_opened_is_named_in_the_refusal() {

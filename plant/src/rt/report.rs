@@ -81,6 +81,7 @@ pub fn plant_report(
         tick_stages: r.stages.summary(),
         rt_setup: setup.lines.clone(),
         cpu_wake_latency_us: setup.wake_latency_us,
+        cpu_idle_driver: setup.cpu_idle_driver.clone(),
         vibrator: vibrator(r),
     }
 }

@@ -103,6 +103,11 @@ pub struct PlantReport {
     /// us (`None`: none asked for, or refused; rt_setup says which).
     #[serde(default)]
     pub cpu_wake_latency_us: Option<u32>,
+    /// The kernel's cpuidle driver, read when the plant asked for that
+    /// bound (`None`: not asked, or the kernel has none; then idle CPUs halt
+    /// whatever the bound, and rt_setup says so).
+    #[serde(default)]
+    pub cpu_idle_driver: Option<String>,
     /// The vibrator's envelope and the seconds each limit bound (`None`:
     /// no `[vibrator]`, an ideal force source).
     pub vibrator: Option<VibratorReport>,

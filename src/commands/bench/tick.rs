@@ -525,6 +525,9 @@ pub fn run(args: Args) -> CliResult {
             "real_time_over_lockstep_compute_p50": p50(&rt) / p50(&lock).max(1.0),
             "real_time_no_wake_bound": loop_json(&rt_halting),
             "real_time_no_wake_bound_over_lockstep_compute_p50": p50(&rt_halting) / p50(&lock).max(1.0),
+            // Without a cpuidle driver the bound changes nothing: the two
+            // real-time kinds are then the same set-up.
+            "cpu_idle_driver": surfvib_plant::rt::os::cpuidle_driver(),
             "target_real_time_over_lockstep": TARGET_REALTIME_OVER_LOCKSTEP,
             "repetitions": args.loop_reps,
             "statistic": "each kind's run with the median tick compute p50 of its repetitions, the kinds alternating",
@@ -553,6 +556,14 @@ pub fn run(args: Args) -> CliResult {
         out!("{}", text(&report));
     }
     Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// What the two real-time kinds are on a kernel with no cpuidle driver.
+fn no_cpuidle_driver() -> String {
+    format!(
+        "this kernel has no cpuidle driver ({}: none): idle CPUs halt whatever the bound, so both real-time kinds ran the same set-up here",
+        surfvib_plant::rt::os::CPUIDLE_DRIVER_FILE
+    )
 }
 
 fn f(v: &Value) -> f64 {
@@ -633,6 +644,9 @@ fn text(r: &Value) -> String {
             l["target_real_time_over_lockstep"],
             f(&l["real_time_no_wake_bound_over_lockstep_compute_p50"])
         ));
+        if l.get("cpu_idle_driver").is_some_and(Value::is_null) {
+            out.push_str(&format!("  {}\n", no_cpuidle_driver()));
+        }
         if let Some(each) = l.get("tick_compute_p50_us_each") {
             let us = |v: &Value| {
                 v.as_array()
@@ -736,8 +750,13 @@ pub fn markdown(r: &Value) -> String {
         ));
         if let Some(halting) = l.get("real_time_no_wake_bound") {
             let ratio = f(&l["real_time_no_wake_bound_over_lockstep_compute_p50"]);
+            let same = if l.get("cpu_idle_driver").is_some_and(Value::is_null) {
+                format!(" ({})", no_cpuidle_driver())
+            } else {
+                String::new()
+            };
             md.push_str(&format!(
-                "| the same without the plant's CPU wake-up latency bound (`--wake-latency-us off`: a CPU halts between ticks) | {:.2} us against {:.2} us: {ratio:.2} | {} |\n",
+                "| the same without the plant's CPU wake-up latency bound (`--wake-latency-us off`: a CPU halts between ticks){same} | {:.2} us against {:.2} us: {ratio:.2} | {} |\n",
                 f(&halting["tick_compute_us"]["p50_us"]),
                 f(&l["lockstep"]["tick_compute_us"]["p50_us"]),
                 if ratio <= TARGET_REALTIME_OVER_LOCKSTEP { "met" } else { "missed" }
