@@ -397,3 +397,86 @@ fn bench_tick_reports_the_plant_the_process_loop_and_the_whole_command_against_t
         cli(args).usage_error(&[needle]);
     }
 }
+
+/// `bench machine --quick`: this machine's file (every target judged) in
+/// the directory, replaced (not added to) by a second run, and the table
+/// with a column for it beside another machine's file; a directory that
+/// cannot be made is a usage error naming it. No speed is checked.
+#[test]
+fn bench_machine_records_this_machines_targets_beside_the_others() {
+    let dir = scratch("machines");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    // Another machine's file, as an earlier run elsewhere left it.
+    let other = serde_json::json!({
+        "schema": "surfvib bench machine v1",
+        "slug": "other-kind",
+        "quick": false,
+        "provenance": { "cpu_kind": "another CPU kind", "command": "surfvib bench machine" },
+        "targets": [{ "what": "plant in lockstep, built-in law: at least 0.8 of the kernel's speed", "measured": "0.900", "verdict": "met" }],
+    });
+    std::fs::write(dir.join("other-kind.json"), other.to_string()).unwrap();
+    let md = dir.join("machines.md");
+    let args = [
+        "bench",
+        "machine",
+        "--quick",
+        "--dir",
+        dir.to_str().unwrap(),
+        "--markdown",
+        md.to_str().unwrap(),
+    ];
+    for _ in 0..2 {
+        cli(args).success();
+    }
+    let files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".json"))
+        .collect();
+    assert_eq!(files.len(), 2, "{files:?}");
+    let mine = files.iter().find(|n| *n != "other-kind.json").unwrap();
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(dir.join(mine)).unwrap()).unwrap();
+    assert_eq!(format!("{}.json", v["slug"].as_str().unwrap()), *mine);
+    assert_eq!(v["quick"], true);
+    let targets = v["targets"].as_array().unwrap();
+    assert_eq!(targets.len(), 10, "{targets:?}");
+    for t in targets {
+        let verdict = t["verdict"].as_str().unwrap();
+        assert!(
+            ["met", "missed", "-", "no AVX-512 here: not measurable"].contains(&verdict),
+            "{t}"
+        );
+        assert!(!t["measured"].as_str().unwrap().contains("NaN"), "{t}");
+    }
+    let table = std::fs::read_to_string(&md).unwrap();
+    let kind = v["provenance"]["cpu_kind"].as_str().unwrap();
+    // Columns in file-name order.
+    let header = if mine.as_str() < "other-kind.json" {
+        format!("| target | {kind} (quick) | another CPU kind |")
+    } else {
+        format!("| target | another CPU kind | {kind} (quick) |")
+    };
+    assert!(table.contains(&header), "{table}");
+    let plant = table
+        .lines()
+        .find(|l| l.starts_with("| plant in lockstep"))
+        .unwrap();
+    assert!(plant.contains(" 0.900: met |"), "{plant}");
+    // A target only this machine measured: the other's cell is '-'.
+    let rt = table
+        .lines()
+        .find(|l| l.starts_with("| real time: tick compute"))
+        .unwrap();
+    assert!(rt.contains(" - |"), "{rt}");
+    std::fs::remove_dir_all(&dir).unwrap();
+    cli([
+        "bench",
+        "machine",
+        "--quick",
+        "--dir",
+        "/proc/surfvib-no-such-dir",
+    ])
+    .usage_error(&["/proc/surfvib-no-such-dir"]);
+}

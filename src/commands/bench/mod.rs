@@ -1,11 +1,13 @@
 //! `surfvib bench`: benchmarks users run to compare control laws
 //! (`control`, `merge`), to measure transport and tick latency (`latency`),
 //! solver throughput (`solver`) and where a plant tick's time goes against
-//! its kernel (`tick`). Every subcommand reports medians or
+//! its kernel (`tick`), and the speed targets per machine (`machine`).
+//! Every subcommand reports medians or
 //! percentiles and can print JSON.
 
 pub mod control;
 pub mod latency;
+pub mod machine;
 pub mod merge;
 pub mod paper;
 pub mod report;
@@ -34,6 +36,8 @@ pub enum Which {
     Tick(tick::Args),
     /// Run every benchmark and regenerate docs/benchmarks.md with its pictures.
     Report(report::Args),
+    /// The speed targets on this machine, added to docs/machines.md beside every other machine's.
+    Machine(machine::Args),
 }
 
 pub fn run(args: Args) -> CliResult {
@@ -44,6 +48,7 @@ pub fn run(args: Args) -> CliResult {
         Which::Solver(a) => solver::run(a),
         Which::Tick(a) => tick::run(a),
         Which::Report(a) => report::run(a),
+        Which::Machine(a) => machine::run(a),
     }
 }
 

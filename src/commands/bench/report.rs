@@ -8,7 +8,7 @@ use surfvib_shared::errln;
 
 use serde_json::Value;
 
-use super::{latency, paper, provenance, provenance_line, solver};
+use super::{latency, machine, paper, provenance, provenance_line, solver};
 use crate::error::{CliError, CliResult};
 use crate::output::{prepare_dir, write_text};
 
@@ -26,7 +26,7 @@ pub struct Args {
 }
 
 /// One benchmark run as a child `surfvib` process, printing JSON.
-fn surfvib_json(args: &[String]) -> Result<Value, CliError> {
+pub(super) fn surfvib_json(args: &[String]) -> Result<Value, CliError> {
     surfvib_json_with(args, false)
 }
 
@@ -172,7 +172,7 @@ fn processes_section(lockstep: &Value, realtime: &Value, lat: &Value) -> String 
 
 /// The number at `path` of the latency benchmark's transport `name` (NaN if
 /// it has none).
-fn transport_stat(lat: &Value, name: &str, path: &str) -> f64 {
+pub(super) fn transport_stat(lat: &Value, name: &str, path: &str) -> f64 {
     lat["transports"]
         .as_array()
         .into_iter()
@@ -227,7 +227,7 @@ fn met(ok: bool) -> &'static str {
 }
 
 /// Runs `surfvib run ...` and stamps the run report with its provenance.
-fn run_report(args: &[&str], out: &Path) -> Result<Value, CliError> {
+pub(super) fn run_report(args: &[&str], out: &Path) -> Result<Value, CliError> {
     let mut a = strings(args);
     // The report owns its output directory: the previous report's run is
     // replaced, as every other benchmark's files are.
@@ -342,6 +342,28 @@ pub fn run(args: Args) -> CliResult {
     let sol = surfvib_json(&solver_args)?;
     sections.push(format!("## Solver\n\n{}", solver::markdown(&sol)));
 
+    // This machine's speed targets, beside every other machine's.
+    let machines_dir = prepare_dir(&out.join("machines"))?;
+    let measured = machine::Measured {
+        tick: &tick,
+        solver: &sol,
+        latency: &lat,
+        realtime: &realtime,
+    };
+    let command = if quick {
+        "surfvib bench report --quick"
+    } else {
+        "surfvib bench report"
+    };
+    machine::record(&machines_dir, &machine::summary(&measured, command, quick))?;
+    let machines_md = md_dir.join("machines.md");
+    machine::render(&machines_dir, &machines_md)?;
+    sections.push(
+        "## Across machines\n\nThis machine's speed targets are also in [machines.md](machines.md), \
+         beside those of every other CPU kind that ran `surfvib bench report` or `surfvib bench machine`."
+            .to_string(),
+    );
+
     let mut md = String::from(
         "# Benchmarks\n\nEvery number and picture here is written by one command, \
          `surfvib bench report` (about 5 minutes on 2 cores, half of it the 912 lockstep runs of the control-law benchmark; `--quick` for a shorter look), which runs \
@@ -355,6 +377,7 @@ pub fn run(args: Args) -> CliResult {
     }
     write_text(&args.markdown, &md)?;
     errln!("surfvib bench report: wrote {}", args.markdown.display());
+    errln!("surfvib bench report: wrote {}", machines_md.display());
     if let Some(f) = control["failures"].as_str() {
         return Err(CliError::failed(format!(
             "{} is written, but in the control-law benchmark {f} (the markdown lists them)",
