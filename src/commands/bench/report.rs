@@ -359,8 +359,8 @@ pub fn run(args: Args) -> CliResult {
     let machines_md = md_dir.join("machines.md");
     machine::render(&machines_dir, &machines_md)?;
     sections.push(
-        "## Across machines\n\nThis machine's speed targets are also in [machines.md](machines.md), \
-         beside those of every other CPU kind that ran `surfvib bench report` or `surfvib bench machine`."
+        "## Across machines\n\nThe speed targets on each CPU kind, side by side: [machines.md](machines.md) \
+         (a column per kind, from its latest `surfvib bench report` or `surfvib bench machine`)."
             .to_string(),
     );
 
