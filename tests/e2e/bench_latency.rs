@@ -441,7 +441,7 @@ fn bench_machine_records_this_machines_targets_beside_the_others() {
     assert_eq!(format!("{}.json", v["slug"].as_str().unwrap()), *mine);
     assert_eq!(v["quick"], true);
     let targets = v["targets"].as_array().unwrap();
-    assert_eq!(targets.len(), 10, "{targets:?}");
+    assert_eq!(targets.len(), 11, "{targets:?}");
     for t in targets {
         let verdict = t["verdict"].as_str().unwrap();
         assert!(

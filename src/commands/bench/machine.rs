@@ -6,7 +6,8 @@
 //! answer differs (an AVX-512 Zen 5 and an AVX2 Zen 3 of the same cloud
 //! disagree on the real-time one). This runs the benchmarks the targets come
 //! from (`bench tick`, `bench solver` on the default law, `bench latency`'s
-//! iceoryx2 busy-poll and a real-time `surfvib run`), judges each target,
+//! iceoryx2 busy-poll, a real-time `surfvib run` and the peak memory of a
+//! 600 s lockstep run), judges each target,
 //! writes one JSON file per CPU kind (vendor, family, model, SIMD: a later
 //! run on the same kind replaces it) and renders every file in that
 //! directory as one table, targets down, machines across. `bench report`
@@ -50,6 +51,56 @@ pub struct Measured<'a> {
     pub latency: &'a Value,
     /// The run report of a real-time `surfvib run`.
     pub realtime: &'a Value,
+    /// The command [`peak_rss`] ran and the peak resident memory of its
+    /// largest process, bytes.
+    pub peak_rss: (&'a str, f64),
+}
+
+/// The ceiling on a 600 s lockstep run's largest process, bytes
+/// (what it took before the speed work).
+pub const PEAK_RSS_LIMIT_BYTES: f64 = 34e6;
+
+/// The lockstep run whose memory is judged (`quick`: a tenth of it).
+pub fn peak_rss_command(quick: bool) -> Vec<&'static str> {
+    vec![
+        "run",
+        "--lockstep",
+        "--duration",
+        if quick { "60" } else { "600" },
+    ]
+}
+
+/// Runs `surfvib ARGS --out <scratch>` (the recording is not kept) and
+/// returns the peak resident memory of its largest process, bytes: the
+/// `ru_maxrss` that wait4 gives for that one child, the largest of it and
+/// every descendant it waited for (the launcher, the plant, the controller).
+pub fn peak_rss(args: &[&str]) -> Result<f64, CliError> {
+    let exe = std::env::current_exe()
+        .map_err(|e| CliError::failed(format!("cannot find the surfvib executable: {e}")))?;
+    let scratch = std::env::temp_dir().join(format!("surfvib-bench-rss-{}", std::process::id()));
+    let child = std::process::Command::new(&exe)
+        .args(args)
+        .arg("--out")
+        .arg(&scratch)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .map_err(|e| CliError::failed(format!("cannot start {}: {e}", exe.display())))?;
+    let pid = child.id() as libc::pid_t;
+    let mut status = 0;
+    // SAFETY: a zeroed rusage is valid; wait4 fills it and `status`.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let rc = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
+    let _ = std::fs::remove_dir_all(&scratch);
+    let ok = rc == pid && libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0;
+    if !ok {
+        return Err(CliError::failed(format!(
+            "`surfvib {}` failed (wait status {status})",
+            args.join(" ")
+        )));
+    }
+    // ru_maxrss is in KiB on Linux.
+    Ok(usage.ru_maxrss as f64 * 1024.0)
 }
 
 pub fn run(args: Args) -> CliResult {
@@ -101,6 +152,10 @@ pub fn run(args: Args) -> CliResult {
     let realtime = run_report(&realtime_run, &scratch);
     let _ = std::fs::remove_dir_all(&scratch);
     let realtime = realtime?;
+    let rss_args = peak_rss_command(quick);
+    errln!("surfvib bench machine: surfvib {}", rss_args.join(" "));
+    let rss = peak_rss(&rss_args)?;
+    let rss_command = format!("surfvib {}", rss_args.join(" "));
     let mut command = String::from("surfvib bench machine");
     if quick {
         command.push_str(" --quick");
@@ -110,6 +165,7 @@ pub fn run(args: Args) -> CliResult {
         solver: &solver,
         latency: &latency,
         realtime: &realtime,
+        peak_rss: (&rss_command, rss),
     };
     let file = record(&dir, &summary(&m, &command, quick))?;
     errln!("surfvib bench machine: wrote {}", file.display());
@@ -276,6 +332,15 @@ fn targets(m: &Measured) -> Vec<Value> {
         "real time: the sample's one-way latency median in `surfvib run` within 2x of `bench latency`'s iceoryx2 busy-poll",
         format!("{sample:.1} against {bench:.1} us: {:.2}x", sample / bench),
         verdict(sample <= 2.0 * bench),
+    ));
+    let (command, bytes) = m.peak_rss;
+    out.push(target(
+        &format!(
+            "memory: peak RSS of a 600 s lockstep run's largest process at most {:.0} MB",
+            PEAK_RSS_LIMIT_BYTES / 1e6
+        ),
+        format!("{:.1} MB (`{command}`)", bytes / 1e6),
+        verdict(bytes <= PEAK_RSS_LIMIT_BYTES),
     ));
     out
 }
@@ -481,6 +546,7 @@ mod tests {
             solver: &solver,
             latency: &latency,
             realtime: &realtime,
+            peak_rss: ("surfvib run --lockstep --duration 600", 35e6),
         };
         summary(&m, command, quick)
     }
@@ -530,6 +596,7 @@ mod tests {
         assert_eq!(whats.len(), v.len(), "{v:?}");
         assert_eq!(judged(&v, "real time: tick compute"), "missed");
         assert_eq!(judged(&v, "real time: the sample"), "met"); // 2.9 <= 3.0
+        assert_eq!(judged(&v, "memory: peak RSS"), "missed"); // 35 MB > 34 MB
         let rt = s["targets"]
             .as_array()
             .unwrap()

@@ -344,11 +344,19 @@ pub fn run(args: Args) -> CliResult {
 
     // This machine's speed targets, beside every other machine's.
     let machines_dir = prepare_dir(&out.join("machines"))?;
+    let rss_args = machine::peak_rss_command(quick);
+    errln!(
+        "surfvib bench report: running surfvib {}",
+        rss_args.join(" ")
+    );
+    let rss = machine::peak_rss(&rss_args)?;
+    let rss_command = format!("surfvib {}", rss_args.join(" "));
     let measured = machine::Measured {
         tick: &tick,
         solver: &sol,
         latency: &lat,
         realtime: &realtime,
+        peak_rss: (&rss_command, rss),
     };
     let command = if quick {
         "surfvib bench report --quick"
