@@ -19,8 +19,9 @@ use std::process::ExitCode;
 use serde_json::{json, Value};
 use surfvib_shared::errln;
 
-use super::report::{run_report, surfvib_json};
-use super::{provenance, provenance_line, solver, tick};
+use super::f64_of as f;
+use super::report::{met, run_report, strings, surfvib_exe, surfvib_json};
+use super::{cpuinfo_field, provenance, provenance_line, solver, tick};
 use crate::error::{CliError, CliResult};
 use crate::output::{prepare_dir, write_text};
 
@@ -75,8 +76,7 @@ pub fn peak_rss_command(quick: bool) -> Vec<&'static str> {
 /// `ru_maxrss` that wait4 gives for that one child, the largest of it and
 /// every descendant it waited for (the launcher, the plant, the controller).
 pub fn peak_rss(args: &[&str]) -> Result<f64, CliError> {
-    let exe = std::env::current_exe()
-        .map_err(|e| CliError::failed(format!("cannot find the surfvib executable: {e}")))?;
+    let exe = surfvib_exe()?;
     let scratch = std::env::temp_dir().join(format!("surfvib-bench-rss-{}", std::process::id()));
     let child = std::process::Command::new(&exe)
         .args(args)
@@ -174,10 +174,6 @@ pub fn run(args: Args) -> CliResult {
     Ok(ExitCode::SUCCESS)
 }
 
-fn strings(args: &[&str]) -> Vec<String> {
-    args.iter().map(|s| s.to_string()).collect()
-}
-
 /// The default config's friction law, as `bench solver --friction` names it.
 fn default_friction() -> String {
     surfvib_plant::throughput::friction_name(
@@ -191,15 +187,7 @@ fn default_friction() -> String {
 /// What identifies a CPU kind: vendor, family, model (from /proc/cpuinfo)
 /// and the widest node loop the solver runs on it.
 fn cpu_kind(cpuinfo: &str, simd: &str) -> (String, String) {
-    let field = |name: &str| {
-        cpuinfo
-            .lines()
-            .find_map(|l| {
-                let (k, v) = l.split_once(':')?;
-                (k.trim() == name).then(|| v.trim().to_string())
-            })
-            .unwrap_or_else(|| "unknown".into())
-    };
+    let field = |name: &str| cpuinfo_field(cpuinfo, name).unwrap_or_else(|| "unknown".into());
     let vendor = match field("vendor_id").as_str() {
         "AuthenticAMD" => "amd".to_string(),
         "GenuineIntel" => "intel".to_string(),
@@ -215,22 +203,10 @@ fn cpu_kind(cpuinfo: &str, simd: &str) -> (String, String) {
     (id, slug)
 }
 
-fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or(f64::NAN)
-}
-
 /// One judged target: what, the measured figure in words, the verdict
 /// (`met`, `missed`, or what made it unmeasurable).
 fn target(what: &str, measured: String, verdict: &str) -> Value {
     json!({ "what": what, "measured": measured, "verdict": verdict })
-}
-
-fn verdict(ok: bool) -> &'static str {
-    if ok {
-        "met"
-    } else {
-        "missed"
-    }
 }
 
 /// This machine's identity and every target judged from `m`.
@@ -265,7 +241,7 @@ fn targets(m: &Measured) -> Vec<Value> {
             tick::TARGET_PLANT_OVER_KERNEL
         ),
         format!("{plant:.3}"),
-        verdict(plant >= tick::TARGET_PLANT_OVER_KERNEL),
+        met(plant >= tick::TARGET_PLANT_OVER_KERNEL),
     ));
     let offline = f(&t["offline_over_kernel_speed"]);
     out.push(target(
@@ -274,7 +250,7 @@ fn targets(m: &Measured) -> Vec<Value> {
             tick::TARGET_OFFLINE_OVER_KERNEL
         ),
         format!("{offline:.3}"),
-        verdict(offline >= tick::TARGET_OFFLINE_OVER_KERNEL),
+        met(offline >= tick::TARGET_OFFLINE_OVER_KERNEL),
     ));
     let command = t["whole_command"]["command"].as_str().unwrap_or("?");
     for (key, label) in [
@@ -292,7 +268,7 @@ fn targets(m: &Measured) -> Vec<Value> {
                 "{speed:.3} (`{command}`; its CPU time allows {:.3})",
                 f(&w["cpu_bound_over_kernel_speed"])
             ),
-            verdict(speed >= tick::TARGET_COMMAND_OVER_KERNEL),
+            met(speed >= tick::TARGET_COMMAND_OVER_KERNEL),
         ));
         let share = f(&w["post_run_share"]);
         out.push(target(
@@ -301,7 +277,7 @@ fn targets(m: &Measured) -> Vec<Value> {
                 100.0 * tick::TARGET_POST_RUN_SHARE
             ),
             format!("{:.1}%", 100.0 * share),
-            verdict(share < tick::TARGET_POST_RUN_SHARE),
+            met(share < tick::TARGET_POST_RUN_SHARE),
         ));
     }
     let l = &t["process_loop"];
@@ -321,7 +297,7 @@ fn targets(m: &Measured) -> Vec<Value> {
             f(&l["real_time"]["tick_compute_us"]["p50_us"]),
             f(&l["lockstep"]["tick_compute_us"]["p50_us"])
         ),
-        verdict(ratio <= tick::TARGET_REALTIME_OVER_LOCKSTEP),
+        met(ratio <= tick::TARGET_REALTIME_OVER_LOCKSTEP),
     ));
     let sample = m
         .realtime
@@ -331,7 +307,7 @@ fn targets(m: &Measured) -> Vec<Value> {
     out.push(target(
         "real time: the sample's one-way latency median in `surfvib run` within 2x of `bench latency`'s iceoryx2 busy-poll",
         format!("{sample:.1} against {bench:.1} us: {:.2}x", sample / bench),
-        verdict(sample <= 2.0 * bench),
+        met(sample <= 2.0 * bench),
     ));
     let (command, bytes) = m.peak_rss;
     out.push(target(
@@ -340,7 +316,7 @@ fn targets(m: &Measured) -> Vec<Value> {
             PEAK_RSS_LIMIT_BYTES / 1e6
         ),
         format!("{:.1} MB (`{command}`)", bytes / 1e6),
-        verdict(bytes <= PEAK_RSS_LIMIT_BYTES),
+        met(bytes <= PEAK_RSS_LIMIT_BYTES),
     ));
     out
 }
@@ -367,7 +343,7 @@ fn simd_target(solver: &Value) -> Value {
                 "{r:.2} ({:.2} against {ns:.2} ns)",
                 f(&case["avx2_ns_per_node_step"])
             ),
-            verdict(r <= solver::AVX2_OVER_AVX512_TARGET),
+            met(r <= solver::AVX2_OVER_AVX512_TARGET),
         );
     }
     target(

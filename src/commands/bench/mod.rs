@@ -52,16 +52,25 @@ pub fn run(args: Args) -> CliResult {
     }
 }
 
+/// The first `name : value` line of /proc/cpuinfo's text named `name`.
+pub fn cpuinfo_field(cpuinfo: &str, name: &str) -> Option<String> {
+    cpuinfo.lines().find_map(|l| {
+        let (k, v) = l.split_once(':')?;
+        (k.trim() == name).then(|| v.trim().to_string())
+    })
+}
+
+/// A number of a benchmark's JSON output (NaN where there is none).
+pub fn f64_of(v: &serde_json::Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
 /// Where and when a benchmark ran, stamped into every JSON report and
 /// markdown section so each number names its machine and date.
 pub fn provenance(command: &str) -> serde_json::Value {
     let read = |p: &str| std::fs::read_to_string(p).unwrap_or_default();
-    let cpuinfo = read("/proc/cpuinfo");
-    let cpu = cpuinfo
-        .lines()
-        .find_map(|l| l.strip_prefix("model name"))
-        .and_then(|l| l.split_once(':'))
-        .map_or_else(|| "unknown CPU".to_string(), |(_, v)| v.trim().to_string());
+    let cpu = cpuinfo_field(&read("/proc/cpuinfo"), "model name")
+        .unwrap_or_else(|| "unknown CPU".to_string());
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mem_gib = read("/proc/meminfo")
         .lines()

@@ -33,9 +33,14 @@ pub(super) fn surfvib_json(args: &[String]) -> Result<Value, CliError> {
 /// As [`surfvib_json`]; with `keep_failed_runs`, a `bench control` that
 /// exits 1 because some runs failed still gives its report (the failed
 /// runs are rows of it, and the markdown says so).
+/// This executable, which every benchmark runs as a child.
+pub(super) fn surfvib_exe() -> Result<PathBuf, CliError> {
+    std::env::current_exe()
+        .map_err(|e| CliError::failed(format!("cannot find the surfvib executable: {e}")))
+}
+
 fn surfvib_json_with(args: &[String], keep_failed_runs: bool) -> Result<Value, CliError> {
-    let exe = std::env::current_exe()
-        .map_err(|e| CliError::failed(format!("cannot find the surfvib executable: {e}")))?;
+    let exe = surfvib_exe()?;
     errln!("surfvib bench report: running surfvib {}", args.join(" "));
     let out = Command::new(&exe)
         .args(args)
@@ -63,7 +68,7 @@ fn surfvib_json_with(args: &[String], keep_failed_runs: bool) -> Result<Value, C
         .map_err(|e| CliError::failed(format!("`surfvib {}` printed no JSON: {e}", args.join(" "))))
 }
 
-fn strings(args: &[&str]) -> Vec<String> {
+pub(super) fn strings(args: &[&str]) -> Vec<String> {
     args.iter().map(|s| s.to_string()).collect()
 }
 
@@ -218,7 +223,7 @@ fn latency_reading(lat: &Value) -> String {
     )
 }
 
-fn met(ok: bool) -> &'static str {
+pub(super) fn met(ok: bool) -> &'static str {
     if ok {
         "met"
     } else {

@@ -14,6 +14,7 @@ use surfvib_plant::model::solver::Simd;
 use surfvib_plant::throughput::{self, Measurement, Work, PAPER_DT};
 use surfvib_shared::{errln, out};
 
+use super::f64_of as f;
 use super::{provenance, provenance_line};
 use crate::error::{CliError, CliResult};
 use crate::output::print_json;
@@ -182,10 +183,6 @@ pub fn report(command: &str, rows: &[Vec<Measurement>], work: Work, simd: Simd) 
         "simd": format!("{simd:?}"),
         "cases": rows,
     })
-}
-
-fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or(f64::NAN)
 }
 
 /// A real-time factor to three significant digits (0.1x needs them as much as 262x).

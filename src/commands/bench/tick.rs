@@ -46,6 +46,7 @@ use surfvib_shared::flags::{at_most, positive};
 use surfvib_shared::wire::{Command, PlantSample};
 use surfvib_shared::{errln, out};
 
+use super::f64_of as f;
 use super::latency::{run_loop, TickCase, TickRun};
 use super::{provenance, provenance_line};
 use crate::bench_control::harness::law_limits;
@@ -564,10 +565,6 @@ fn no_cpuidle_driver() -> String {
         "this kernel has no cpuidle driver ({}: none): idle CPUs halt whatever the bound, so both real-time kinds ran the same set-up here",
         surfvib_plant::rt::os::CPUIDLE_DRIVER_FILE
     )
-}
-
-fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or(f64::NAN)
 }
 
 /// One stage table: name, p50, p99, mean (us), share.
