@@ -307,7 +307,7 @@ fn run_stepping(
         }
         if k > settle_steps {
             let o = model.outputs();
-            let friction = crate::solver::lane_sum(model.applied_friction());
+            let friction = model.lane_sum(model.applied_friction());
             let top_power = -(o.hook_load - model.hook_static()) * o.surface_velocity;
             acc.add(&o, friction, top_power);
         }

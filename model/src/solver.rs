@@ -368,7 +368,7 @@ impl Model {
         self.exciter.advance(self.tau);
         self.time = (self.steps + 1) as f64 * self.tau;
         self.steps += 1;
-        self.sensors.end_step(&self.v, self.inv_tau);
+        self.sensors.end_step(&self.v, self.inv_tau, self.simd);
         for i in 0..self.probes.count {
             let dv = self.v[self.probes.node[i]] - self.probes.velocity_before[i];
             self.probes.acceleration[i] = dv * self.inv_tau;
@@ -780,7 +780,21 @@ impl Model {
     /// non-finite once any term is): a state that diverged spreads NaN to
     /// every output, so callers check this each tick or every few steps.
     pub fn state_is_finite(&self) -> bool {
-        lane_sum(&self.v).is_finite() && self.u[0].is_finite()
+        self.lane_sum(&self.v).is_finite() && self.u[0].is_finite()
+    }
+
+    /// [`lane_sum`] in the node loop's width (the same bits in every copy:
+    /// the lanes are the eight partial sums whatever the vector width).
+    pub fn lane_sum(&self, x: &[f64]) -> f64 {
+        match self.simd {
+            // SAFETY: `Simd::Avx512` and `Simd::Avx2` are only chosen when the
+            // CPU reports those features (`Simd::detect`).
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx512 => unsafe { lane_sum_avx512(x) },
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx2 => unsafe { lane_sum_avx2(x) },
+            _ => lane_sum(x),
+        }
     }
 
     /// Where the state is not finite: the first node whose displacement or
@@ -1132,6 +1146,7 @@ pub fn default_time_step(limit: f64) -> f64 {
 /// paper's 841 nodes: a sixth of a lockstep tick (`surfvib bench tick`), a
 /// quarter of `simulate`. Not the same bits as the chained sum: use it for
 /// checks and statistics, not for the state.
+#[inline(always)]
 pub fn lane_sum(x: &[f64]) -> f64 {
     let mut lanes = [0.0f64; 8];
     let chunks = x.chunks_exact(8);
@@ -1142,6 +1157,20 @@ pub fn lane_sum(x: &[f64]) -> f64 {
         }
     }
     lanes.iter().sum::<f64>() + rest
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq")]
+#[inline(never)]
+unsafe fn lane_sum_avx512(x: &[f64]) -> f64 {
+    lane_sum(x)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+unsafe fn lane_sum_avx2(x: &[f64]) -> f64 {
+    lane_sum(x)
 }
 
 #[cfg(test)]

@@ -185,6 +185,16 @@ fn every_compiled_node_loop_gives_identical_bits() {
         );
         assert_eq!(a.velocity(), b.velocity());
         assert_eq!(a.outputs(), b.outputs());
+        // The block close and the lane sum have their own compiled copies.
+        assert!(a.sensors().updates() > 10);
+        assert_eq!(a.sensors().window_rms(), b.sensors().window_rms());
+        assert_eq!(a.sensors().peak_window_rms(), b.sensors().peak_window_rms());
+        assert_eq!(a.sensors().overall_rms(), b.sensors().overall_rms());
+        let friction = a.applied_friction();
+        assert_eq!(
+            a.lane_sum(friction).to_bits(),
+            b.lane_sum(friction).to_bits()
+        );
     }
 }
 
