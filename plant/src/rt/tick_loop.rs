@@ -292,6 +292,13 @@ struct Plant<'a> {
 /// otherwise wait its timeout at each of 3000 control boundaries).
 pub const LOCKSTEP_GIVE_UP: u64 = 3;
 
+/// Lockstep: how long the tick thread polls for the controller's answer
+/// before it naps between polls. Napping at once let the scheduler pull a
+/// config's first run's baseline (a SCHED_IDLE thread of the launcher)
+/// onto the tick thread's core at every control boundary and leave it
+/// queued there behind the tick, the other core idle.
+const SPIN_FOR_ANSWER_NS: u64 = 200_000;
+
 /// Runs the plant until `settings.ticks`, a scenario's `end` event, or
 /// until `stop` is set. `events` is the scenario timeline
 /// (`scenario.events`; empty for none).
@@ -567,11 +574,14 @@ impl Plant<'_> {
                 }
                 return;
             }
-            // Leave the core to the controller: on two cores it may share ours.
             for _ in 0..64 {
                 std::hint::spin_loop();
             }
-            nap(20_000);
+            // Leave the core to the controller once it is late: on two cores
+            // it may share ours.
+            if now_ns() - from > SPIN_FOR_ANSWER_NS {
+                nap(20_000);
+            }
         }
     }
 
