@@ -85,83 +85,6 @@ pub fn decimate_minmax(xs: &[f64], ys: &[f64], max_points: usize) -> Vec<(f64, f
     out
 }
 
-/// [`decimate_minmax`] for a series that arrives a point at a time and
-/// may be of any length: it keeps each bucket's minimum and maximum, and
-/// when there are more than `max_buckets` buckets it merges neighbours in
-/// pairs (doubling the bucket), so memory stays at `max_buckets` buckets.
-#[derive(Debug, Clone)]
-pub struct MinMaxStream {
-    max_buckets: usize,
-    /// Points per bucket now.
-    per: usize,
-    /// Finished buckets: (min point, max point).
-    buckets: Vec<((f64, f64), (f64, f64))>,
-    open: Option<((f64, f64), (f64, f64))>,
-    in_open: usize,
-}
-
-impl MinMaxStream {
-    pub fn new(max_buckets: usize) -> MinMaxStream {
-        MinMaxStream {
-            max_buckets: max_buckets.max(2),
-            per: 1,
-            buckets: Vec::new(),
-            open: None,
-            in_open: 0,
-        }
-    }
-
-    pub fn push(&mut self, x: f64, y: f64) {
-        let p = (x, y);
-        let b = self.open.get_or_insert((p, p));
-        if y < b.0 .1 {
-            b.0 = p;
-        }
-        if y > b.1 .1 {
-            b.1 = p;
-        }
-        self.in_open += 1;
-        if self.in_open == self.per {
-            self.buckets.extend(self.open.take());
-            self.in_open = 0;
-            if self.buckets.len() >= self.max_buckets {
-                self.halve();
-            }
-        }
-    }
-
-    fn halve(&mut self) {
-        let merged = self
-            .buckets
-            .chunks(2)
-            .map(|pair| {
-                pair.iter().skip(1).fold(pair[0], |(lo, hi), &(l, h)| {
-                    (
-                        if l.1 < lo.1 { l } else { lo },
-                        if h.1 > hi.1 { h } else { hi },
-                    )
-                })
-            })
-            .collect();
-        self.buckets = merged;
-        self.per *= 2;
-    }
-
-    /// The kept points in order of x (each bucket's min and max, in the
-    /// order they came).
-    pub fn points(&self) -> Vec<(f64, f64)> {
-        let mut out = Vec::with_capacity(2 * (self.buckets.len() + 1));
-        for &(lo, hi) in self.buckets.iter().chain(self.open.as_ref()) {
-            let (a, b) = if lo.0 <= hi.0 { (lo, hi) } else { (hi, lo) };
-            out.push(a);
-            if b != a {
-                out.push(b);
-            }
-        }
-        out
-    }
-}
-
 /// Decimals a tick label needs on an axis spanning `lo..hi` with about ten
 /// ticks: 0 for 0..200, 1 for 0..2, 2 for 0..0.2.
 pub fn tick_decimals(lo: f64, hi: f64) -> usize {
@@ -279,33 +202,6 @@ mod tests {
         assert!(d.windows(2).all(|w| w[0].0 <= w[1].0), "x stays sorted");
         // Short series pass through untouched.
         assert_eq!(decimate_minmax(&xs[..5], &ys[..5], 1000).len(), 5);
-    }
-
-    #[test]
-    fn the_stream_keeps_the_envelope_in_bounded_memory() {
-        // 10 Hz for 600 s at 1 kHz, with a slow trend: 600k points.
-        let mut s = MinMaxStream::new(4000);
-        let mut n = 0;
-        for i in 0..600_000 {
-            let t = i as f64 * 1e-3;
-            s.push(t, (2.0 * std::f64::consts::PI * 10.0 * t).sin() + t / 600.0);
-            n += 1;
-        }
-        let d = s.points();
-        assert_eq!(n, 600_000);
-        assert!(d.len() <= 2 * 4000 + 2, "{} points", d.len());
-        assert!(s.buckets.len() < 4000);
-        let (lo, hi) = finite_range(d.iter().map(|p| p.1)).unwrap();
-        assert!(lo < -0.99 && hi > 1.99, "envelope {lo}..{hi}");
-        assert!(d.windows(2).all(|w| w[0].0 <= w[1].0), "x stays sorted");
-        // The last seconds are there: the open bucket is kept.
-        assert!(d.last().unwrap().0 > 599.9, "{:?}", d.last());
-        // A short series passes through whole.
-        let mut short = MinMaxStream::new(4000);
-        for i in 0..5 {
-            short.push(f64::from(i), f64::from(i));
-        }
-        assert_eq!(short.points().len(), 5);
     }
 
     #[test]

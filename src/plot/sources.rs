@@ -1,17 +1,14 @@
 //! The pictures of a run: from an offline `simulate` result, or from a
 //! `run` recording (what the rig saw, the ground truth and the commands).
 
-use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 
 use surfvib_plant::model::ModelSpec;
 use surfvib_plant::offline::RunResult;
-use surfvib_plant::recording::RecordedMessage;
-use surfvib_plant::rt::recorder::Record;
+use surfvib_plant::recording::RunSeries;
 use surfvib_shared::units::{m_per_s2_to_g, m_per_s_to_m_per_h, n_to_kn};
-use surfvib_shared::wire::{GroundTruth, PlantSample};
 
-use super::scale::{running_mean, MinMaxStream};
+use super::scale::running_mean;
 use super::{depth_profile, stacked_panels, DepthProfile, Line, Panel, PlotResult, ProfileLine};
 
 /// File stems of the two run pictures.
@@ -146,145 +143,6 @@ fn setting_text(s: Setting) -> String {
         format!("{} m at {} Hz", s.amplitude, s.frequency_hz)
     } else {
         format!("{} kN at {} Hz", s.amplitude, s.frequency_hz)
-    }
-}
-
-/// Points kept per series of a run picture while reading the recording
-/// (the picture draws at most [`super::timeseries`]' 1600 per line).
-const KEPT_BUCKETS: usize = 4000;
-/// Most "where the peak was" markers kept; their spacing doubles past it.
-const MAX_PEAK_MARKERS: usize = 8000;
-
-/// What the run pictures need of a recording, gathered one message at a
-/// time ([`surfvib_plant::recording::scan_recording`]) in memory that does
-/// not grow with the run: every series decimated on the fly to its
-/// envelope ([`MinMaxStream`]); only the commands (a few per second) are
-/// kept whole, for their staircase.
-#[derive(Debug, Clone)]
-pub struct RunSeries {
-    wob_true: MinMaxStream,
-    wob_telemetry: MinMaxStream,
-    rop: MinMaxStream,
-    hook: MinMaxStream,
-    hook_mean: MinMaxStream,
-    amplitude_applied: MinMaxStream,
-    frequency_applied: MinMaxStream,
-    /// The 1 s trailing mean of the hook load: the window's values, sum, length.
-    hook_window: VecDeque<f64>,
-    hook_sum: f64,
-    hook_window_len: usize,
-    first_sample_t: Option<f64>,
-    /// (answers tick, enabled, amplitude kN, frequency Hz).
-    commands: Vec<(u64, bool, f64, f64)>,
-    /// Tick length, s (from a sample), and the last sample's time.
-    tick_s: Option<f64>,
-    samples: u64,
-    t_end: f64,
-    truths: u64,
-    section_peak: [f64; 3],
-    bit_md_m: f64,
-    /// (MD of the string's largest RMS, that RMS in g) every `peak_step_s`.
-    where_peak: Vec<(f64, f64)>,
-    peak_step_s: f64,
-    next_peak_t: f64,
-}
-
-impl Default for RunSeries {
-    fn default() -> Self {
-        let stream = || MinMaxStream::new(KEPT_BUCKETS);
-        RunSeries {
-            wob_true: stream(),
-            wob_telemetry: stream(),
-            rop: stream(),
-            hook: stream(),
-            hook_mean: stream(),
-            amplitude_applied: stream(),
-            frequency_applied: stream(),
-            hook_window: VecDeque::new(),
-            hook_sum: 0.0,
-            hook_window_len: 1,
-            first_sample_t: None,
-            commands: Vec::new(),
-            tick_s: None,
-            samples: 0,
-            t_end: 0.0,
-            truths: 0,
-            section_peak: [0.0; 3],
-            bit_md_m: 0.0,
-            where_peak: Vec::new(),
-            peak_step_s: 0.1,
-            next_peak_t: 0.0,
-        }
-    }
-}
-
-impl RunSeries {
-    /// Takes in one recorded message.
-    pub fn push(&mut self, m: &RecordedMessage) {
-        match &m.record {
-            Record::Sample(x) => self.sample(x),
-            Record::Truth(x) => self.truth(x),
-            Record::Command(c) => self.commands.push((
-                c.answers_tick,
-                c.enable != 0,
-                n_to_kn(c.amplitude_n),
-                c.frequency_hz,
-            )),
-            Record::Event(_) => {}
-        }
-    }
-
-    fn sample(&mut self, x: &PlantSample) {
-        let t = x.sim_time_s;
-        if self.tick_s.is_none() && x.tick > 0 {
-            self.tick_s = Some(t / x.tick as f64);
-        }
-        match self.first_sample_t {
-            None => self.first_sample_t = Some(t),
-            // As `with_mean`: a window of 1 s in samples of the first step.
-            Some(t0) if self.samples == 1 => {
-                self.hook_window_len = (1.0 / (t - t0).max(1e-9)).round().max(1.0) as usize;
-            }
-            Some(_) => {}
-        }
-        self.samples += 1;
-        self.t_end = t;
-        self.wob_telemetry.push(t, n_to_kn(x.wob_n));
-        let hook = n_to_kn(x.hook_load_n);
-        self.hook.push(t, hook);
-        self.hook_window.push_back(hook);
-        self.hook_sum += hook;
-        while self.hook_window.len() > self.hook_window_len {
-            self.hook_sum -= self.hook_window.pop_front().unwrap_or(0.0);
-        }
-        self.hook_mean
-            .push(t, self.hook_sum / self.hook_window.len() as f64);
-        self.amplitude_applied
-            .push(t, n_to_kn(x.applied_amplitude_n));
-        self.frequency_applied.push(t, x.applied_frequency_hz);
-    }
-
-    fn truth(&mut self, x: &GroundTruth) {
-        let t = x.sim_time_s;
-        self.truths += 1;
-        self.wob_true.push(t, n_to_kn(x.wob_n));
-        self.rop.push(t, m_per_s_to_m_per_h(x.rop_m_s));
-        self.bit_md_m = x.bit_depth_m;
-        for (p, v) in self.section_peak.iter_mut().zip(x.section_rms_max_m_s2) {
-            if v.is_finite() {
-                *p = p.max(m_per_s2_to_g(v));
-            }
-        }
-        if t >= self.next_peak_t {
-            self.where_peak
-                .push((x.rms_max_md_m, m_per_s2_to_g(x.rms_max_m_s2)));
-            self.next_peak_t = t + self.peak_step_s;
-            if self.where_peak.len() > MAX_PEAK_MARKERS {
-                let kept = self.where_peak.iter().copied().step_by(2).collect();
-                self.where_peak = kept;
-                self.peak_step_s *= 2.0;
-            }
-        }
     }
 }
 

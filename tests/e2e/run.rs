@@ -84,7 +84,9 @@ fn lockstep_adaptive_beats_no_vibration_and_stays_below_grade_3() {
         assert!(out.join(file).is_file(), "{file} not written");
     }
     assert_eq!(report::<RunReport>(&out.join("run-report.json")), r);
-    // The pictures, drawn from the recording after the run.
+    // The pictures, drawn after the run from the series the plant gathered
+    // while recording; its hand-off file is gone.
+    assert!(!out.join(surfvib_plant::recording::SERIES_FILE).exists());
     for file in [
         "timeseries.svg",
         "timeseries.png",

@@ -90,7 +90,10 @@ fn main() -> ExitCode {
     install_signal_handlers();
 
     let options = match recorder_options(args.options.lockstep) {
-        Ok(o) => o,
+        Ok(o) => recorder::Options {
+            series_of: args.plot_series.then(|| instance.id().to_string()),
+            ..o
+        },
         Err(e) => return usage(e),
     };
     let live = match args.live {

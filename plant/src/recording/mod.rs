@@ -69,6 +69,7 @@ mod format;
 mod live;
 mod live_front;
 mod reader;
+mod series;
 mod writer;
 
 pub use append::{append_attachment, prepare_append, AppendError, PreparedAppend, COPY_PIECE};
@@ -82,6 +83,7 @@ pub use reader::{
     read_recording, scan_recording, Follower, ReadError, RecordedAttachment, RecordedMessage,
     Recording,
 };
+pub use series::{read_series, series_path, write_series, MinMaxStream, RunSeries, SERIES_FILE};
 pub use writer::{McapRecorder, RunMeta, WriteError};
 
 /// How the messages' payloads are encoded.

@@ -47,10 +47,11 @@ use surfvib_shared::errln;
 use crossbeam_channel::{bounded, Receiver, Sender, TryRecvError, TrySendError};
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample, PROTOCOL_VERSION};
 
-pub use crate::recording::{Event, EventKind};
 use crate::recording::{
-    EventDeriver, LiveCounts, LiveServer, McapRecorder, RunMeta, WriteError, FILE_NAME,
+    write_series, EventDeriver, LiveCounts, LiveServer, McapRecorder, RunMeta, RunSeries,
+    WriteError, FILE_NAME,
 };
+pub use crate::recording::{Event, EventKind};
 
 /// Queue capacity: several seconds of 1 kHz records, so a slow disk is
 /// absorbed without drops.
@@ -72,7 +73,7 @@ pub const IDLE_FLUSH: Duration = Duration::from_secs(1);
 pub const POLL: Duration = Duration::from_millis(2);
 
 /// How the recorder thread runs (see the module doc for the fault knobs).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Options {
     /// Records the queue holds ([`QUEUE_CAPACITY`] normally).
     pub queue_capacity: usize,
@@ -80,6 +81,10 @@ pub struct Options {
     pub write_delay: Duration,
     /// Raised on the first write error (the plant's stop flag).
     pub stop_on_error: Option<&'static AtomicBool>,
+    /// Gather the run pictures' series from the records written and, at a
+    /// clean close, write them beside the recording
+    /// ([`crate::recording::SERIES_FILE`]) for this instance id.
+    pub series_of: Option<String>,
 }
 
 impl Default for Options {
@@ -88,6 +93,7 @@ impl Default for Options {
             queue_capacity: QUEUE_CAPACITY,
             write_delay: Duration::ZERO,
             stop_on_error: None,
+            series_of: None,
         }
     }
 }
@@ -339,6 +345,12 @@ fn drain(
     };
     let mut deriver = EventDeriver::new();
     let mut derived = Vec::with_capacity(4);
+    // Only for a recording, and only while it gets every record.
+    let mut series = options
+        .series_of
+        .as_ref()
+        .filter(|_| out.is_some())
+        .map(|_| RunSeries::default());
     let mut said_version = false;
     // Since when the queue has been found empty (`None` while records
     // come): read at the first empty poll, not per record (a clock read
@@ -399,9 +411,17 @@ fn drain(
             let written = std::iter::once(r)
                 .chain(derived.iter().map(|e| Record::Event(*e)))
                 .try_for_each(|r| w.write(&r));
-            if let Err(e) = written {
-                failed(&mut report, format!("recording stopped: {e}"));
-                out = None;
+            match written {
+                Ok(()) => {
+                    if let Some(s) = series.as_mut() {
+                        s.push(&r);
+                    }
+                }
+                Err(e) => {
+                    failed(&mut report, format!("recording stopped: {e}"));
+                    out = None;
+                    series = None;
+                }
             }
         }
     }
@@ -423,10 +443,22 @@ fn drain(
     // Wait for the plant report (or for the owner to give up on it).
     let plant_report = closing_rx.recv().ok().flatten();
     if let Some(w) = out {
-        if let Err(e) = w.finish(plant_report.as_deref().map(str::as_bytes)) {
-            report
-                .error
-                .get_or_insert(format!("recording incomplete: {e}"));
+        match w.finish(plant_report.as_deref().map(str::as_bytes)) {
+            Err(e) => {
+                report
+                    .error
+                    .get_or_insert(format!("recording incomplete: {e}"));
+            }
+            Ok(path) => {
+                let dir = path.parent();
+                if let (Some(s), Some(dir), Some(instance)) = (&series, dir, &options.series_of) {
+                    let counts = (report.samples, report.commands, report.truths);
+                    // The pictures can still be drawn from the recording.
+                    if let Err(e) = write_series(dir, instance, counts, s) {
+                        errln!("surfvib-plant: warning: the pictures' series not written: {e}");
+                    }
+                }
+            }
         }
     }
     report

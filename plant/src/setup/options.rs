@@ -26,6 +26,12 @@ pub struct PlantArgs {
     /// Write plant-report.json, latency .hgrm files and the recording here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// With --out: also gather the run pictures' series while recording and
+    /// write them to OUT/plot-series.bin at a clean close (what `surfvib
+    /// run` draws its pictures from, instead of reading the recording back;
+    /// it removes the file then).
+    #[arg(long, requires = "out")]
+    pub plot_series: bool,
     /// Serve the run live over the Foxglove WebSocket protocol here
     /// (port 0: one the OS picks; the log says which).
     #[arg(long, value_name = "ADDR:PORT")]
@@ -233,6 +239,9 @@ impl PlantArgs {
                 out.extend([flag.into(), p.clone().into_os_string()]);
             }
         }
+        if self.plot_series {
+            out.push("--plot-series".into());
+        }
         if let Some(a) = self.live {
             out.extend(["--live".into(), a.to_string().into()]);
             if self.live_rate_hz != crate::recording::LIVE_DEFAULT_MAX_RATE_HZ {
@@ -277,6 +286,7 @@ mod tests {
             config: Some("runs/x/config.toml".into()),
             survey: Some("runs/x/survey.csv".into()),
             out: Some("runs/x".into()),
+            plot_series: true,
             live: Some("127.0.0.1:0".parse().unwrap()),
             live_rate_hz: 12.5,
             options: PlantOptions {
@@ -306,6 +316,7 @@ mod tests {
             config: None,
             survey: None,
             out: None,
+            plot_series: false,
             live: None,
             live_rate_hz: crate::recording::LIVE_DEFAULT_MAX_RATE_HZ,
             options: PlantOptions::default(),

@@ -15,7 +15,6 @@ use surfvib_shared::{errln, out, outln};
 use super::plan::RunPlan;
 use super::{baseline, plot_series};
 use crate::error::{CliError, CliResult};
-use crate::input::Loaded;
 use crate::output::{print_json, write_text};
 use crate::plot;
 use crate::run::after;
@@ -36,7 +35,6 @@ pub fn finish(
     outcome: Outcome,
     clock: Clock,
     early: Option<baseline::Early>,
-    following: Option<plot_series::Following>,
 ) -> CliResult {
     let reports = Instant::now();
     let plant = match plant_report(&plan.out, &outcome) {
@@ -55,14 +53,9 @@ pub fn finish(
     // run then finishes on the other core while they are drawn.
     let drawn = Instant::now();
     let wanted = recording.exists() && !outcome.interrupted && !after::stop_asked();
-    let plots = if wanted {
-        run_plots(&plan.out, &recording, &plan.loaded, following)
-    } else {
-        if let Some(f) = following {
-            f.stop();
-        }
-        None
-    };
+    let plots = wanted
+        .then(|| run_plots(plan, &recording, &plant))
+        .flatten();
     let plots_s = plots.is_some().then(|| drawn.elapsed().as_secs_f64());
     let base = baseline::finish(early, &plan.loaded, &plant)?;
     let built = Instant::now();
@@ -315,21 +308,16 @@ fn with_recorder_warnings(mut warnings: Vec<String>, plant: &PlantReport) -> Vec
     warnings
 }
 
-/// The run's pictures into `OUT/plots/`, from the recording (most of it
-/// read during the run by `following`, in lockstep). A picture is a
-/// by-product: a failure is a warning, never a failed run.
-fn run_plots(
-    out: &Path,
-    recording: &Path,
-    loaded: &Loaded,
-    following: Option<plot_series::Following>,
-) -> Option<PathBuf> {
-    let dir = out.join("plots");
+/// The run's pictures into `OUT/plots/`, from the series the plant
+/// gathered (or the recording). A picture is a by-product: a failure is a
+/// warning, never a failed run.
+fn run_plots(plan: &RunPlan, recording: &Path, plant: &PlantReport) -> Option<PathBuf> {
+    let dir = plan.out.join("plots");
     let result = surfvib_shared::private_fs::create_dir_all(&dir)
         .map_err(|e| e.to_string())
-        .and_then(|()| plot_series::series(recording, following))
+        .and_then(|()| plot_series::series(&plan.out, recording, plan.instance.id(), plant))
         .and_then(|series| {
-            let spec = loaded.spec().ok();
+            let spec = plan.loaded.spec().ok();
             plot::sources::recording_pictures(&dir, &series, spec.as_ref())
                 .map_err(|e| e.to_string())
         });

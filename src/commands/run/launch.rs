@@ -35,8 +35,13 @@ pub fn launch(plan: &RunPlan) -> Outcome {
             plan.plant.control_period_ms,
         );
     }
-    // Reports from an earlier run in the same directory must not pass for ours.
-    for f in ["plant-report.json", "controller-report.json"] {
+    // Reports from an earlier run in the same directory must not pass for
+    // ours (the series file also names its run: belt and braces).
+    for f in [
+        "plant-report.json",
+        "controller-report.json",
+        surfvib_plant::recording::SERIES_FILE,
+    ] {
         let _ = std::fs::remove_file(plan.out.join(f));
     }
     let outcome = supervise::supervise(Plan {
@@ -62,6 +67,7 @@ fn plant_proc(plan: &RunPlan) -> Proc {
         config: Some(plan.config_path.clone()),
         survey: plan.survey_path.clone(),
         out: Some(plan.out.clone()),
+        plot_series: true,
         live: plan.live.map(|l| l.listen),
         live_rate_hz: plan
             .live

@@ -188,11 +188,10 @@ pub fn run(args: Args) -> CliResult {
     let plan = plan::plan(&args)?;
     let planned = std::time::Instant::now();
     let early = baseline::start(&plan);
-    let following = plot_series::start(&plan);
     let outcome = launch::launch(&plan);
     let clock = finish::Clock {
         planned,
         processes_ended: std::time::Instant::now(),
     };
-    finish::finish(&plan, outcome, clock, early, following)
+    finish::finish(&plan, outcome, clock, early)
 }

@@ -1,215 +1,153 @@
-//! The run's plot series, read from the recording while the plant writes
-//! it (lockstep runs).
+//! The run's plot series: the ones the plant gathered while it recorded
+//! (`OUT/plot-series.bin`, [`surfvib_plant::recording::RunSeries`]), or,
+//! when those are missing or not this run's complete ones (a plant that
+//! crashed, a recording that stopped on a write error), read from the
+//! recording. Either way the same series: the plant gathers them from the
+//! records it writes, in the order it writes them, and the scan takes the
+//! same records back from the file (a test below). The file is removed
+//! once read: it is the plant's hand-off, not one of the run's outputs.
 //!
-//! The pictures need every message of the recording; scanning a 60 s
-//! lockstep run's file after the run took about 40 ms of the 60 ms the
-//! pictures cost (120 000 messages to decompress and decode). A lockstep
-//! run leaves a core mostly idle (the controller sleeps between control
-//! boundaries), so a thread reads the chunks the plant's recorder flushes
-//! while the run goes on ([`Follower`]); after the run only the last
-//! chunks are left. The series are the same either way: the follower hands
-//! over exactly the messages, in the same order, that a scan of the
-//! finished file gives (a test in the plant's recording tests), so the
-//! pictures are the same to the byte.
-//!
-//! Not in real time, for the reason the baseline is not computed beside a
-//! real-time run ([`super::baseline`]): the run lasts its simulated time
-//! anyway, and the thread would take CPU from the tick or a busy-polling
-//! controller.
+//! Reading the recording back after every run cost a lockstep run a tenth
+//! of its CPU (a thread decompressing and decoding its 120 000 messages
+//! per simulated minute beside the run) and a real-time run 40 ms per
+//! simulated minute after it.
 
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-use std::thread::JoinHandle;
-use std::time::Duration;
 
-use surfvib_plant::recording::{Follower, ReadError};
+use surfvib_plant::recording::{read_series, scan_recording, series_path, RunSeries};
+use surfvib_shared::report::PlantReport;
 
-use super::plan::RunPlan;
-use crate::plot::sources::RunSeries;
-
-/// How often the follower looks for new chunks (the plant flushes one per
-/// half second of simulated time, every few ms of wall time in lockstep).
-const POLL: Duration = Duration::from_millis(5);
-
-/// The follower thread of a running lockstep run.
-pub struct Following {
-    done: Arc<AtomicBool>,
-    thread: JoinHandle<Result<(Follower, RunSeries), ReadError>>,
+/// The series of the finished run in `out` of instance `instance`.
+pub fn series(
+    out: &Path,
+    recording: &Path,
+    instance: &str,
+    plant: &PlantReport,
+) -> Result<RunSeries, String> {
+    let r = &plant.recorded;
+    let counts = (r.samples, r.commands, r.ground_truth);
+    let handed = read_series(out, instance, counts);
+    let _ = std::fs::remove_file(series_path(out));
+    if let (None, Some(series)) = (&r.error, handed) {
+        return Ok(series);
+    }
+    tracing::debug!("the plant's plot series are not this run's: reading the recording");
+    scanned(recording)
 }
 
-/// Starts following the plan's recording (`None`: a real-time run).
-pub fn start(plan: &RunPlan) -> Option<Following> {
-    if !plan.plant.lockstep {
-        return None;
-    }
-    follow(&plan.out.join(surfvib_plant::recording::FILE_NAME))
-}
-
-/// The series of the finished `recording`: the rest of what `following`
-/// read during the run, or, without one, the whole file now (a
-/// [`Follower`] that never advanced reads it as `scan_recording` does).
-pub fn series(recording: &Path, following: Option<Following>) -> Result<RunSeries, String> {
-    match following {
-        Some(f) => f.finish(),
-        None => {
-            let mut series = RunSeries::default();
-            Follower::new(recording)
-                .finish(|m| {
-                    series.push(&m);
-                    Ok(())
-                })
-                .map_err(|e| e.to_string())?;
-            Ok(series)
-        }
-    }
-}
-
-/// Follows `recording` on a thread of its own until [`Following::finish`].
-fn follow(recording: &Path) -> Option<Following> {
-    let done = Arc::new(AtomicBool::new(false));
-    let ended = done.clone();
-    let mut follower = Follower::new(recording);
-    let path = recording.to_path_buf();
-    // With --overwrite an earlier run's recording is still there until the
-    // plant opens (truncates) it: not a byte of it is read.
-    let earlier = identity(&path);
-    let thread = std::thread::Builder::new()
-        .name("plot-series".into())
-        .spawn(move || {
-            super::baseline::lower_priority();
-            let mut series = RunSeries::default();
-            let mut fresh = earlier.is_none();
-            while !ended.load(Ordering::Acquire) {
-                fresh = fresh || identity(&path) != earlier;
-                if fresh {
-                    follower.advance(|m| {
-                        series.push(&m);
-                        Ok(())
-                    })?;
-                }
-                // Woken early by `finish` or `stop` (see `end`).
-                std::thread::park_timeout(POLL);
-            }
-            Ok((follower, series))
-        })
-        .ok()?;
-    Some(Following { done, thread })
-}
-
-/// What changes when a file is truncated or written: inode, size, change
-/// and modification times.
-fn identity(path: &Path) -> Option<(u64, u64, i64, i64, i64, i64)> {
-    use std::os::unix::fs::MetadataExt;
-    let m = std::fs::metadata(path).ok()?;
-    Some((
-        m.ino(),
-        m.len(),
-        m.mtime(),
-        m.mtime_nsec(),
-        m.ctime(),
-        m.ctime_nsec(),
-    ))
-}
-
-impl Following {
-    /// The series of the whole recording, once the plant has closed it: the
-    /// rest read now, as [`surfvib_plant::recording::scan_recording`]
-    /// would.
-    fn finish(self) -> Result<RunSeries, String> {
-        self.end();
-        let (follower, mut series) = self
-            .thread
-            .join()
-            .map_err(|_| "the recording's follower thread panicked".to_string())?
-            .map_err(|e| e.to_string())?;
-        follower
-            .finish(|m| {
-                series.push(&m);
-                Ok(())
-            })
-            .map_err(|e| e.to_string())?;
-        Ok(series)
-    }
-
-    /// Stops following (no pictures wanted).
-    pub fn stop(self) {
-        self.end();
-        let _ = self.thread.join();
-    }
-
-    /// Tells the thread to end and wakes it from its poll, so that joining
-    /// it does not wait out the rest of a poll (up to [`POLL`], all of it
-    /// on the run's post-run path).
-    fn end(&self) {
-        self.done.store(true, Ordering::Release);
-        self.thread.thread().unpark();
-    }
+/// The series of `recording`, read from the file.
+fn scanned(recording: &Path) -> Result<RunSeries, String> {
+    let mut series = RunSeries::default();
+    scan_recording(recording, |m| {
+        series.push(&m.record);
+        Ok(())
+    })
+    .map_err(|e| e.to_string())?;
+    Ok(series)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use surfvib_plant::recording::{scan_recording, McapRecorder, RunMeta};
-    use surfvib_plant::rt::recorder::Record;
-    use surfvib_shared::wire::{GroundTruth, PlantSample};
+    use surfvib_plant::recording::RunMeta;
+    use surfvib_plant::rt::recorder::{self, Options, Record};
+    use surfvib_shared::wire::{Command, GroundTruth, PlantSample};
 
-    /// A recording of `ticks` ticks whose hook load is `hook_n`.
-    fn write(path: &Path, ticks: u64, hook_n: f64) {
-        let mut w = McapRecorder::create(path, &RunMeta::default()).unwrap();
+    /// Records `ticks` ticks (a command every 100) through the plant's
+    /// recorder thread, gathering the series for `instance`; the plant
+    /// report's counts.
+    fn record(dir: &Path, ticks: u64, instance: &str, hook_n: f64) -> PlantReport {
+        let options = Options {
+            series_of: Some(instance.to_string()),
+            ..Options::default()
+        };
+        let (mut sink, mut rec) =
+            recorder::start_with_options(Some(dir), &RunMeta::default(), options).unwrap();
+        sink.wait_when_full();
         for k in 0..ticks {
             let t = k as f64 * 1e-3;
-            w.write(&Record::Sample(PlantSample {
+            sink.push(Record::Sample(PlantSample {
                 tick: k,
                 sim_time_s: t,
-                hook_load_n: hook_n + k as f64,
+                hook_load_n: hook_n + (k as f64 * 0.37).sin() * 1e4,
                 wob_n: 1e3 * t,
+                applied_amplitude_n: 2e4,
+                applied_frequency_hz: 10.0 + t,
                 ..PlantSample::default()
-            }))
-            .unwrap();
-            w.write(&Record::Truth(GroundTruth {
+            }));
+            if k % 100 == 0 {
+                sink.push(Record::Command(Command {
+                    answers_tick: k,
+                    enable: 1,
+                    amplitude_n: 1e3 * t,
+                    frequency_hz: 12.0,
+                    ..Command::default()
+                }));
+            }
+            sink.push(Record::Truth(GroundTruth {
                 tick: k,
                 sim_time_s: t,
                 wob_n: 2e3 * t,
+                rop_m_s: 1e-3 / 3.0,
+                section_rms_max_m_s2: [1.0, 2.0 / 3.0, t],
+                rms_max_m_s2: t,
+                rms_max_md_m: 1000.0 + t,
                 ..GroundTruth::default()
-            }))
-            .unwrap();
+            }));
         }
-        w.finish(None).unwrap();
+        drop(sink);
+        let counts = rec.drained();
+        rec.finish(None);
+        let mut plant = PlantReport::default();
+        plant.recorded.samples = counts.samples;
+        plant.recorded.commands = counts.commands;
+        plant.recorded.ground_truth = counts.truths;
+        plant
     }
 
-    fn scanned(path: &Path) -> String {
-        let mut series = RunSeries::default();
-        scan_recording(path, |m| {
-            series.push(&m);
-            Ok(())
-        })
-        .unwrap();
-        format!("{series:?}")
-    }
-
-    /// An earlier run's recording at the path (--overwrite) is not read:
-    /// the series are those of the file written after the follower
-    /// started, as a scan of it gives them.
+    /// The plant's series are those a scan of its recording gives, to the
+    /// bit; another run's file, or a plant whose recording stopped, sends
+    /// the launcher to the recording.
     #[test]
-    fn the_series_are_the_new_recordings_not_an_earlier_runs() {
-        let dir = std::env::temp_dir().join(format!("surfvib-follow-{}", std::process::id()));
+    fn the_plants_series_are_the_recordings() {
+        let dir = std::env::temp_dir().join(format!("surfvib-plot-series-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("recording.mcap");
-        write(&path, 3000, 1e6);
-        let old = scanned(&path);
-        let f = follow(&path).unwrap();
-        std::thread::sleep(Duration::from_millis(30));
-        write(&path, 4000, 2e5);
-        let followed = format!("{:?}", f.finish().unwrap());
-        let new = scanned(&path);
-        assert_ne!(new, old);
-        assert_eq!(followed, new);
-        // No run followed (real time): the whole file read at the end.
-        assert_eq!(format!("{:?}", series(&path, None).unwrap()), new);
-        // Stopped without pictures: nothing left running.
-        follow(&path).unwrap().stop();
+        let recording = dir.join(surfvib_plant::recording::FILE_NAME);
+        let plant = record(&dir, 25_000, "r1", 1e6);
+        let from_plant = read_series(&dir, "r1", {
+            let r = &plant.recorded;
+            (r.samples, r.commands, r.ground_truth)
+        })
+        .expect("the plant wrote this run's series");
+        let from_file = scanned(&recording).unwrap();
+        assert_eq!(from_plant, from_file);
+        assert_eq!(from_plant.samples, 25_000);
+        assert_eq!(from_plant.commands.len(), 250);
+        assert_eq!(series(&dir, &recording, "r1", &plant).unwrap(), from_file);
+        assert!(
+            !series_path(&dir).exists(),
+            "the hand-off is removed once read"
+        );
+
+        // A later run in the same directory whose series file is missing
+        // (a crashed plant) or names another run: its recording is read.
+        let later = record(&dir, 3_000, "r2", 2e5);
+        let new = scanned(&recording).unwrap();
+        assert_ne!(new, from_file);
+        assert_eq!(series(&dir, &recording, "r3", &later).unwrap(), new);
+        assert_eq!(series(&dir, &recording, "r2", &later).unwrap(), new);
+        // This run's file is what is drawn (marked here to tell it from the
+        // scan), unless the plant's recording stopped on a write error.
+        let mut marked = new.clone();
+        marked.bit_md_m = -1.0;
+        let counts = (marked.samples, marked.commands.len() as u64, marked.truths);
+        surfvib_plant::recording::write_series(&dir, "r2", counts, &marked).unwrap();
+        assert_eq!(series(&dir, &recording, "r2", &later).unwrap(), marked);
+        surfvib_plant::recording::write_series(&dir, "r2", counts, &marked).unwrap();
+        let mut stopped = later.clone();
+        stopped.recorded.error = Some("recording stopped: disk full".into());
+        assert_eq!(series(&dir, &recording, "r2", &stopped).unwrap(), new);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -21,6 +21,8 @@ const RUN_FILES: &[&str] = &[
     "tick_compute.hgrm",
     "command_latency.hgrm",
     "round_trip.hgrm",
+    // The plant's hand-off to the pictures, left by a launcher that died.
+    surfvib_plant::recording::SERIES_FILE,
 ];
 
 /// Refuses a run directory that holds anything (an earlier run's recording
