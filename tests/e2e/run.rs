@@ -404,18 +404,22 @@ fn may_bound_wake_latency() -> bool {
 fn a_real_time_plant_bounds_the_cpu_wake_up_latency_and_lockstep_only_when_asked() {
     let s = Scratch::new("wake");
     let may = may_bound_wake_latency();
-    for (name, extra, asked) in [
-        ("rt", &["--real-time"][..], Some(0)),
+    // Beside the bound: the spin before each real-time deadline (default
+    // 100 us, `--spin-us`; none in lockstep, which keeps no deadlines).
+    for (name, extra, asked, spin) in [
+        ("rt", &["--real-time"][..], Some(0), Some(100.0)),
         (
             "rt-off",
-            &["--real-time", "--wake-latency-us", "off"][..],
+            &["--real-time", "--wake-latency-us", "off", "--spin-us", "0"][..],
             None,
+            Some(0.0),
         ),
-        ("ls", &["--lockstep"][..], None),
+        ("ls", &["--lockstep"][..], None, None),
         (
             "ls-5",
             &["--lockstep", "--wake-latency-us", "5"][..],
             Some(5),
+            None,
         ),
     ] {
         let dir = s.path(name);
@@ -432,6 +436,7 @@ fn a_real_time_plant_bounds_the_cpu_wake_up_latency_and_lockstep_only_when_asked
         args.extend_from_slice(extra);
         run_report_ok(&args);
         let plant: PlantReport = report(&dir.join("plant-report.json"));
+        assert_eq!(plant.deadline_spin_us, spin, "{name}");
         let lines = plant.rt_setup.join("\n");
         let line = plant
             .rt_setup

@@ -44,6 +44,9 @@ pub struct PlantArgs {
     pub options: PlantOptions,
 }
 
+/// The default spin before each real-time deadline, us (`--spin-us`).
+pub const REAL_TIME_SPIN_US: f64 = 100.0;
+
 /// How the plant runs: timing, lockstep, watchdog, real-time knobs and the
 /// drive limits that replace the config's `[vibrator]` keys.
 #[derive(clap::Args, Debug, Clone, PartialEq)]
@@ -66,8 +69,13 @@ pub struct PlantOptions {
     /// No fresh command for this long -> vibrator to its safe state, ms.
     #[arg(long, default_value_t = 500.0, allow_negative_numbers = true)]
     pub watchdog_ms: f64,
-    /// Spin this long before each deadline instead of sleeping, us.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    /// Real time: spin this long before each tick's deadline instead of
+    /// sleeping to it, us (0: sleep to the deadline). A tick thread that
+    /// sleeps to the deadline wakes late and starts its tick cold: on a
+    /// 2-vCPU VM without a cpuidle driver tick lateness p50 16-26 us, tick
+    /// compute p50 9.6-11.7 us; spinning the last 100 us gave 0.02 us and
+    /// 7.0-7.3 us for a tenth of the tick's core.
+    #[arg(long, default_value_t = REAL_TIME_SPIN_US, allow_negative_numbers = true)]
     pub spin_us: f64,
     /// Pin the tick thread to this CPU (default in real time: the last CPU).
     #[arg(long)]

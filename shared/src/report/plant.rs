@@ -108,6 +108,11 @@ pub struct PlantReport {
     /// whatever the bound, and rt_setup says so).
     #[serde(default)]
     pub cpu_idle_driver: Option<String>,
+    /// Real time: how long the tick thread spun before each deadline instead
+    /// of sleeping to it, us (`--spin-us`; `None` in lockstep, which keeps
+    /// no deadlines, and in reports of older plants).
+    #[serde(default)]
+    pub deadline_spin_us: Option<f64>,
     /// The vibrator's envelope and the seconds each limit bound (`None`:
     /// no `[vibrator]`, an ideal force source).
     pub vibrator: Option<VibratorReport>,

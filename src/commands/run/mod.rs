@@ -116,6 +116,11 @@ pub struct Args {
     /// start with cold caches), off in lockstep.
     #[arg(long, value_name = "US|off", allow_negative_numbers = true)]
     pub wake_latency_us: Option<surfvib_plant::setup::WakeLatency>,
+    /// Real time: the plant spins this long before each tick's deadline
+    /// instead of sleeping to it, us (0: sleeps to the deadline, waking
+    /// tens of us late on a VM). Default: 100.
+    #[arg(long, value_name = "US", allow_negative_numbers = true)]
+    pub spin_us: Option<f64>,
     /// Control period, ms.
     #[arg(
         long,

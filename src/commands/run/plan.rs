@@ -177,6 +177,7 @@ struct Flags {
     wait: Option<WaitArg>,
     modbus: Option<ModbusChoice>,
     wake_latency_us: Option<WakeLatency>,
+    spin_us: Option<f64>,
 }
 
 impl Flags {
@@ -227,6 +228,10 @@ impl Flags {
             wait: args.wait,
             modbus,
             wake_latency_us: args.wake_latency_us,
+            spin_us: args
+                .spin_us
+                .map(|us| non_negative("--spin-us", us, "us"))
+                .transpose()?,
         })
     }
 }
@@ -414,6 +419,7 @@ fn plant_options(
             defaults.wait_for_controller_s
         },
         wake_latency_us: flags.wake_latency_us,
+        spin_us: flags.spin_us.unwrap_or(defaults.spin_us),
         ..defaults
     }
 }
