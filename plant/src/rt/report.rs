@@ -82,7 +82,7 @@ pub fn plant_report(
         rt_setup: setup.lines.clone(),
         cpu_wake_latency_us: setup.wake_latency_us,
         cpu_idle_driver: setup.cpu_idle_driver.clone(),
-        deadline_spin_us: (!s.lockstep).then(|| s.spin_guard_ns as f64 * 1e-3),
+        deadline_spin_us: (!s.lockstep).then_some(s.spin_guard_ns as f64 * 1e-3),
         vibrator: vibrator(r),
     }
 }
