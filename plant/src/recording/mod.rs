@@ -83,7 +83,9 @@ pub use reader::{
     read_recording, scan_recording, Follower, ReadError, RecordedAttachment, RecordedMessage,
     Recording,
 };
-pub use series::{read_series, series_path, write_series, MinMaxStream, RunSeries, SERIES_FILE};
+pub use series::{
+    read_series, series_path, write_series, MinMaxStream, RecordCounts, RunSeries, SERIES_FILE,
+};
 pub use writer::{McapRecorder, RunMeta, WriteError};
 
 /// How the messages' payloads are encoded.

@@ -249,16 +249,33 @@ impl RunSeries {
     }
 }
 
+/// Records a recording holds, per channel (the plant report's `recorded`
+/// counts).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RecordCounts {
+    pub samples: u64,
+    pub commands: u64,
+    pub ground_truth: u64,
+}
+
+impl RecordCounts {
+    /// What `series` took in.
+    fn of(series: &RunSeries) -> RecordCounts {
+        RecordCounts {
+            samples: series.samples,
+            commands: series.commands.len() as u64,
+            ground_truth: series.truths,
+        }
+    }
+}
+
 /// The file's contents: the series and whose run they are.
 #[derive(Serialize, Deserialize)]
 struct SeriesFile {
     /// The run's instance id.
     instance: String,
-    /// Records written to the recording (samples, commands, ground truth):
-    /// the plant report's `recorded` counts, when the series are complete.
-    samples: u64,
-    commands: u64,
-    ground_truth: u64,
+    /// The records of the recording the series were gathered from.
+    counts: RecordCounts,
     series: RunSeries,
 }
 
@@ -267,19 +284,17 @@ pub fn series_path(dir: &Path) -> PathBuf {
     dir.join(SERIES_FILE)
 }
 
-/// Writes `series` of instance `instance`'s recording in `dir`, owner-only.
-/// The counts are the records the recording holds.
+/// Writes `series` of instance `instance`'s recording in `dir`, owner-only;
+/// `counts`: the records the recording holds.
 pub fn write_series(
     dir: &Path,
     instance: &str,
-    (samples, commands, ground_truth): (u64, u64, u64),
+    counts: RecordCounts,
     series: &RunSeries,
 ) -> std::io::Result<()> {
     let file = SeriesFile {
         instance: instance.to_string(),
-        samples,
-        commands,
-        ground_truth,
+        counts,
         series: series.clone(),
     };
     let bytes = postcard::to_stdvec(&file).map_err(std::io::Error::other)?;
@@ -289,20 +304,11 @@ pub fn write_series(
 /// The series in `dir` if they are instance `instance`'s and cover exactly
 /// the records counted (`None`: no file, unreadable or another run's: then
 /// scan the recording).
-pub fn read_series(
-    dir: &Path,
-    instance: &str,
-    (samples, commands, ground_truth): (u64, u64, u64),
-) -> Option<RunSeries> {
+pub fn read_series(dir: &Path, instance: &str, counts: RecordCounts) -> Option<RunSeries> {
     let bytes = std::fs::read(series_path(dir)).ok()?;
     let file: SeriesFile = postcard::from_bytes(&bytes).ok()?;
-    let counted = (file.samples, file.commands, file.ground_truth);
-    let series = file.series;
-    let gathered = (series.samples, series.commands.len() as u64, series.truths);
-    (file.instance == instance
-        && counted == (samples, commands, ground_truth)
-        && gathered == counted)
-        .then_some(series)
+    let complete = file.counts == counts && RecordCounts::of(&file.series) == counts;
+    (file.instance == instance && complete).then_some(file.series)
 }
 
 #[cfg(test)]
@@ -364,19 +370,35 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let s = series(9000);
-        let counts = (9000, 0, 9000);
+        let counts = RecordCounts {
+            samples: 9000,
+            commands: 0,
+            ground_truth: 9000,
+        };
         assert_eq!(read_series(&dir, "r1", counts), None, "no file yet");
         write_series(&dir, "r1", counts, &s).unwrap();
         assert_eq!(read_series(&dir, "r1", counts), Some(s.clone()));
         assert_eq!(read_series(&dir, "r2", counts), None, "another run's");
         assert_eq!(
-            read_series(&dir, "r1", (9001, 0, 9000)),
+            read_series(
+                &dir,
+                "r1",
+                RecordCounts {
+                    samples: 9001,
+                    ..counts
+                }
+            ),
             None,
             "not all records"
         );
         // Counts that do not match what the series took in.
-        write_series(&dir, "r1", (10, 0, 10), &s).unwrap();
-        assert_eq!(read_series(&dir, "r1", (10, 0, 10)), None);
+        let other = RecordCounts {
+            samples: 10,
+            commands: 0,
+            ground_truth: 10,
+        };
+        write_series(&dir, "r1", other, &s).unwrap();
+        assert_eq!(read_series(&dir, "r1", other), None);
         // A diverged run's NaN comes back as NaN, bit for bit.
         let mut diverged = s.clone();
         diverged.hook.push(9.0, f64::NAN);

@@ -14,7 +14,7 @@
 
 use std::path::Path;
 
-use surfvib_plant::recording::{read_series, scan_recording, series_path, RunSeries};
+use surfvib_plant::recording::{read_series, scan_recording, series_path, RecordCounts, RunSeries};
 use surfvib_shared::report::PlantReport;
 
 /// The series of the finished run in `out` of instance `instance`.
@@ -24,15 +24,23 @@ pub fn series(
     instance: &str,
     plant: &PlantReport,
 ) -> Result<RunSeries, String> {
-    let r = &plant.recorded;
-    let counts = (r.samples, r.commands, r.ground_truth);
-    let handed = read_series(out, instance, counts);
+    let handed = read_series(out, instance, recorded(plant));
     let _ = std::fs::remove_file(series_path(out));
-    if let (None, Some(series)) = (&r.error, handed) {
+    if let (None, Some(series)) = (&plant.recorded.error, handed) {
         return Ok(series);
     }
     tracing::debug!("the plant's plot series are not this run's: reading the recording");
     scanned(recording)
+}
+
+/// The records the plant says its recording holds.
+fn recorded(plant: &PlantReport) -> RecordCounts {
+    let r = &plant.recorded;
+    RecordCounts {
+        samples: r.samples,
+        commands: r.commands,
+        ground_truth: r.ground_truth,
+    }
 }
 
 /// The series of `recording`, read from the file.
@@ -115,11 +123,8 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let recording = dir.join(surfvib_plant::recording::FILE_NAME);
         let plant = record(&dir, 25_000, "r1", 1e6);
-        let from_plant = read_series(&dir, "r1", {
-            let r = &plant.recorded;
-            (r.samples, r.commands, r.ground_truth)
-        })
-        .expect("the plant wrote this run's series");
+        let from_plant =
+            read_series(&dir, "r1", recorded(&plant)).expect("the plant wrote this run's series");
         let from_file = scanned(&recording).unwrap();
         assert_eq!(from_plant, from_file);
         assert_eq!(from_plant.samples, 25_000);
@@ -141,10 +146,12 @@ mod tests {
         // scan), unless the plant's recording stopped on a write error.
         let mut marked = new.clone();
         marked.bit_md_m = -1.0;
-        let counts = (marked.samples, marked.commands.len() as u64, marked.truths);
-        surfvib_plant::recording::write_series(&dir, "r2", counts, &marked).unwrap();
+        let hand_off = || {
+            surfvib_plant::recording::write_series(&dir, "r2", recorded(&later), &marked).unwrap()
+        };
+        hand_off();
         assert_eq!(series(&dir, &recording, "r2", &later).unwrap(), marked);
-        surfvib_plant::recording::write_series(&dir, "r2", counts, &marked).unwrap();
+        hand_off();
         let mut stopped = later.clone();
         stopped.recorded.error = Some("recording stopped: disk full".into());
         assert_eq!(series(&dir, &recording, "r2", &stopped).unwrap(), new);
