@@ -649,7 +649,13 @@ fn a_disk_filling_mid_run_stops_it_cleanly_and_keeps_what_was_written() {
     let mut cmd = plant(
         &s.instance,
         &dir,
-        &["--duration", "120", "--wait-for-controller-s", "0"],
+        &[
+            "--duration",
+            "120",
+            "--wait-for-controller-s",
+            "0",
+            "--plot-series",
+        ],
     );
     // SAFETY: between fork and exec only async-signal-safe calls.
     unsafe {
@@ -674,6 +680,9 @@ fn a_disk_filling_mid_run_stops_it_cleanly_and_keeps_what_was_written() {
     assert!(err.contains("the run stopped at tick"), "{err}");
     let report: PlantReport = report(&dir.join("plant-report.json"));
     assert!(report.stopped_early);
+    // The pictures' series would miss what the recording could not take:
+    // none are handed over (the launcher then reads the recording).
+    assert!(!dir.join(surfvib_plant::recording::SERIES_FILE).exists());
     let rec = recording(&dir);
     let samples = contiguous_samples(&rec);
     println!(
