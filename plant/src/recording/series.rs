@@ -11,8 +11,8 @@
 //! real-time run, 40 ms per simulated minute after the run. A scan of the
 //! finished file gives the same series ([`RunSeries::push`] of each
 //! message's record): that is what the launcher does when the file is
-//! missing or belongs to another run (a plant that crashed, an old
-//! directory).
+//! missing, incomplete or another run's (a recording that stopped on a
+//! write error, a file left by an earlier run).
 //!
 //! The file is a hand-off between the two processes, not an output: the
 //! launcher removes it once the pictures are drawn. It is postcard (serde's

@@ -1,8 +1,8 @@
 //! The run's plot series: the ones the plant gathered while it recorded
 //! (`OUT/plot-series.bin`, [`surfvib_plant::recording::RunSeries`]), or,
-//! when those are missing or not this run's complete ones (a plant that
-//! crashed, a recording that stopped on a write error), read from the
-//! recording. Either way the same series: the plant gathers them from the
+//! when those are missing or not this run's complete ones (a recording
+//! that stopped on a write error, a hand-off the plant could not write),
+//! read from the recording. Either way the same series: the plant gathers them from the
 //! records it writes, in the order it writes them, and the scan takes the
 //! same records back from the file (a test below). The file is removed
 //! once read: it is the plant's hand-off, not one of the run's outputs.
