@@ -507,6 +507,9 @@ fn ctrl_c_stops_both_processes_which_flush_their_reports() {
     assert!(plant.stopped_early);
     let ctl: ControllerReport = report(&out.join("controller-report.json"));
     assert!(ctl.ending == "stopped" || ctl.ending == "final", "{ctl:?}");
+    // No pictures for a stopped run, and the plant's hand-off for them is
+    // not left behind.
+    assert!(!out.join(surfvib_plant::recording::SERIES_FILE).exists());
     assert_none_left(&s.instance);
 }
 

@@ -53,9 +53,12 @@ pub fn finish(
     // run then finishes on the other core while they are drawn.
     let drawn = Instant::now();
     let wanted = recording.exists() && !outcome.interrupted && !after::stop_asked();
-    let plots = wanted
-        .then(|| run_plots(plan, &recording, &plant))
-        .flatten();
+    let plots = if wanted {
+        run_plots(plan, &recording, &plant)
+    } else {
+        plot_series::discard(&plan.out);
+        None
+    };
     let plots_s = plots.is_some().then(|| drawn.elapsed().as_secs_f64());
     let base = baseline::finish(early, &plan.loaded, &plant)?;
     let built = Instant::now();

@@ -25,12 +25,17 @@ pub fn series(
     plant: &PlantReport,
 ) -> Result<RunSeries, String> {
     let handed = read_series(out, instance, recorded(plant));
-    let _ = std::fs::remove_file(series_path(out));
+    discard(out);
     if let (None, Some(series)) = (&plant.recorded.error, handed) {
         return Ok(series);
     }
     tracing::debug!("the plant's plot series are not this run's: reading the recording");
     scanned(recording)
+}
+
+/// Removes the plant's hand-off unread (no pictures wanted: a stopped run).
+pub fn discard(out: &Path) {
+    let _ = std::fs::remove_file(series_path(out));
 }
 
 /// The records the plant says its recording holds.
