@@ -112,6 +112,32 @@ fn lockstep_adaptive_beats_no_vibration_and_stays_below_grade_3() {
     );
 }
 
+/// `--no-plots`: the same run without pictures (nor the plant's hand-off
+/// for them); the report says none were drawn.
+#[test]
+fn a_run_with_no_plots_draws_none_and_leaves_no_hand_off() {
+    let s = Scratch::new("noplots");
+    let out = s.path("run");
+    let r = run_report_ok(&[
+        "run",
+        "--lockstep",
+        "--duration",
+        "3",
+        "--instance",
+        &s.instance,
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+        "--json",
+    ]);
+    assert_eq!(r.ticks, 3000);
+    assert!(out.join("recording.mcap").is_file());
+    assert!(!out.join("plots").exists(), "no pictures asked for");
+    assert!(!out.join(surfvib_plant::recording::SERIES_FILE).exists());
+    let timing = r.timing.as_ref().expect("the launcher's timing");
+    assert_eq!(timing.plots_s, None);
+}
+
 /// The paper's well with `extra` appended, a lockstep run of the fixed law
 /// at 50 kN and 1 Hz for 8 s: the run report, the plant report and the
 /// recording.

@@ -52,7 +52,7 @@ pub fn finish(
     // and before the baseline is joined: a baseline still running beside the
     // run then finishes on the other core while they are drawn.
     let drawn = Instant::now();
-    let wanted = recording.exists() && !outcome.interrupted && !after::stop_asked();
+    let wanted = plan.plots && recording.exists() && !outcome.interrupted && !after::stop_asked();
     let plots = if wanted {
         run_plots(plan, &recording, &plant)
     } else {

@@ -67,7 +67,7 @@ fn plant_proc(plan: &RunPlan) -> Proc {
         config: Some(plan.config_path.clone()),
         survey: plan.survey_path.clone(),
         out: Some(plan.out.clone()),
-        plot_series: true,
+        plot_series: plan.plots,
         live: plan.live.map(|l| l.listen),
         live_rate_hz: plan
             .live

@@ -155,6 +155,10 @@ pub struct Args {
     /// Print the run report as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Draw no pictures (plots/): for sweeps and scoring runs that only read
+    /// the reports; the plant then gathers no series for them either.
+    #[arg(long)]
+    pub no_plots: bool,
 }
 
 #[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]

@@ -44,6 +44,8 @@ pub struct RunPlan {
     pub controller_exe: Option<PathBuf>,
     /// Print the report as JSON.
     pub json: bool,
+    /// Draw the pictures (not `--no-plots`).
+    pub plots: bool,
     /// The plant's numbers for a run of full length.
     pub expected: Expected,
     /// `--live`: the plant serves the run to viewers.
@@ -132,6 +134,7 @@ pub fn plan(args: &Args) -> Result<RunPlan, CliError> {
         plant_exe,
         controller_exe,
         json: args.json,
+        plots: !args.no_plots,
         expected,
         live,
     })
