@@ -274,8 +274,6 @@ impl RecordCounts {
 struct SeriesFile {
     /// The run's instance id.
     instance: String,
-    /// The records of the recording the series were gathered from.
-    counts: RecordCounts,
     series: RunSeries,
 }
 
@@ -284,31 +282,23 @@ pub fn series_path(dir: &Path) -> PathBuf {
     dir.join(SERIES_FILE)
 }
 
-/// Writes `series` of instance `instance`'s recording in `dir`, owner-only;
-/// `counts`: the records the recording holds.
-pub fn write_series(
-    dir: &Path,
-    instance: &str,
-    counts: RecordCounts,
-    series: &RunSeries,
-) -> std::io::Result<()> {
+/// Writes `series` of instance `instance`'s recording in `dir`, owner-only.
+pub fn write_series(dir: &Path, instance: &str, series: &RunSeries) -> std::io::Result<()> {
     let file = SeriesFile {
         instance: instance.to_string(),
-        counts,
         series: series.clone(),
     };
     let bytes = postcard::to_stdvec(&file).map_err(std::io::Error::other)?;
     surfvib_shared::private_fs::write(&series_path(dir), bytes)
 }
 
-/// The series in `dir` if they are instance `instance`'s and cover exactly
-/// the records counted (`None`: no file, unreadable or another run's: then
-/// scan the recording).
+/// The series in `dir` if they are instance `instance`'s and took in
+/// exactly the records `counts` says the recording holds (`None`: no file,
+/// unreadable, another run's or not all of it: then scan the recording).
 pub fn read_series(dir: &Path, instance: &str, counts: RecordCounts) -> Option<RunSeries> {
     let bytes = std::fs::read(series_path(dir)).ok()?;
     let file: SeriesFile = postcard::from_bytes(&bytes).ok()?;
-    let complete = file.counts == counts && RecordCounts::of(&file.series) == counts;
-    (file.instance == instance && complete).then_some(file.series)
+    (file.instance == instance && RecordCounts::of(&file.series) == counts).then_some(file.series)
 }
 
 #[cfg(test)]
@@ -376,7 +366,7 @@ mod tests {
             ground_truth: 9000,
         };
         assert_eq!(read_series(&dir, "r1", counts), None, "no file yet");
-        write_series(&dir, "r1", counts, &s).unwrap();
+        write_series(&dir, "r1", &s).unwrap();
         assert_eq!(read_series(&dir, "r1", counts), Some(s.clone()));
         assert_eq!(read_series(&dir, "r2", counts), None, "another run's");
         assert_eq!(
@@ -391,19 +381,26 @@ mod tests {
             None,
             "not all records"
         );
-        // Counts that do not match what the series took in.
-        let other = RecordCounts {
-            samples: 10,
-            commands: 0,
-            ground_truth: 10,
-        };
-        write_series(&dir, "r1", other, &s).unwrap();
-        assert_eq!(read_series(&dir, "r1", other), None);
+        // The recording holds fewer records than the series took in (it is
+        // another recording), or a command the series never saw.
+        for fewer in [
+            RecordCounts {
+                samples: 10,
+                ground_truth: 10,
+                ..counts
+            },
+            RecordCounts {
+                commands: 1,
+                ..counts
+            },
+        ] {
+            assert_eq!(read_series(&dir, "r1", fewer), None, "{fewer:?}");
+        }
         // A diverged run's NaN comes back as NaN, bit for bit.
         let mut diverged = s.clone();
         diverged.hook.push(9.0, f64::NAN);
         diverged.t_end = f64::NAN;
-        write_series(&dir, "r1", counts, &diverged).unwrap();
+        write_series(&dir, "r1", &diverged).unwrap();
         let back = read_series(&dir, "r1", counts).unwrap();
         assert_eq!(back.t_end.to_bits(), f64::NAN.to_bits());
         assert_eq!(format!("{back:?}"), format!("{diverged:?}"));

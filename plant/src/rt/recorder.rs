@@ -48,8 +48,8 @@ use crossbeam_channel::{bounded, Receiver, Sender, TryRecvError, TrySendError};
 use surfvib_shared::wire::{Command, GroundTruth, PlantSample, PROTOCOL_VERSION};
 
 use crate::recording::{
-    write_series, EventDeriver, LiveCounts, LiveServer, McapRecorder, RecordCounts, RunMeta,
-    RunSeries, WriteError, FILE_NAME,
+    write_series, EventDeriver, LiveCounts, LiveServer, McapRecorder, RunMeta, RunSeries,
+    WriteError, FILE_NAME,
 };
 pub use crate::recording::{Event, EventKind};
 
@@ -452,13 +452,8 @@ fn drain(
             Ok(path) => {
                 let dir = path.parent();
                 if let (Some(s), Some(dir), Some(instance)) = (&series, dir, &options.series_of) {
-                    let counts = RecordCounts {
-                        samples: report.samples,
-                        commands: report.commands,
-                        ground_truth: report.truths,
-                    };
                     // The pictures can still be drawn from the recording.
-                    if let Err(e) = write_series(dir, instance, counts, s) {
+                    if let Err(e) = write_series(dir, instance, s) {
                         errln!("surfvib-plant: warning: the pictures' series not written: {e}");
                     }
                 }

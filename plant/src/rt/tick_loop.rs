@@ -562,7 +562,8 @@ impl Plant<'_> {
                 self.timeouts_in_a_row = 0;
                 return;
             }
-            if now_ns() - from > self.s.lockstep_timeout_ns || stop.load(Ordering::Relaxed) {
+            let waited = now_ns() - from;
+            if waited > self.s.lockstep_timeout_ns || stop.load(Ordering::Relaxed) {
                 self.report.lockstep_timeouts += 1;
                 let n = self.report.lockstep_timeouts as f64;
                 self.event(k, EventKind::LockstepTimeout, n);
@@ -579,7 +580,7 @@ impl Plant<'_> {
             }
             // Leave the core to the controller once it is late: on two cores
             // it may share ours.
-            if now_ns() - from > SPIN_FOR_ANSWER_NS {
+            if waited > SPIN_FOR_ANSWER_NS {
                 nap(20_000);
             }
         }

@@ -559,12 +559,13 @@ pub fn run(args: Args) -> CliResult {
     Ok(std::process::ExitCode::SUCCESS)
 }
 
-/// What the two real-time kinds are on a kernel with no cpuidle driver.
-fn no_cpuidle_driver() -> String {
-    format!(
+/// What the two real-time kinds of the process-loop results `l` are, when
+/// the kernel had no cpuidle driver (`None`: it had one).
+fn no_cpuidle_driver(l: &Value) -> Option<String> {
+    l.get("cpu_idle_driver").is_some_and(Value::is_null).then(|| format!(
         "this kernel has no cpuidle driver ({}: none): idle CPUs halt whatever the bound, so both real-time kinds ran the same set-up here",
         surfvib_plant::rt::os::CPUIDLE_DRIVER_FILE
-    )
+    ))
 }
 
 /// One stage table: name, p50, p99, mean (us), share.
@@ -641,8 +642,8 @@ fn text(r: &Value) -> String {
             l["target_real_time_over_lockstep"],
             f(&l["real_time_no_wake_bound_over_lockstep_compute_p50"])
         ));
-        if l.get("cpu_idle_driver").is_some_and(Value::is_null) {
-            out.push_str(&format!("  {}\n", no_cpuidle_driver()));
+        if let Some(same) = no_cpuidle_driver(l) {
+            out.push_str(&format!("  {same}\n"));
         }
         if let Some(each) = l.get("tick_compute_p50_us_each") {
             let us = |v: &Value| {
@@ -747,11 +748,7 @@ pub fn markdown(r: &Value) -> String {
         ));
         if let Some(halting) = l.get("real_time_no_wake_bound") {
             let ratio = f(&l["real_time_no_wake_bound_over_lockstep_compute_p50"]);
-            let same = if l.get("cpu_idle_driver").is_some_and(Value::is_null) {
-                format!(" ({})", no_cpuidle_driver())
-            } else {
-                String::new()
-            };
+            let same = no_cpuidle_driver(l).map_or_else(String::new, |s| format!(" ({s})"));
             md.push_str(&format!(
                 "| the same without the plant's CPU wake-up latency bound (`--wake-latency-us off`: a CPU halts between ticks){same} | {:.2} us against {:.2} us: {ratio:.2} | {} |\n",
                 f(&halting["tick_compute_us"]["p50_us"]),

@@ -151,9 +151,7 @@ mod tests {
         // scan), unless the plant's recording stopped on a write error.
         let mut marked = new.clone();
         marked.bit_md_m = -1.0;
-        let hand_off = || {
-            surfvib_plant::recording::write_series(&dir, "r2", recorded(&later), &marked).unwrap()
-        };
+        let hand_off = || surfvib_plant::recording::write_series(&dir, "r2", &marked).unwrap();
         hand_off();
         assert_eq!(series(&dir, &recording, "r2", &later).unwrap(), marked);
         hand_off();
